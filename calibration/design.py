@@ -135,6 +135,20 @@ def discrete_closed_loop(case: str, params: RobotParams = DEFAULT_PARAMS,
     return control.feedback(chip_filter_tf(k, a, b, period) * plant_z, 1)
 
 
+def friction_dead_band_m(case: str, params: RobotParams = DEFAULT_PARAMS) -> float:
+    """How far from the command (m) the drive can come to rest in Position Control: the position
+    error at which the compensator's DC gain K_c, through the amplifier and the motor at rest
+    (stall torque per count K V / (R 100) in either bridge), only balances the gearbox's Coulomb
+    friction (DriveParams.gearbox_friction_nm). The thesis's "static friction" (§7.2a)."""
+    from model.drive_motor import drive_motor_constants
+
+    k_c = registers_to_continuous(*COMPENSATOR_CASES[case]).k_c
+    motor = drive_motor_constants(params)
+    torque_per_count = motor.stall_torque_nm / 100.0
+    counts = params.drive.gearbox_friction_nm / (torque_per_count * k_c)
+    return counts / params.odometry.counts_per_m
+
+
 def step_metrics(t: np.ndarray, y: np.ndarray, final: float | None = None) -> dict[str, float]:
     """Step-response figures with python-control's ``step_info``: rise 10-90% of the final
     value, overshoot over it, time to the peak, settling to 5%; and the final value (the last

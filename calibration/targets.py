@@ -5,12 +5,15 @@ Fitted here (the results are in the one parameter set, model/params.py, and in R
 * the drive motor's back-EMF constant and armature resistance, to the plant identified on the
   robot: 30 cm/s at 12 V (K_MV = 0.025 m/(V s)) and T_M = 0.15 s (§7.2), measured on the whole
   twin (every inertia, contact and belt of the model), open loop at full PWM;
+* the drive gearbox's Coulomb friction, to the case-1 step's 24% overshoot (§7.2a), the plant's
+  K and R refitted at every trial friction (the friction slows the plant), so that the step
+  and the plant are met together;
 * the office tile's spin (scrub) coefficient, to the 57 mNm the steering stepper needs on tile
   (§6.3), measured as the stepper's torque through the steady part of a turn.
 
-Checked, not fitted (their figures are the model's predictions or need model features that do
-not exist yet): the case-1 step response (§7.2a: backlash and static friction are not modelled),
-the sonar's accuracy and minimum ranges (sensors.md), the magnetometer's counts and +/-2 degrees.
+Checked, not fitted (their figures are the model's predictions): the rest of the case-1 step
+(rise, first peak, final value), the sonar's accuracy and minimum ranges (sensors.md), the
+magnetometer's counts and +/-2 degrees.
 """
 
 from __future__ import annotations
@@ -29,6 +32,12 @@ from twin.runtime import Twin, TwinConfig
 TARGET_SPEED_M_S = 0.30  # §7.2: about 30 cm/s at 12 V (K_MV = 0.025 m/(V s))
 TARGET_T_M_S = 0.15  # §7.2
 TARGET_STEERING_TORQUE_NM = 0.057  # §6.3: on office floor tile, at the motor
+TARGET_CASE1_OVERSHOOT_PCT = 24.0  # §7.2a, over the robot's final value
+# The gearbox friction's search: a scan (N m) for the smallest friction whose overshoot falls to
+# the target (friction damps; the overshoot is not monotonic in it once the robot sticks past
+# the command), then bisection inside that bracket.
+FRICTION_SCAN_NM = tuple(0.02 * i for i in range(11))
+FRICTION_BISECTIONS = 5
 STEER_TURN_DEG = 90.0
 
 
@@ -94,6 +103,50 @@ def fit_plant(params: RobotParams, iterations: int = 3) -> tuple[RobotParams, tu
     return fitted, measure_plant(fitted)
 
 
+def measure_case1_step(params: RobotParams) -> dict:
+    """The case-1 0.1 m step (§7.2a) on the twin: its metrics, the rise to the first crossing of
+    the final value (the thesis's own definition, RESULTS.md)."""
+    from calibration.design import step_metrics
+    from experiments.context import ExperimentContext
+    from experiments.step_response import RECORD_S, step_on_twin
+
+    context = ExperimentContext(out_dir=Path("."), rerun=False, progress=False, params=params)
+    t, y, _, _ = step_on_twin(context, "1", RECORD_S)
+    m = step_metrics(t, y)
+    m["rise_time_0_100_s"] = float(t[np.argmax(y >= m["final_value"])])
+    return m
+
+
+def fit_gearbox_friction(params: RobotParams) -> tuple[RobotParams, dict]:
+    """The gearbox friction (with K and R refitted to the plant at each trial) whose case-1
+    overshoot is the robot's 24%: the smallest such friction on FRICTION_SCAN_NM, refined by
+    bisection. Returns the fitted parameters and their step metrics."""
+
+    def trial(friction: float) -> tuple[RobotParams, dict]:
+        fitted, _ = fit_plant(params.with_changes(drive={"gearbox_friction_nm": friction}), iterations=2)
+        return fitted, measure_case1_step(fitted)
+
+    below = trial(FRICTION_SCAN_NM[0]) + (FRICTION_SCAN_NM[0],)
+    if below[1]["overshoot_pct"] <= TARGET_CASE1_OVERSHOOT_PCT:
+        return below[0], below[1]  # no friction needed (or none can raise the overshoot)
+    for friction in FRICTION_SCAN_NM[1:]:
+        above = trial(friction) + (friction,)
+        if above[1]["overshoot_pct"] <= TARGET_CASE1_OVERSHOOT_PCT:
+            break
+        below = above
+    else:
+        return below[0], below[1]  # the largest friction scanned; the report shows the miss
+    for _ in range(FRICTION_BISECTIONS):
+        middle = 0.5 * (below[2] + above[2])
+        result = trial(middle) + (middle,)
+        if result[1]["overshoot_pct"] > TARGET_CASE1_OVERSHOOT_PCT:
+            below = result
+        else:
+            above = result
+    closest = min((below, above), key=lambda r: abs(r[1]["overshoot_pct"] - TARGET_CASE1_OVERSHOOT_PCT))
+    return closest[0], closest[1]
+
+
 def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
     """The stepper's torque (N m) through the steady middle half of a 90-degree turn."""
     twin = _twin_on(floor, params)
@@ -137,15 +190,15 @@ def fit_tile_spin(params: RobotParams, iterations: int = 3) -> tuple[float, floa
 def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True) -> tuple[list[TargetResult], dict]:
     """Run the fits (or only measure, ``fit=False``) and compare every target."""
     from experiments.context import ExperimentContext
-    from experiments.step_response import step_on_twin
-    from calibration.design import step_metrics
     from twin.sensors.sonar import SonarArray
     from experiments.sonar_accuracy import read
 
     fitted_values: dict = {}
     if fit:
-        fitted, (speed, t_m) = fit_plant(params)
-        c = drive_motor_constants(fitted)
+        params, step = fit_gearbox_friction(params)
+        speed, t_m = measure_plant(params)
+        c = drive_motor_constants(params)
+        fitted_values["drive.gearbox_friction_nm"] = params.drive.gearbox_friction_nm
         fitted_values["drive.back_emf_v_s_per_rad"] = c.back_emf_v_s_per_rad
         fitted_values["drive.armature_resistance_ohm"] = c.armature_resistance_ohm
         spin, torque = fit_tile_spin(params)
@@ -153,21 +206,22 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True) -> tuple[l
     else:
         speed, t_m = measure_plant(params)
         torque = measure_steering_torque(params, FLOOR_TYPES["tile"])
+        step = measure_case1_step(params)
     results = [
         TargetResult("drive speed at 12 V (§7.2)", TARGET_SPEED_M_S, speed, "m/s", 0.01, True),
         TargetResult("drive mechanical time constant T_M (§7.2)", TARGET_T_M_S, t_m, "s", 0.02, True),
         TargetResult("steering torque on tile (§6.3)", TARGET_STEERING_TORQUE_NM, torque, "N m", 0.05, True),
     ]
-    context = ExperimentContext(out_dir=Path("."), rerun=False, progress=False)
-    t, y, _, _ = step_on_twin(context, "1", 2.0)
-    m = step_metrics(t, y)
-    rise = float(t[np.argmax(y >= m["final_value"])])  # the thesis's rise: to the first crossing (RESULTS.md)
-    note = "backlash and gearbox friction do not reach it (RESULTS.md)"
+    rise = step["rise_time_0_100_s"]
     results += [
+        TargetResult("case-1 step: overshoot (§7.2a)", TARGET_CASE1_OVERSHOOT_PCT, step["overshoot_pct"], "%", 0.10,
+                     True),
         TargetResult("case-1 step: rise 0-100% (§7.2a)", 0.48, rise, "s", 0.10, False),
-        TargetResult("case-1 step: overshoot (§7.2a)", 24.0, m["overshoot_pct"], "%", 0.10, False, note),
-        TargetResult("case-1 step: first peak (§7.2a)", 0.64, m["peak_time_s"], "s", 0.10, False),
-        TargetResult("case-1 step: t_p - t_r (§7.2a)", 0.16, m["peak_time_s"] - rise, "s", 0.10, False),
+        TargetResult("case-1 step: first peak (§7.2a)", 0.64, step["peak_time_s"], "s", 0.10, False),
+        TargetResult("case-1 step: t_p - t_r (§7.2a)", 0.16, step["peak_time_s"] - rise, "s", 0.10, False),
+        TargetResult("case-1 step: final value short of the 0.1 m command (§7.2a)", 0.1, step["final_value"], "m",
+                     0.0, False, "the twin sticks past the command (RESULTS.md)"
+                     if step["final_value"] > 0.1 else "", band=(0.0, 0.1)),
     ]
     sonar = SonarArray(Twin(TwinConfig()).model)
     results += [

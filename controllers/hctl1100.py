@@ -39,6 +39,9 @@ from enum import IntEnum
 CLOCK_HZ = 2_000_000  # the robot's 2 MHz clock (§7.2: 2.048 ms at T = 255)
 ALIGN_SAMPLES = 2048  # data sheet: each alignment phase held for 2048 sample periods
 PWM_FULL_SCALE = 100  # data sheet / eq 7.3: 100% duty at |MC| = 100
+# ASSUMED (the data sheet's PWM frequency was not found in the stored copies): one clock per duty
+# count, so a PWM cycle of PWM_FULL_SCALE clocks, 50 us (20 kHz) at the robot's 2 MHz.
+PWM_PERIOD_S = PWM_FULL_SCALE / CLOCK_HZ
 MASK24 = 0xFFFFFF
 
 

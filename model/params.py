@@ -153,13 +153,19 @@ class DriveParams:
     mechanical_time_constant_s: float = 0.15  # §7.2: T_M, time to 63% of full speed
     velocity_per_volt_m_per_v_s: float = 0.025  # §7.2: K_MV (about 30 cm/s at 12 V)
     supply_voltage_v: float = 12.0  # §6.4, eq 7.3
-    # What the H-bridge does in the PWM's off-time (robot.md: PWM and sign ANDed into the two
-    # directions, driver transistors): "drive" averages to duty x V, the motor's back-EMF braking
-    # it all the time; "coast" opens every transistor, so the motor carries current only while
-    # the bridge is on (its back-EMF damps it only for that fraction of the time). CHOSEN:
-    # "drive" for now, the parameters being fitted with it; "coast" is what two AND gates and a
-    # sign-magnitude bridge would do (calibration/RESULTS.md: it is the lead on the case-1 overshoot).
-    bridge_off_state: str = "drive"
+    # What the H-bridge does in the PWM's off-time (controllers/motors.py). robot.md: the PWM and
+    # sign are ANDed into the two directions' drives, so in the off-time neither direction is on
+    # and every transistor is open: "coast" (the motor carries current, and its back-EMF brakes
+    # it, only while the bridge is on, plus the inductive tail through the diodes). "drive"
+    # (terminals driven all the time, duty x V on average) is kept for comparison
+    # (calibration/RESULTS.md: it gives the case-1 step half the robot's overshoot).
+    bridge_off_state: str = "coast"
+    # The armature's inductance: it decides, with the PWM period (controllers/hctl1100.py), how
+    # long the current outlives each on-time when the bridge coasts (controllers/motors.py).
+    # CHOSEN 0, the thesis's "electrical time constant negligible" (§7.2) taken literally (L/R
+    # well below the 50 us PWM period): the one case-1 step cannot tell L from the friction
+    # (calibration/RESULTS.md: 0.5-2 mH move the overshoot irregularly, 21-48%).
+    armature_inductance_h: float = 0.0
     # CHOSEN: a small 12 V can motor (rotor about 1.2e-6 kg m^2, e.g. a 28 mm class) behind a
     # 100:1 integral gearbox: 60 rpm output then needs about 6000 rpm at the rotor.
     gearbox_ratio: float = 100.0
@@ -175,18 +181,20 @@ class DriveParams:
     # The transmission's non-linear effects the thesis names (§7.2): backlash between the motor
     # and the wheels (total play at the drive shafts; 0 makes the belts rigid constraints), the
     # stiffness of the belts and gears beyond it, and the gearbox's Coulomb friction at the
-    # motor's output shaft. Calibration targets: the case-1 step response (§7.2a).
+    # motor's output shaft, fitted to the case-1 step's overshoot (§7.2a) with K and R.
     backlash_deg: float = 0.0
     transmission_stiffness_nm_per_rad: float = 20.0
-    gearbox_friction_nm: float = 0.0
-    back_emf_v_s_per_rad: float | None = 2.3957  # fitted (derived: 2.400)
-    armature_resistance_ohm: float | None = 28.675  # fitted (derived: 28.49)
+    gearbox_friction_nm: float = 0.100  # fitted (first guess 0)
+    back_emf_v_s_per_rad: float | None = 2.1813  # fitted (derived without friction: 2.400)
+    armature_resistance_ohm: float | None = 23.768  # fitted (derived without friction: 28.49)
 
     def validate(self) -> None:
         _positive(self, "rated_output_speed_rpm", "rated_output_torque_nm", "mechanical_time_constant_s",
                   "velocity_per_volt_m_per_v_s", "supply_voltage_v", "gearbox_ratio", "rotor_inertia_kg_m2",
                   "motor_mass_kg", "motor_length_m", "motor_radius_m", "motor_pitch_radius_m",
                   "output_pulley_mass_kg")
+        _require(math.isfinite(self.armature_inductance_h) and self.armature_inductance_h >= 0.0,
+                 "DriveParams.armature_inductance_h", f"must be zero or positive, got {self.armature_inductance_h!r}")
         for name in ("back_emf_v_s_per_rad", "armature_resistance_ohm"):
             value = getattr(self, name)
             _require(value is None or (math.isfinite(value) and value > 0), f"DriveParams.{name}",

@@ -5,6 +5,7 @@ import json
 
 import pytest
 
+from calibration.design import friction_dead_band_m
 from experiments.context import ExperimentContext
 from experiments.curvature import drive_once
 from model.params import DEFAULT_PARAMS
@@ -41,12 +42,13 @@ def test_step_response_a_larger_gain_rises_faster_and_saturation_delays_the_peak
     m = metrics(report, "step-response")
     cases, model = m["cases"], m["linear_model"]
     assert cases["2"]["rise_time_s"] < cases["3"]["rise_time_s"]
-    assert cases["1"]["overshoot_pct"] > cases["2"]["overshoot_pct"] > cases["3"]["overshoot_pct"] - 1e-9
+    # the lead's derivative action damps cases 2 and 3; case 1 is proportional only
+    assert cases["1"]["overshoot_pct"] > max(cases["2"]["overshoot_pct"], cases["3"]["overshoot_pct"])
     # the motor saturates on a 0.1 m step: slower than the linear model
     assert cases["1"]["peak_time_s"] > model["1"]["peak_time_s"]
     assert cases["1"]["saturated_s"] > 0.1
-    for case in ("1", "2", "3"):
-        assert cases[case]["final_value_m"] == pytest.approx(0.1, abs=0.002)
+    for case in ("1", "2", "3"):  # at rest inside the gearbox friction's dead band (case 3: about 1 cm)
+        assert cases[case]["final_value_m"] == pytest.approx(0.1, abs=friction_dead_band_m(case) + 0.002)
         assert set(cases[case]) >= {"rise_time_s", "overshoot_pct", "peak_time_s", "settling_time_s", "final_value_m"}
 
 

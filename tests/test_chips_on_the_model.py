@@ -8,6 +8,7 @@ import pytest
 
 from controllers.hctl1100 import ALIGN_SAMPLES, HCTL1100, State
 from controllers.host_api import MotionController
+from calibration.design import friction_dead_band_m
 from controllers.motors import DCMotor, HBridge
 from controllers.stepper import StepperMotor
 from model.scene import load_scene, chassis_yaw
@@ -26,7 +27,7 @@ class ChipRig:
         self.steering, self.drive = MotionController(self.steer_chip), MotionController(self.drive_chip)
         self.steering.initialise_stepper(align=True)
         self.drive.initialise(case)
-        self.stepper, self.motor, self.bridge = StepperMotor(p.stepper), DCMotor.from_params(p), HBridge(12.0)
+        self.stepper, self.motor, self.bridge = StepperMotor(p.stepper), DCMotor.from_params(p), HBridge.from_params(p)
         self.counts_per_rad_steer = p.steering.encoder_counts_per_rev / (2 * math.pi)
         self.counts_per_rad_odometry = p.odometry.rolling_radius_m * p.odometry.counts_per_m
         self.steps = 0
@@ -46,8 +47,8 @@ class ChipRig:
                 self.drive_chip.sample(math.floor(self.q("odometry_wheel") * self.counts_per_rad_odometry))
             volts = self.stepper.phase_voltages(self.steer_chip.phases, self.steer_chip.pwm_duty)
             self.data.ctrl[steer_id] = self.stepper.torque(volts, self.q("steer_motor"), self.qd("steer_motor"), dt)
-            self.data.ctrl[drive_id] = self.motor.torque(self.bridge.terminal_voltage(self.drive_chip.pwm_duty),
-                                                         self.qd("drive_motor"), dt)
+            self.data.ctrl[drive_id] = self.motor.torque(self.bridge, self.drive_chip.pwm_duty, self.qd("drive_motor"),
+                                                         dt)
             mujoco.mj_step(self.model, self.data)
             self.steps += 1
         assert_no_warnings(self.data)
@@ -84,5 +85,7 @@ def test_drive_chip_moves_the_robot_a_tenth_of_a_metre(aligned):
     rig.drive.move_to(rig.drive.read_position() + 1057)  # 0.1 m at 10575 counts/m
     rig.run(2.5)
     moved = float(np.linalg.norm(rig.data.qpos[:2] - xy))
-    assert moved == pytest.approx(0.1, abs=0.003)
-    assert abs(rig.drive.read_position() - rig.drive_chip.command) <= 3
+    # it comes to rest inside the gearbox friction's dead band (case 2: about 3 mm)
+    dead_band_m = friction_dead_band_m("2", rig.scene.params)
+    assert moved == pytest.approx(0.1, abs=dead_band_m + 0.001)
+    assert abs(rig.drive.read_position() - rig.drive_chip.command) <= dead_band_m * 10575 + 3

@@ -21,19 +21,22 @@ def test_h_bridge_turns_duty_into_terminal_voltage_and_clips_at_the_supply():
     assert bridge.terminal_voltage(1.7) == pytest.approx(12.0)
 
 
-def spin_up(motor: DCMotor, volts: float, seconds: float) -> tuple[np.ndarray, np.ndarray]:
-    """The motor alone driving the robot's effective inertia (no friction)."""
+def spin_up(motor: DCMotor, duty: float, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    """The motor driving the robot's effective inertia against its gearbox's friction (fitted with
+    K and R, so the plant's figures hold only with it)."""
     inertia = drive_motor_constants(DEFAULT_PARAMS).effective_inertia_kg_m2
+    friction = DEFAULT_PARAMS.drive.gearbox_friction_nm
+    bridge = HBridge(12.0)
     w, ws = 0.0, []
     for _ in range(int(seconds / DT)):
-        w += motor.torque(volts, w, DT) / inertia * DT
+        w += (motor.torque(bridge, duty, w, DT) - friction) / inertia * DT
         ws.append(w)
     return np.arange(1, len(ws) + 1) * DT, np.array(ws)
 
 
 def test_dc_motor_reproduces_the_identified_time_constant_and_speed_per_volt():
     motor = DCMotor.from_params(DEFAULT_PARAMS)
-    t, w = spin_up(motor, 12.0, 1.5)
+    t, w = spin_up(motor, 1.0, 1.5)
     r, belt = DEFAULT_PARAMS.wheel.radius_m, DEFAULT_PARAMS.drive.belt_ratio
     speed = w * r * belt
     assert speed[-1] == pytest.approx(0.025 * 12.0, rel=0.01)  # K_MV = 0.025 m/(V s), §7.2
@@ -42,13 +45,16 @@ def test_dc_motor_reproduces_the_identified_time_constant_and_speed_per_volt():
 
 
 def test_dc_motor_inductance_delays_the_current_but_not_the_steady_state():
+    bridge = HBridge(12.0)
     quick = DCMotor.from_params(DEFAULT_PARAMS)
-    slow = DCMotor.from_params(DEFAULT_PARAMS, inductance_h=0.05)
-    # L/R = 1.75 ms: after one 1.024 ms step the current has risen 1 - exp(-0.585) = 44% of the way
-    assert slow.torque(12.0, 0.0, DT) == pytest.approx(0.443 * quick.torque(12.0, 0.0, DT), rel=0.02)
+    c = drive_motor_constants(DEFAULT_PARAMS)
+    slow = DCMotor(c.back_emf_v_s_per_rad, c.armature_resistance_ohm, inductance_h=0.05)
+    tau = 0.05 / c.armature_resistance_ohm
+    first = slow.torque(bridge, 1.0, 0.0, DT)
+    assert first == pytest.approx((1 - math.exp(-DT / tau)) * quick.torque(bridge, 1.0, 0.0, DT), rel=1e-9)
     for _ in range(2000):
-        slow.torque(12.0, 0.0, DT)
-    assert slow.torque(12.0, 0.0, DT) == pytest.approx(quick.torque(12.0, 0.0, DT), rel=1e-3)
+        slow.torque(bridge, 1.0, 0.0, DT)
+    assert slow.torque(bridge, 1.0, 0.0, DT) == pytest.approx(quick.torque(bridge, 1.0, 0.0, DT), rel=1e-3)
 
 
 def settled_torque(motor: StepperMotor, phases: int, angle: float, speed: float = 0.0) -> float:
@@ -125,20 +131,51 @@ def test_head_stepper_register_steps_the_four_phase_cycle():
 def test_a_coasting_bridge_brakes_the_motor_only_while_it_is_on():
     """At full duty both bridges are the same; at a tenth of the duty the coasting one connects
     the motor a tenth of the time, so the back-EMF's braking at speed is a tenth as strong."""
-    from model.drive_motor import drive_motor_constants
-
     c = drive_motor_constants(DEFAULT_PARAMS)
+    k, r = c.back_emf_v_s_per_rad, c.armature_resistance_ohm
     drive, coast = HBridge(12.0, "drive"), HBridge(12.0, "coast")
-    speed = 0.5 * 12.0 / c.back_emf_v_s_per_rad  # half the no-load speed
+    emf = 6.0  # half the no-load speed
     for duty in (1.0, -1.0):
-        assert coast.conducting_fraction(duty) == drive.conducting_fraction(duty) == 1.0
-    m = DCMotor(c.back_emf_v_s_per_rad, c.armature_resistance_ohm)
-    braking_drive = m.torque(drive.terminal_voltage(0.0), speed, DT, drive.conducting_fraction(0.0))
-    braking_coast = m.torque(coast.terminal_voltage(0.0), speed, DT, coast.conducting_fraction(0.0))
-    assert braking_drive < 0 and braking_coast == 0.0  # open bridge: no current, no braking
-    at_tenth = m.torque(coast.terminal_voltage(0.1), speed, DT, coast.conducting_fraction(0.1))
-    expected = c.back_emf_v_s_per_rad * 0.1 * (12.0 - c.back_emf_v_s_per_rad * speed) / c.armature_resistance_ohm
-    assert at_tenth == pytest.approx(expected)
+        assert coast.mean_current(duty, emf, r) == pytest.approx(drive.mean_current(duty, emf, r))
+    assert drive.mean_current(0.0, emf, r) < 0 and coast.mean_current(0.0, emf, r) == 0.0
+    assert coast.mean_current(0.1, emf, r) == pytest.approx(0.1 * (12.0 - emf) / r)
+    m = DCMotor(k, r)
+    assert m.torque(coast, 0.1, emf / k, DT) == pytest.approx(k * 0.1 * (12.0 - emf) / r)
+
+
+def simulated_mean_current(bridge: HBridge, duty: float, emf: float, r: float, inductance: float) -> float:
+    """The armature current integrated finely over many PWM cycles (on: +V; off: the diodes put
+    -V across it while current flows, then it is open), averaged over the last ten."""
+    v, period, steps = bridge.supply_voltage_v, bridge.pwm_period_s, 4000
+    dt, i, total = bridge.pwm_period_s / steps, 0.0, 0.0
+    cycles = 200
+    for cycle in range(cycles):
+        for n in range(steps):
+            on = n < duty * steps
+            terminal = v if on else (-v if i > 0 else emf)
+            i = max(0.0, i + dt * (terminal - r * i - emf) / inductance) if not on else i + dt * (v - r * i - emf) / inductance
+            if cycle >= cycles - 10:
+                total += i * dt
+    return total / (10 * period)
+
+
+@pytest.mark.parametrize("duty, emf, inductance", [(0.3, 2.0, 0.5e-3), (0.8, 1.0, 5e-3), (0.5, 3.0, 0.05e-3)])
+def test_the_coasting_bridges_mean_current_matches_the_circuit_integrated_over_its_cycles(duty, emf, inductance):
+    """The closed form (continuous and discontinuous conduction) against a fine Euler integration
+    of the armature circuit through two hundred PWM cycles."""
+    bridge, r = HBridge(12.0, "coast"), 24.0
+    exact = bridge.mean_current(duty, emf, r, inductance)
+    assert exact == pytest.approx(simulated_mean_current(bridge, duty, emf, r, inductance), rel=0.01, abs=1e-4)
+    assert -bridge.mean_current(-duty, -emf, r, inductance) == pytest.approx(exact)  # the sign pin mirrors it
+
+
+def test_inductance_weakens_a_coasting_bridge_at_part_duty_only():
+    """The current that outlives the on-time is returned to the supply through the diodes (the
+    terminals at -V), so a long L/R takes part-duty current away; at full duty nothing changes."""
+    bridge, r = HBridge(12.0, "coast"), 24.0
+    currents = [bridge.mean_current(0.3, 2.0, r, inductance) for inductance in (0.0, 0.5e-3, 2e-3, 10e-3)]
+    assert currents == sorted(currents, reverse=True) and currents[-1] < 0.5 * currents[0]
+    assert bridge.mean_current(1.0, 2.0, r, 10e-3) == pytest.approx((12.0 - 2.0) / r)
 
 
 def test_the_bridge_off_state_is_checked():

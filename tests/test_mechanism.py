@@ -50,7 +50,8 @@ def test_turn_on_the_spot_keeps_the_chassis_still_and_registers_no_odometry(floo
 
 def drive_straight(direction_deg: float, params=DEFAULT_PARAMS, floor: str = "tile",
                    torque_nm: float = 0.08, seconds: float = 2.0) -> dict[str, float]:
-    """Steer to ``direction_deg`` (chassis frame), then drive with a constant motor torque."""
+    """Steer to ``direction_deg`` (chassis frame), then drive with a constant motor torque
+    ``torque_nm`` beyond the gearbox's friction."""
     rig = Rig(load_scene("open", floor, params))
     target = math.radians(direction_deg)
     for _ in range(int(1.0 / rig.dt)):
@@ -60,7 +61,7 @@ def drive_straight(direction_deg: float, params=DEFAULT_PARAMS, floor: str = "ti
     xy0, yaw0, odo0 = rig.xy(), rig.yaw(), rig.odometry_distance_m()
     for _ in range(int(seconds / rig.dt)):
         rig.steer_wheels_to(target)
-        rig.set_torque("drive_motor", torque_nm)
+        rig.set_torque("drive_motor", params.drive.gearbox_friction_nm + torque_nm)
         rig.step()
     travel = rig.xy() - xy0
     return {
@@ -149,7 +150,7 @@ def test_backlash_lets_the_motor_turn_before_the_wheels_follow():
         rig = Rig(load_scene("open", "tile", params))
         for _ in range(int(0.6 / rig.dt)):
             rig.steer_wheels_to(0.0)
-            rig.servo("drive_motor", math.radians(1.0), 0.0, 5.0, 0.3)  # turn the motor shaft 1 degree
+            rig.servo("drive_motor", math.radians(1.0), 0.0, 30.0, 0.3)  # turn the motor shaft 1 degree
             rig.step()
         return math.degrees(2.0 * rig.q("drive_motor") - rig.q("drive_shaft_1"))
 

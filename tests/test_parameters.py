@@ -44,14 +44,17 @@ def test_direct_construction_validates_too():
 
 
 def test_drive_motor_constants_reproduce_the_identified_plant():
-    """K_MV = 0.025 m/(V s) and T_M = 0.15 s (§7.2) from the derived motor constants; the values
-    fitted on the whole twin stay within a percent of the derivation."""
+    """K_MV = 0.025 m/(V s) and T_M = 0.15 s (§7.2) from the derived motor constants (no friction);
+    the values fitted on the whole twin with the gearbox's friction give the same top speed."""
     derived = DEFAULT_PARAMS.with_changes(drive={"back_emf_v_s_per_rad": None, "armature_resistance_ohm": None})
     c = drive_motor_constants(derived)
     fitted = drive_motor_constants(DEFAULT_PARAMS)
-    assert fitted.back_emf_v_s_per_rad == pytest.approx(c.back_emf_v_s_per_rad, rel=0.01)
-    assert fitted.armature_resistance_ohm == pytest.approx(c.armature_resistance_ohm, rel=0.01)
     r, belt = DEFAULT_PARAMS.wheel.radius_m, DEFAULT_PARAMS.drive.belt_ratio
+    k, resistance, friction = fitted.back_emf_v_s_per_rad, fitted.armature_resistance_ohm, \
+        DEFAULT_PARAMS.drive.gearbox_friction_nm
+    top_speed = (12.0 - friction * resistance / k) / k * r * belt  # K (12 - K w) / R = friction
+    assert top_speed == pytest.approx(0.30, rel=0.01)
+    assert fitted.back_emf_v_s_per_rad < c.back_emf_v_s_per_rad  # the friction made up by a smaller K
     assert (1 / c.back_emf_v_s_per_rad) * r * belt == pytest.approx(0.025)
     assert c.effective_inertia_kg_m2 * c.armature_resistance_ohm / c.back_emf_v_s_per_rad**2 == pytest.approx(0.15)
     assert c.no_load_robot_speed_m_s == pytest.approx(0.30)

@@ -101,7 +101,7 @@ class Twin:
         self.drive.initialise(config.drive_case)
         self.steering.initialise_stepper(align=config.align_steering)
         self.dc_motor = DCMotor.from_params(params)
-        self.bridge = HBridge(params.drive.supply_voltage_v, params.drive.bridge_off_state)
+        self.bridge = HBridge.from_params(params)
         self.steer_stepper, self.head_stepper = StepperMotor(params.stepper), StepperMotor(params.stepper)
         self.head_driver = HeadStepperDriver()
         self.head_driver.energise()
@@ -152,8 +152,7 @@ class Twin:
         steer_q, head_q = self._q_steer, self._q_head
         drive_v, steer_v, head_v = self._v_drive, self._v_steer, self._v_head
         duty = self.drive_chip.pwm_duty
-        ctrl[self._a_drive] = self.dc_motor.torque(self.bridge.terminal_voltage(duty), float(qvel[drive_v]), dt,
-                                                   self.bridge.conducting_fraction(duty))
+        ctrl[self._a_drive] = self.dc_motor.torque(self.bridge, duty, float(qvel[drive_v]), dt)
         chip = self.steer_chip
         ctrl[self._a_steer] = self.steer_stepper.torque_from_phases(chip.phases, chip.pwm_duty, float(qpos[steer_q]),
                                                                     float(qvel[steer_v]), dt)
