@@ -30,14 +30,27 @@ def _step_response(m: dict) -> list[str]:
             thesis = _fmt(t.get(key), unit) if case == "1" and key in t else "-"
             rows.append(f"| {case} | {label} | {thesis} | {_fmt(tw[key], unit)} | {_fmt(lm.get(key), unit)} |")
         rows.append(f"| {case} | final value | {'short of 0.1 m' if case == '1' else '-'} | "
-                    f"{_fmt(tw['final_value_m'], ' m', digits=4)} | 0.1 m |")
-    verdict = ("Case 1 is a calibration target. The thesis's rise is to the first crossing of the final value (its "
-               "t_p - t_r = 0.16 s matches its model's 0.166 s only so): the twin's is %.2f s against 0.48 s, its first "
-               "peak %.2f s against 0.64 s, both longer than the linear model's because the motor saturates for "
-               "%.2f s, as the thesis explains. Its overshoot (%.0f%%) is about half the robot's 24%% and it settles on "
-               "the command: that part of the target is not met (backlash and gearbox friction, both in the model, "
-               "do not reach it: calibration/RESULTS.md)."
-               % (c1["rise_time_0_100_s"] or 0, c1["peak_time_s"] or 0, c1["saturated_s"], c1["overshoot_pct"]))
+                    f"{_fmt(tw['final_value_m'], ' m', digits=4)} (dead band +/- "
+                    f"{_fmt(tw.get('friction_dead_band_m'), ' mm', 1000, 1)}) | 0.1 m |")
+    c2, c3 = m["cases"]["2"], m["cases"]["3"]
+    side = "past" if c1["final_value_m"] > 0.1 else "short of"
+    inside = abs(c1["final_value_m"] - 0.1) <= (c1.get("friction_dead_band_m") or 0) + 1e-4
+    verdict = ("Case 1 is a calibration target: the gearbox's friction is fitted, with the motor's K and R, to its "
+               "overshoot (%.1f%% against 24%%; calibration/RESULTS.md), the bridge coasting in the PWM's off-time as "
+               "the robot's AND-gated bridge does. The rest follows: the thesis's rise is to the first crossing of "
+               "the final value (its t_p - t_r = 0.16 s matches its model's 0.166 s only so): the twin's is %.2f s "
+               "against 0.48 s, its first peak %.2f s against 0.64 s, both longer than the linear model's because "
+               "the motor saturates for %.2f s, as the thesis explains. It comes to rest %.1f mm %s the command, "
+               "%s the friction's dead band; the robot stopped short of it: that part of the target is %s (where "
+               "a loop with static friction stops is sensitive to everything, and the fit is to the overshoot). "
+               "Cases 2 and 3 are "
+               "predictions: the coasting bridge damps the motor only while it is on, so case 3, critically damped "
+               "in the linear model, overshoots by %.1f%% and stops %.1f mm from the command (its dead band "
+               "%.1f mm), case 2 by %.1f%%."
+               % (c1["overshoot_pct"], c1["rise_time_0_100_s"] or 0, c1["peak_time_s"] or 0, c1["saturated_s"],
+                  abs(c1["final_value_m"] - 0.1) * 1000, side, "inside" if inside else "outside",
+                  "not met" if side == "past" else "met", c3["overshoot_pct"], abs(c3["final_value_m"] - 0.1) * 1000,
+                  (c3.get("friction_dead_band_m") or 0) * 1000, c2["overshoot_pct"]))
     return rows + ["", verdict, "", "![step response](step-response/step_response.png)"]
 
 
@@ -135,5 +148,19 @@ SECTIONS = {
 def chapter_7(out_dir: Path, seed: int = 0, progress: bool = True, quick: bool = False) -> list[str]:
     """Run the Chapter 7 experiments into ``out_dir/<name>/`` and return the report's lines."""
     lines = ["## Chapter 7: the hardware tests on the twin", ""]
+    lines += _calibration_check()
     lines += report_sections(out_dir, CHAPTER_7, SECTIONS.__getitem__, seed, quick, progress)
     return lines
+
+
+def _calibration_check() -> list[str]:
+    """The calibration targets measured with the committed parameter set (`twin calibrate
+    --check-only`): every figure, the tolerance claimed, met or not."""
+    from calibration.targets import check_all, format_results
+
+    results, _ = check_all(fit=False)
+    missed = [r.name for r in results if not r.met]
+    return ["### The calibration targets (`twin calibrate --check-only`)", "",
+            "One parameter set for every experiment; the fitted rows were fitted once (calibration/RESULTS.md), the "
+            "checked rows are its predictions. " + ("Not met: " + "; ".join(missed) + "." if missed else "All met."),
+            "", "```", format_results(results, {}), "```", ""]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from calibration.design import continuous_closed_loop, step_metrics
+from calibration.design import continuous_closed_loop, friction_dead_band_m, step_metrics
 from experiments.common import trace_chip
 from experiments.context import ExperimentContext
 from twin.runtime import TwinConfig
@@ -55,6 +55,7 @@ def run(context: ExperimentContext) -> dict:
         cases[case] = _metrics(t, y)
         cases[case]["final_value_truth_m"] = float(truth[-1])
         cases[case]["saturated_s"] = float(np.sum(np.abs(mc) >= 100) * (t[1] - t[0]))
+        cases[case]["friction_dead_band_m"] = friction_dead_band_m(case, context.params)
         _, ym = control_step(case, t)
         model[case] = _metrics(t, ym, STEP_M)
     _plot(context.out_dir / "step_response.png", traces, model_traces={c: control_step(c, traces[c][0])[1] for c in CASES})

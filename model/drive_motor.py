@@ -38,6 +38,7 @@ class DriveMotorConstants:
     stall_torque_nm: float
     no_load_speed_rad_s: float
     no_load_robot_speed_m_s: float
+    top_robot_speed_m_s: float  # at 12 V against the gearbox's friction: K (V - K w) / R = friction
 
 
 def wheel_spin_inertia_kg_m2(params: RobotParams) -> float:
@@ -69,4 +70,5 @@ def drive_motor_constants(params: RobotParams) -> DriveMotorConstants:
         stall_torque_nm=k * v / r,
         no_load_speed_rad_s=v / k,
         no_load_robot_speed_m_s=v / k * wheel.radius_m * belt,
+        top_robot_speed_m_s=(v - drive.gearbox_friction_nm * r / k) / k * wheel.radius_m * belt,
     )

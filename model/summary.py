@@ -42,6 +42,9 @@ def scene_summary(scene: Scene) -> dict[str, Any]:
             "armature_resistance_ohm": motor.armature_resistance_ohm,
             "stall_torque_nm": motor.stall_torque_nm,
             "no_load_robot_speed_m_s": motor.no_load_robot_speed_m_s,
+            "top_robot_speed_m_s": motor.top_robot_speed_m_s,
+            "gearbox_friction_nm": p.drive.gearbox_friction_nm,
+            "bridge_off_state": p.drive.bridge_off_state,
         },
         "steering_spin_friction_nm": spin_friction_torque_nm(p, scene.floor),
         "steering_belt_stiffness_nm_per_rad": {
@@ -62,7 +65,10 @@ def format_summary(summary: dict[str, Any]) -> str:
         ("drive motor", f"K = {summary['drive_motor']['back_emf_v_s_per_rad']:.3f} V s/rad, "
                         f"R = {summary['drive_motor']['armature_resistance_ohm']:.2f} ohm, "
                         f"stall {summary['drive_motor']['stall_torque_nm']:.3f} N m, "
-                        f"no-load {summary['drive_motor']['no_load_robot_speed_m_s']:.3f} m/s at 12 V"),
+                        f"gearbox friction {summary['drive_motor']['gearbox_friction_nm']:.3f} N m, "
+                        f"{summary['drive_motor']['top_robot_speed_m_s']:.3f} m/s at 12 V "
+                        f"({summary['drive_motor']['no_load_robot_speed_m_s']:.3f} without the friction), "
+                        f"bridge {summary['drive_motor']['bridge_off_state']} in the PWM's off-time"),
         ("steering spin friction", f"{summary['steering_spin_friction_nm'] * 1000:.1f} mN m per wheel"),
     ]
     for key in ("bodies", "joints", "actuators", "sensors", "tendons", "equalities"):

@@ -185,3 +185,5 @@ def test_the_bridge_off_state_is_checked():
 
     with pytest.raises(ParameterError, match="bridge_off_state"):
         dataclasses.replace(DEFAULT_PARAMS.drive, bridge_off_state="brake").validate()
+    with pytest.raises(ParameterError, match="armature_inductance_h"):
+        dataclasses.replace(DEFAULT_PARAMS.drive, armature_inductance_h=-1e-3).validate()

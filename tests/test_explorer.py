@@ -1,9 +1,5 @@
 """Exploration, the switch to navigation and stuck handling, on the 2-D simulator."""
 
-import math
-
-import pytest
-
 from navigation.explorer import Explorer
 from navigation.topomap import Node, TopoMap
 from simulator2d.environment import GridEnvironment

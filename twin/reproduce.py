@@ -69,7 +69,7 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
         f"| body mass | 5 kg (§6.3) | {summary['total_mass_kg']:.3f} kg |",
         f"| wheel radius | 3 cm (§6.3) | {p.wheel.radius_m * 100:.1f} cm |",
         f"| odometry counts per metre | 10575 (§6.3) | {p.odometry.encoder_counts_per_rev / (2 * 3.141592653589793 * p.odometry.rolling_radius_m):.0f} |",
-        f"| top speed at 12 V | about 30 cm/s (§7.2) | {summary['drive_motor']['no_load_robot_speed_m_s'] * 100:.1f} cm/s (no load, no friction) |",
+        f"| top speed at 12 V | about 30 cm/s (§7.2) | {summary['drive_motor']['top_robot_speed_m_s'] * 100:.1f} cm/s against the gearbox friction ({summary['drive_motor']['no_load_robot_speed_m_s'] * 100:.1f} without it) |",
         f"| steering gear, head gear | 7.5:1, 10:1 (§6.3) | {p.steering.gear_ratio}:1, {p.head.gear_ratio}:1 |",
         f"| centre of mass | low: batteries beneath the lower plate (§6.2) | {summary['com_height_m'] * 1000:.1f} mm up, lower plate top at {summary['lower_plate_top_m'] * 1000:.1f} mm |",
         "",
