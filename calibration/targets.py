@@ -106,15 +106,12 @@ def fit_plant(params: RobotParams, iterations: int = 3) -> tuple[RobotParams, tu
 def measure_case1_step(params: RobotParams) -> dict:
     """The case-1 0.1 m step (§7.2a) on the twin: its metrics, the rise to the first crossing of
     the final value (the thesis's own definition, RESULTS.md)."""
-    from calibration.design import step_metrics
     from experiments.context import ExperimentContext
-    from experiments.step_response import RECORD_S, step_on_twin
+    from experiments.step_response import RECORD_S, step_figures, step_on_twin
 
     context = ExperimentContext(out_dir=Path("."), rerun=False, progress=False, params=params)
     t, y, _, _ = step_on_twin(context, "1", RECORD_S)
-    m = step_metrics(t, y)
-    m["rise_time_0_100_s"] = float(t[np.argmax(y >= m["final_value"])])
-    return m
+    return step_figures(t, y)
 
 
 def fit_gearbox_friction(params: RobotParams) -> tuple[RobotParams, dict]:
@@ -219,9 +216,9 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True) -> tuple[l
         TargetResult("case-1 step: rise 0-100% (§7.2a)", 0.48, rise, "s", 0.10, False),
         TargetResult("case-1 step: first peak (§7.2a)", 0.64, step["peak_time_s"], "s", 0.10, False),
         TargetResult("case-1 step: t_p - t_r (§7.2a)", 0.16, step["peak_time_s"] - rise, "s", 0.10, False),
-        TargetResult("case-1 step: final value short of the 0.1 m command (§7.2a)", 0.1, step["final_value"], "m",
+        TargetResult("case-1 step: final value short of the 0.1 m command (§7.2a)", 0.1, step["final_value_m"], "m",
                      0.0, False, "the twin sticks past the command (RESULTS.md)"
-                     if step["final_value"] > 0.1 else "", band=(0.0, 0.1)),
+                     if step["final_value_m"] > 0.1 else "", band=(0.0, 0.1)),
     ]
     sonar = SonarArray(Twin(TwinConfig()).model)
     results += [

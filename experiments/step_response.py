@@ -22,7 +22,8 @@ CASES = ("1", "2", "3")
 THESIS_CASE_1 = {"rise_time_0_100_s": 0.48, "overshoot_pct": 24.0, "peak_time_s": 0.64}
 
 
-def _metrics(t, y, final=None) -> dict:
+def step_figures(t, y, final=None) -> dict:
+    """The step's figures as metrics.json writes them (SI units), the thesis's 0-100% rise too."""
     m = step_metrics(t, y, final)
     final_value = m["final_value"]
     reached = np.nonzero(np.asarray(y) >= final_value)[0]
@@ -52,12 +53,12 @@ def run(context: ExperimentContext) -> dict:
     for case in CASES:
         t, y, truth, mc = step_on_twin(context, case, seconds)
         traces[case] = (t, y, truth, mc)
-        cases[case] = _metrics(t, y)
+        cases[case] = step_figures(t, y)
         cases[case]["final_value_truth_m"] = float(truth[-1])
         cases[case]["saturated_s"] = float(np.sum(np.abs(mc) >= 100) * (t[1] - t[0]))
         cases[case]["friction_dead_band_m"] = friction_dead_band_m(case, context.params)
         _, ym = control_step(case, t)
-        model[case] = _metrics(t, ym, STEP_M)
+        model[case] = step_figures(t, ym, STEP_M)
     _plot(context.out_dir / "step_response.png", traces, model_traces={c: control_step(c, traces[c][0])[1] for c in CASES})
     return {"cases": cases, "linear_model": model, "thesis_case_1": THESIS_CASE_1, "step_m": STEP_M}
 
