@@ -77,11 +77,9 @@ def measure_plant(params: RobotParams) -> tuple[float, float]:
     twin.drive.idle()
     twin.drive_chip.write(Reg.MOTOR_COMMAND, 0x80 + 100)  # Init/Idle: the motor command port written directly
     x0 = twin.truth.xy[0]
-    times, xs = [], []
-    for _ in range(int(1.2 / twin.model.opt.timestep)):
-        twin.step()
-        times.append(twin.time_s)
-        xs.append(twin.truth.xy[0] - x0)
+    root = twin.truth.root_qpos_address
+    times, _, qpos = twin.run_traced(1.2)
+    xs = qpos[:, root] - x0
     t = np.asarray(times) - times[0]
     v = np.gradient(np.asarray(xs), t)
     v_ss = float(v[-150:].mean())
@@ -148,12 +146,9 @@ def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
     """The stepper's torque (N m) through the steady middle half of a 90-degree turn."""
     twin = _twin_on(floor, params)
     twin.run_for(0.2)
-    torques = []
     twin.steering.move_to(twin.steer_chip.command + round(STEER_TURN_DEG * 30))
-    for _ in range(int(0.8 / twin.model.opt.timestep)):
-        twin.step()
-        torques.append(abs(twin.data.ctrl[twin._a_steer]))
-    torques = np.asarray(torques)
+    _, ctrl, _ = twin.run_traced(0.8)
+    torques = np.abs(ctrl[:, twin._a_steer])
     moving = np.nonzero(torques > 0.005)[0]
     if len(moving) < 20:
         return 0.0

@@ -30,11 +30,22 @@ Behaviour the data sheet leaves open, and what this emulator does (each is teste
 * LIMIT (pin low) sends the chip to Init/Idle: motor command zero, filter cleared; STOP brings
   Integral Velocity mode to zero velocity at the programmed acceleration.
 * Flag register R00H: writing ``0000 1fff`` sets flag ``fff``, ``0000 0fff`` clears it.
+
+One source of truth: a chip's whole state is one ``int64`` array (:attr:`HCTL1100.state_array`,
+its fields named by :data:`FIELDS`). The sample period's work is the compiled
+:func:`sample_chip`, which the twin's compiled inner loop (twin/inner_loop.py) calls on that
+array and :meth:`HCTL1100.sample` calls from Python (the unit tests): the same code either way.
+The register interface (``write``/``read``, the pins) is Python over the same array; the host
+calls it at its own, much lower, rate.
 """
 
 from __future__ import annotations
 
 from enum import IntEnum
+
+import numpy as np
+
+from controllers.compiled import njit
 
 CLOCK_HZ = 2_000_000  # the robot's 2 MHz clock (§7.2: 2.048 ms at T = 255)
 ALIGN_SAMPLES = 2048  # data sheet: each alignment phase held for 2048 sample periods
@@ -131,11 +142,38 @@ ALIGN_FIRST_PHASES = 0b0001  # phase A
 ALIGN_LAST_PHASES = 0b1000  # the last phase, D
 
 
+# The chip's state, one int64 each, in this order in its state array. The indices are module
+# constants, which the compiled code reads as constants.
+FIELDS = (
+    "flags", "state", "status_low", "limit_asserted", "stop_asserted", "a", "b", "k", "timer", "pending_timer",
+    "counter", "last_counter", "latched_actual", "command", "preset", "motor_command", "x_prev", "mc_prev",
+    "velocity_cmd_reg", "actual_velocity", "accel_reg", "max_velocity", "final", "integral_velocity_cmd",
+    "profile_v", "profile_p", "ring", "comm_x", "comm_y", "comm_offset", "comm_velocity_timer",
+    "comm_max_advance", "ring_origin", "align_count", "phases", "mode",
+)
+(I_FLAGS, I_STATE, I_STATUS_LOW, I_LIMIT, I_STOP, I_A, I_B, I_K, I_TIMER, I_PENDING_TIMER, I_COUNTER,
+ I_LAST_COUNTER, I_LATCHED_ACTUAL, I_COMMAND, I_PRESET, I_MOTOR_COMMAND, I_X_PREV, I_MC_PREV, I_VELOCITY_CMD,
+ I_ACTUAL_VELOCITY, I_ACCEL, I_MAX_VELOCITY, I_FINAL, I_INTEGRAL_VELOCITY_CMD, I_PROFILE_V, I_PROFILE_P, I_RING,
+ I_COMM_X, I_COMM_Y, I_COMM_OFFSET, I_COMM_VELOCITY_TIMER, I_COMM_MAX_ADVANCE, I_RING_ORIGIN, I_ALIGN_COUNT,
+ I_PHASES, I_MODE) = range(len(FIELDS))
+STATE_SIZE = len(FIELDS)
+
+# Plain-int copies of the enums' values, for the compiled code.
+_F_TRAPEZOIDAL = 1 << Flag.TRAPEZOIDAL
+_F_INIT_IDLE = 1 << Flag.INIT_IDLE
+_S_INIT_IDLE, _S_ALIGN, _S_CONTROL = int(State.INIT_IDLE), int(State.ALIGN), int(State.CONTROL)
+_M_POSITION, _M_INTEGRAL, _M_TRAPEZOIDAL = int(Mode.POSITION), int(Mode.INTEGRAL_VELOCITY), int(Mode.TRAPEZOIDAL)
+_HALF_STEP = np.array(HALF_STEP_PHASES, dtype=np.int64)
+_ALIGN_LAST_STATE = HALF_STEP_PHASES.index(ALIGN_LAST_PHASES)  # the last phase's state in the cycle
+
+
 class ChipError(ValueError):
     """A register access the chip does not allow; the message names the register or value."""
 
 
+@njit(cache=True)
 def to_signed(value: int, bits: int) -> int:
+    """The low ``bits`` bits of ``value`` read as a two's complement number."""
     value &= (1 << bits) - 1
     return value - (1 << bits) if value >> (bits - 1) else value
 
@@ -146,62 +184,33 @@ def sample_period_s(timer_register: int, clock_hz: float = CLOCK_HZ) -> float:
 
 
 class HCTL1100:
-    """One HCTL-1100 chip. Clock it with :meth:`sample`; talk to it with :meth:`write`/:meth:`read`."""
+    """One HCTL-1100 chip. Clock it with :meth:`sample`; talk to it with :meth:`write`/:meth:`read`.
 
-    __slots__ = (
-        "name", "flags", "state", "status_low", "limit_asserted", "stop_asserted", "a", "b", "k",
-        "timer", "pending_timer", "counter", "last_counter", "latched_actual", "command", "preset",
-        "motor_command", "x_prev", "mc_prev", "velocity_cmd_reg", "actual_velocity", "accel_reg",
-        "max_velocity", "final", "integral_velocity_cmd", "profile_v", "profile_p", "ring", "comm_x", "comm_y", "comm_offset", "comm_velocity_timer",
-        "comm_max_advance", "ring_origin", "align_count", "phases", "_staged_command",
-        "_staged_preset", "_staged_final", "_mode",
-    )
+    Each name of :data:`FIELDS` is an ``int`` attribute backed by :attr:`state_array`.
+    """
+
+    __slots__ = ("name", "state_array", "_staged_command", "_staged_preset", "_staged_final")
 
     def __init__(self, name: str = "hctl1100"):
         self.name = name
+        self.state_array = np.zeros(STATE_SIZE, dtype=np.int64)
         self.reset()
 
     # ----------------------------------------------------------------- register interface
 
     def reset(self) -> None:
         """Hardware/software reset: registers to their reset values, then Init/Idle."""
-        self.flags = 0
-        self.status_low = 0
-        self.limit_asserted = False
-        self.stop_asserted = False
+        self.state_array[:] = 0
         self.a, self.b, self.k = 0xE5, 0, 0x40  # data sheet reset values of the filter
         self.timer = self.pending_timer = 0x40
-        self.counter = 0
-        self.last_counter = 0
-        self.latched_actual = 0
-        self.command = 0
-        self.preset = 0
         self._staged_command = [0, 0, 0]
         self._staged_preset = [0, 0, 0]
         self._staged_final = [0, 0, 0]
-        self.final = 0
-        self.velocity_cmd_reg = 0
-        self.actual_velocity = 0
-        self.accel_reg = 0
-        self.max_velocity = 0
-        self.integral_velocity_cmd = 0
-        self.ring, self.comm_x, self.comm_y, self.comm_offset = 0, 0, 0, 0
-        self.comm_velocity_timer, self.comm_max_advance = 0, 0
-        self.ring_origin = 0
-        self.phases = 0
-        self._mode = Mode.POSITION
+        self.mode = Mode.POSITION
         self._enter_init_idle()
 
     def _enter_init_idle(self) -> None:
-        self.state = State.INIT_IDLE
-        self.flags |= 1 << Flag.INIT_IDLE
-        self.flags &= ~(1 << Flag.TRAPEZOIDAL)
-        self.motor_command = 0
-        self.x_prev = 0
-        self.mc_prev = 0
-        self.phases = 0
-        self.align_count = 0
-        self._reset_profile()
+        _enter_init_idle(self.state_array)
 
     def _reset_profile(self) -> None:
         self.profile_v = 0
@@ -209,8 +218,11 @@ class HCTL1100:
 
     def write(self, register: int, value: int) -> None:
         """Write one 8-bit register, as the host does; refuses what the chip does not allow."""
-        if register not in _KNOWN:
-            raise ChipError(f"{self.name}: no register R{register:02X}H")
+        if not _is_int(register) or register not in _KNOWN:
+            raise ChipError(f"{self.name}: no register {_register_name(register)}")
+        if not _is_int(value):
+            raise ChipError(f"{self.name}: R{register:02X}H takes an integer byte (0..255), got {value!r}")
+        value = int(value)
         if not 0 <= value <= 0xFF:
             raise ChipError(f"{self.name}: R{register:02X}H takes a byte (0..255), got {value}")
         reg = Reg(register)
@@ -288,8 +300,8 @@ class HCTL1100:
 
     def read(self, register: int) -> int:
         """Read one 8-bit register (R14H first latches the 24-bit actual position)."""
-        if register not in _KNOWN:
-            raise ChipError(f"{self.name}: no register R{register:02X}H")
+        if not _is_int(register) or register not in _KNOWN:
+            raise ChipError(f"{self.name}: no register {_register_name(register)}")
         reg = Reg(register)
         if reg == Reg.FLAGS:
             return self.flags & 0x3F
@@ -362,7 +374,7 @@ class HCTL1100:
         if setting and (1 << flag) & modes and self.flags & modes & ~(1 << flag):
             raise ChipError(f"{self.name}: only one of F0, F3, F5 may be set at a time; clear the other first")
         if setting and flag == Flag.TRAPEZOIDAL:
-            if self.state != State.CONTROL or self._mode != Mode.POSITION:
+            if self.state != State.CONTROL or self.mode != Mode.POSITION:
                 raise ChipError(f"{self.name}: a trapezoidal move starts from Position Control (set F0 in control mode)")
             if self.accel_reg == 0 or self.max_velocity == 0:
                 raise ChipError(f"{self.name}: set a non-zero acceleration (R26H-R27H) and maximum velocity (R28H) first")
@@ -377,13 +389,13 @@ class HCTL1100:
 
     def _update_mode(self) -> None:
         if self.flags & (1 << Flag.TRAPEZOIDAL):
-            self._mode = Mode.TRAPEZOIDAL
+            self.mode = Mode.TRAPEZOIDAL
         elif self.flags & (1 << Flag.PROPORTIONAL_VELOCITY):
-            self._mode = Mode.PROPORTIONAL_VELOCITY
+            self.mode = Mode.PROPORTIONAL_VELOCITY
         elif self.flags & (1 << Flag.INTEGRAL_VELOCITY):
-            self._mode = Mode.INTEGRAL_VELOCITY
+            self.mode = Mode.INTEGRAL_VELOCITY
         else:
-            self._mode = Mode.POSITION
+            self.mode = Mode.POSITION
 
     def _write_program_counter(self, value: int) -> None:
         if value == State.RESET:
@@ -435,10 +447,6 @@ class HCTL1100:
         return s
 
     @property
-    def mode(self) -> Mode:
-        return self._mode
-
-    @property
     def period_s(self) -> float:
         return sample_period_s(self.timer)
 
@@ -450,115 +458,184 @@ class HCTL1100:
     @property
     def pwm_duty(self) -> float:
         """Signed PWM duty in [-1, 1] (PWM port magnitude with the sign pin)."""
-        mc = self.motor_command
-        if mc >= PWM_FULL_SCALE:
-            return 1.0
-        if mc <= -PWM_FULL_SCALE:
-            return -1.0
-        return mc / PWM_FULL_SCALE
+        return float(pwm_duty(self.state_array))
 
     # ---------------------------------------------------------------------- sample
 
     def sample(self, encoder_count: int) -> int:
         """Run one sample period with the encoder's running quadrature count; return the motor
         command (-128..127). The chip decodes the count into its 24-bit wrapping counter."""
-        count24 = encoder_count & MASK24
-        delta = to_signed(count24 - self.last_counter, 24)
-        self.last_counter = count24
-        self.counter = count24
-        self.actual_velocity = delta
-        self.timer = self.pending_timer
-        state = self.state
-        if state == State.CONTROL:
-            mode = self._mode
-            if mode == Mode.POSITION:
-                mc = self._position_filter(self.command - to_signed(count24, 24))
-            elif mode == Mode.TRAPEZOIDAL:
-                self._trapezoidal_step()
-                mc = self._position_filter(self.command - to_signed(count24, 24))
-            elif mode == Mode.INTEGRAL_VELOCITY:
-                self._integral_velocity_step()
-                mc = self._position_filter(self.command - to_signed(count24, 24))
-            else:
-                # MC = (K/4) (command velocity - actual velocity), command in 12.4 fixed point.
-                mc = _clip8(_trunc_div(self.k * (self.velocity_cmd_reg - 16 * delta), 64))
-            self.motor_command = mc
-            if self.ring:
-                self.phases = self._commutate(mc)
-        elif state == State.ALIGN:
-            self.align_count += 1
-            self.motor_command = PWM_FULL_SCALE
-            self.phases = ALIGN_FIRST_PHASES if self.align_count <= ALIGN_SAMPLES else ALIGN_LAST_PHASES
-            if self.align_count >= 2 * ALIGN_SAMPLES:
-                # The rotor rests in the last phase's detent: that is the start of its state in
-                # the commutation cycle; then closed-loop commutation in Position Control.
-                self.ring_origin = count24 - _state_start(self, ALIGN_LAST_PHASES)
-                self.command = to_signed(count24, 24)
-                self.state = State.CONTROL
-                self.x_prev = self.mc_prev = 0
-                self._reset_profile()
-        return self.motor_command
+        if isinstance(encoder_count, bool) or not isinstance(encoder_count, (int, np.integer)):
+            raise ChipError(f"{self.name}: the encoder count is an integer, got {encoder_count!r}")
+        return int(sample_chip(self.state_array, int(encoder_count) & MASK24))
 
-    def _position_filter(self, error: int) -> int:
-        error = to_signed(error, 24)
-        k = self.k
-        mc = _clip8(_trunc_div(256 * k * error - k * self.a * self.x_prev - 4 * self.b * self.mc_prev, 1024))
-        self.x_prev = error
-        self.mc_prev = mc
-        return mc
 
-    def _trapezoidal_step(self) -> None:
-        """One sample of the profile generator (module docstring): the largest of accelerate,
-        hold, decelerate that still lets the profile stop within the distance left."""
-        target = self.final << 8
-        p = self.profile_p
-        remaining = target - p
-        direction = 1 if remaining >= 0 else -1
-        remaining = abs(remaining)
-        a, v = self.accel_reg, self.profile_v
-        choice = max(v - a, 0)
-        for candidate in (min(v + a, self.max_velocity << 8), v):
-            if candidate > choice and candidate + _braking_distance(candidate, a) <= remaining:
-                choice = candidate
-                break
-        if choice == 0:  # the last fraction of a count: finish at the smallest speed
-            choice = min(a, remaining)
-        step = min(choice, remaining)
-        p += direction * step
-        self.profile_v = choice
-        self.profile_p = p
-        if p == target:
-            self.command = self.final
-            self.flags &= ~(1 << Flag.TRAPEZOIDAL)
-            self._mode = Mode.POSITION
-            self._reset_profile()
+def _field_property(index: int, doc: str) -> property:
+    def get(self: HCTL1100) -> int:
+        return int(self.state_array[index])
+
+    def set_(self: HCTL1100, value: int) -> None:
+        self.state_array[index] = value
+
+    return property(get, set_, doc=doc)
+
+
+for _index, _name in enumerate(FIELDS):
+    if _name not in ("state", "mode"):
+        setattr(HCTL1100, _name, _field_property(_index, f"the chip's {_name.replace('_', ' ')} (state array)"))
+HCTL1100.state = property(lambda self: State(int(self.state_array[I_STATE])),
+                          lambda self, value: self.state_array.__setitem__(I_STATE, int(value)),
+                          doc="the program counter's state (a State)")
+HCTL1100.mode = property(lambda self: Mode(int(self.state_array[I_MODE])),
+                         lambda self, value: self.state_array.__setitem__(I_MODE, int(value)),
+                         doc="the control mode (a Mode)")
+
+
+# ------------------------------------------------------------- the compiled sample period
+
+@njit(cache=True)
+def _enter_init_idle(s) -> None:
+    s[I_STATE] = _S_INIT_IDLE
+    s[I_FLAGS] = (s[I_FLAGS] | _F_INIT_IDLE) & ~_F_TRAPEZOIDAL
+    s[I_MOTOR_COMMAND] = 0
+    s[I_X_PREV] = 0
+    s[I_MC_PREV] = 0
+    s[I_PHASES] = 0
+    s[I_ALIGN_COUNT] = 0
+    s[I_PROFILE_V] = 0
+    s[I_PROFILE_P] = s[I_COMMAND] << 8
+
+
+@njit(cache=True)
+def pwm_duty(s) -> float:
+    """Signed PWM duty in [-1, 1] of the chip whose state array is ``s``."""
+    mc = s[I_MOTOR_COMMAND]
+    if mc >= PWM_FULL_SCALE:
+        return 1.0
+    if mc <= -PWM_FULL_SCALE:
+        return -1.0
+    return mc / PWM_FULL_SCALE
+
+
+@njit(cache=True)
+def sample_chip(s, count24: int) -> int:
+    """One sample period of the chip whose state array is ``s``, the encoder's running
+    quadrature count ``count24`` already reduced to the chip's 24-bit counter; returns the motor
+    command (-128..127)."""
+    delta = to_signed(count24 - s[I_LAST_COUNTER], 24)
+    s[I_LAST_COUNTER] = count24
+    s[I_COUNTER] = count24
+    s[I_ACTUAL_VELOCITY] = delta
+    s[I_TIMER] = s[I_PENDING_TIMER]
+    state = s[I_STATE]
+    if state == _S_CONTROL:
+        mode = s[I_MODE]
+        if mode == _M_POSITION:
+            mc = _position_filter(s, s[I_COMMAND] - to_signed(count24, 24))
+        elif mode == _M_TRAPEZOIDAL:
+            _trapezoidal_step(s)
+            mc = _position_filter(s, s[I_COMMAND] - to_signed(count24, 24))
+        elif mode == _M_INTEGRAL:
+            _integral_velocity_step(s)
+            mc = _position_filter(s, s[I_COMMAND] - to_signed(count24, 24))
         else:
-            self.command = _round_shift8(p)
-
-    def _integral_velocity_step(self) -> None:
-        target = 0 if self.stop_asserted else self.integral_velocity_cmd << 8
-        v = self.profile_v
-        if v < target:
-            v = min(v + self.accel_reg, target)
-        elif v > target:
-            v = max(v - self.accel_reg, target)
-        self.profile_v = v
-        self.profile_p += v
-        self.command = to_signed(_round_shift8(self.profile_p), 24)
-
-    def _commutate(self, mc: int) -> int:
-        """Phases to power for motor command ``mc``: the state two half-steps (90 electrical
-        degrees) ahead of the rotor in the direction of the command's sign."""
-        if mc == 0:
-            return 0
-        ring = self.ring
-        e = (to_signed(self.counter - self.ring_origin, 24) + self.comm_offset) % ring
-        half = ring // 8 if ring >= 8 else 1
-        rotor_state = (e // half) % 8
-        lead = 2 if mc > 0 else -2
-        return HALF_STEP_PHASES[(rotor_state + lead) % 8]
+            # MC = (K/4) (command velocity - actual velocity), command in 12.4 fixed point.
+            mc = _clip8(_trunc_div(s[I_K] * (s[I_VELOCITY_CMD] - 16 * delta), 64))
+        s[I_MOTOR_COMMAND] = mc
+        if s[I_RING]:
+            s[I_PHASES] = _commutate(s, mc)
+    elif state == _S_ALIGN:
+        s[I_ALIGN_COUNT] += 1
+        s[I_MOTOR_COMMAND] = PWM_FULL_SCALE
+        s[I_PHASES] = ALIGN_FIRST_PHASES if s[I_ALIGN_COUNT] <= ALIGN_SAMPLES else ALIGN_LAST_PHASES
+        if s[I_ALIGN_COUNT] >= 2 * ALIGN_SAMPLES:
+            # The rotor rests in the last phase's detent: that is the start of its state in
+            # the commutation cycle; then closed-loop commutation in Position Control.
+            s[I_RING_ORIGIN] = count24 - _ALIGN_LAST_STATE * _half_state(s[I_RING])
+            s[I_COMMAND] = to_signed(count24, 24)
+            s[I_STATE] = _S_CONTROL
+            s[I_X_PREV] = 0
+            s[I_MC_PREV] = 0
+            s[I_PROFILE_V] = 0
+            s[I_PROFILE_P] = s[I_COMMAND] << 8
+    return s[I_MOTOR_COMMAND]
 
 
+@njit(cache=True)
+def _position_filter(s, error: int) -> int:
+    error = to_signed(error, 24)
+    k = s[I_K]
+    mc = _clip8(_trunc_div(256 * k * error - k * s[I_A] * s[I_X_PREV] - 4 * s[I_B] * s[I_MC_PREV], 1024))
+    s[I_X_PREV] = error
+    s[I_MC_PREV] = mc
+    return mc
+
+
+@njit(cache=True)
+def _trapezoidal_step(s) -> None:
+    """One sample of the profile generator (module docstring): the largest of accelerate,
+    hold, decelerate that still lets the profile stop within the distance left."""
+    target = s[I_FINAL] << 8
+    p = s[I_PROFILE_P]
+    remaining = target - p
+    direction = 1 if remaining >= 0 else -1
+    remaining = abs(remaining)
+    a, v = s[I_ACCEL], s[I_PROFILE_V]
+    choice = max(v - a, 0)
+    faster = min(v + a, s[I_MAX_VELOCITY] << 8)
+    if faster > choice and faster + _braking_distance(faster, a) <= remaining:
+        choice = faster
+    elif v > choice and v + _braking_distance(v, a) <= remaining:
+        choice = v
+    if choice == 0:  # the last fraction of a count: finish at the smallest speed
+        choice = min(a, remaining)
+    step = min(choice, remaining)
+    p += direction * step
+    s[I_PROFILE_V] = choice
+    s[I_PROFILE_P] = p
+    if p == target:
+        s[I_COMMAND] = s[I_FINAL]
+        s[I_FLAGS] &= ~_F_TRAPEZOIDAL
+        s[I_MODE] = _M_POSITION
+        s[I_PROFILE_V] = 0
+        s[I_PROFILE_P] = s[I_COMMAND] << 8
+    else:
+        s[I_COMMAND] = _round_shift8(p)
+
+
+@njit(cache=True)
+def _integral_velocity_step(s) -> None:
+    target = 0 if s[I_STOP] else s[I_INTEGRAL_VELOCITY_CMD] << 8
+    v = s[I_PROFILE_V]
+    if v < target:
+        v = min(v + s[I_ACCEL], target)
+    elif v > target:
+        v = max(v - s[I_ACCEL], target)
+    s[I_PROFILE_V] = v
+    s[I_PROFILE_P] += v
+    s[I_COMMAND] = to_signed(_round_shift8(s[I_PROFILE_P]), 24)
+
+
+@njit(cache=True)
+def _half_state(ring: int) -> int:
+    """Counts per commutation state: an eighth of the ring."""
+    return ring // 8 if ring >= 8 else 1
+
+
+@njit(cache=True)
+def _commutate(s, mc: int) -> int:
+    """Phases to power for motor command ``mc``: the state two half-steps (90 electrical
+    degrees) ahead of the rotor in the direction of the command's sign."""
+    if mc == 0:
+        return 0
+    ring = s[I_RING]
+    e = (to_signed(s[I_COUNTER] - s[I_RING_ORIGIN], 24) + s[I_COMM_OFFSET]) % ring
+    rotor_state = (e // _half_state(ring)) % 8
+    lead = 2 if mc > 0 else -2
+    return _HALF_STEP[(rotor_state + lead) % 8]
+
+
+@njit(cache=True)
 def _braking_distance(v: int, a: int) -> int:
     """Distance (1/256 counts) covered while slowing from v by a each sample: (v-a) + (v-2a) + ..."""
     if a <= 0:
@@ -567,17 +644,13 @@ def _braking_distance(v: int, a: int) -> int:
     return m * v - a * m * (m + 1) // 2
 
 
-def _state_start(chip: HCTL1100, phases: int) -> int:
-    """Electrical position (counts) at which the commutation state powering ``phases`` starts."""
-    half = chip.ring // 8 if chip.ring >= 8 else 1
-    return HALF_STEP_PHASES.index(phases) * half
-
-
+@njit(cache=True)
 def _trunc_div(numerator: int, denominator: int) -> int:
     q = abs(numerator) // denominator
     return q if numerator >= 0 else -q
 
 
+@njit(cache=True)
 def _clip8(value: int) -> int:
     if value > 127:
         return 127
@@ -586,6 +659,16 @@ def _clip8(value: int) -> int:
     return value
 
 
+@njit(cache=True)
 def _round_shift8(value: int) -> int:
     """Integer part of a 1/256 fixed-point position, truncated toward zero."""
     return value >> 8 if value >= 0 else -((-value) >> 8)
+
+
+def _register_name(register) -> str:
+    return f"R{register:02X}H" if _is_int(register) and register >= 0 else repr(register)
+
+
+def _is_int(value) -> bool:
+    """An integer, as the chip's registers hold (a bool or a float is refused)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)

@@ -14,6 +14,9 @@ command count for |MC| <= 100, eq 7.3). What the bridge does in the PWM's off-ti
   periodic mean exactly (continuous or discontinuous conduction). Without inductance this is
   duty (V - K w) / R: the back-EMF brakes the motor only while the bridge is on.
 
+The equations are compiled (:func:`bridge_mean_current`, :func:`dc_motor_torque`): the twin's
+inner loop calls them every physics step, and the classes below call the same functions.
+
 The motor is a permanent-magnet DC motor with its gearbox, seen at the gearbox output shaft (the
 model's ``drive_motor`` joint); its constants come from
 :func:`model.drive_motor.drive_motor_constants`.
@@ -22,11 +25,14 @@ model's ``drive_motor`` joint); its constants come from
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numpy as np
+
+from controllers.compiled import njit
 from controllers.hctl1100 import PWM_PERIOD_S
 from model.drive_motor import drive_motor_constants
-from model.params import RobotParams
+from model.params import DriveParams, RobotParams
 
 
 @dataclass
@@ -34,7 +40,7 @@ class HBridge:
     """PWM duty (-1..1, sign from the sign pin) to the motor's terminal voltage and mean current."""
 
     supply_voltage_v: float = 12.0
-    off_state: str = "drive"
+    off_state: str = DriveParams.bridge_off_state  # one default: the parameter set's
     pwm_period_s: float = PWM_PERIOD_S
 
     @classmethod
@@ -43,8 +49,7 @@ class HBridge:
 
     def terminal_voltage(self, duty: float) -> float:
         """The terminal voltage averaged over a PWM cycle while the bridge drives it."""
-        duty = max(-1.0, min(1.0, duty))
-        return duty * self.supply_voltage_v
+        return _finite_duty(duty) * self.supply_voltage_v
 
     def mean_current(self, duty: float, back_emf_v: float, resistance_ohm: float, inductance_h: float = 0.0) -> float:
         """The armature current averaged over a PWM cycle in its periodic steady state (A).
@@ -52,26 +57,69 @@ class HBridge:
         A back-EMF above the supply (regeneration through the diodes) is left out: the drive
         never runs that fast (its top speed is the supply's).
         """
-        duty = max(-1.0, min(1.0, duty))
-        if self.off_state == "drive":
-            return (self.terminal_voltage(duty) - back_emf_v) / resistance_ohm
-        if duty < 0.0:
-            return -self.mean_current(-duty, -back_emf_v, resistance_ohm, inductance_h)
-        v = self.supply_voltage_v
-        i_on, i_off = (v - back_emf_v) / resistance_ohm, -(v + back_emf_v) / resistance_ohm
-        if duty == 0.0 or i_on <= 0.0 or i_off >= 0.0:
-            return 0.0
-        if inductance_h <= 0.0:
-            return duty * i_on
-        tau = inductance_h / resistance_ohm
-        t_on = duty * self.pwm_period_s
-        a, b = math.exp(-t_on / tau), math.exp(-(self.pwm_period_s - t_on) / tau)
-        i_start = (i_off * (1.0 - b) + i_on * (1.0 - a) * b) / (1.0 - a * b)
-        if i_start >= 0.0:  # continuous conduction: the terminals at +V, then -V, all the cycle
-            return ((2.0 * duty - 1.0) * v - back_emf_v) / resistance_ohm
-        i_peak = i_on * (1.0 - a)  # discontinuous: from zero, up while on, down to zero after
-        t_decay = tau * math.log((i_peak - i_off) / -i_off)
-        return ((v - back_emf_v) * t_on - (v + back_emf_v) * t_decay) / (resistance_ohm * self.pwm_period_s)
+        return bridge_mean_current(_finite_duty(duty), back_emf_v, resistance_ohm, inductance_h,
+                                   self.supply_voltage_v, self.coasts, self.pwm_period_s)
+
+    @property
+    def coasts(self) -> bool:
+        """Whether the bridge opens every transistor in the PWM's off-time."""
+        return self.off_state == "coast"
+
+    def __post_init__(self) -> None:
+        if self.off_state not in ("drive", "coast"):
+            raise ValueError(f"H-bridge off-state must be 'drive' or 'coast', got {self.off_state!r}")
+
+
+def _finite_duty(duty: float) -> float:
+    """A duty clipped to [-1, 1]; a non-finite duty is an error, never full power."""
+    duty = float(duty)
+    if not math.isfinite(duty):
+        raise ValueError(f"PWM duty must be a finite number in [-1, 1], got {duty}")
+    return max(-1.0, min(1.0, duty))
+
+
+@njit(cache=True)
+def _coasting_mean_current(duty: float, back_emf_v: float, r: float, inductance_h: float, v: float,
+                           period_s: float) -> float:
+    """The coasting bridge's cycle-mean current for a duty in [0, 1] (module docstring)."""
+    i_on, i_off = (v - back_emf_v) / r, -(v + back_emf_v) / r
+    if duty == 0.0 or i_on <= 0.0 or i_off >= 0.0:
+        return 0.0
+    if inductance_h <= 0.0:
+        return duty * i_on
+    tau = inductance_h / r
+    t_on = duty * period_s
+    a, b = math.exp(-t_on / tau), math.exp(-(period_s - t_on) / tau)
+    i_start = (i_off * (1.0 - b) + i_on * (1.0 - a) * b) / (1.0 - a * b)
+    if i_start >= 0.0:  # continuous conduction: the terminals at +V, then -V, all the cycle
+        return ((2.0 * duty - 1.0) * v - back_emf_v) / r
+    i_peak = i_on * (1.0 - a)  # discontinuous: from zero, up while on, down to zero after
+    t_decay = tau * math.log((i_peak - i_off) / -i_off)
+    return ((v - back_emf_v) * t_on - (v + back_emf_v) * t_decay) / (r * period_s)
+
+
+@njit(cache=True)
+def bridge_mean_current(duty: float, back_emf_v: float, r: float, inductance_h: float, v: float, coasts: bool,
+                        period_s: float) -> float:
+    """The armature's cycle-mean current (A) for a signed duty in [-1, 1] (module docstring)."""
+    if not coasts:
+        return (duty * v - back_emf_v) / r
+    if duty < 0.0:
+        return -_coasting_mean_current(-duty, -back_emf_v, r, inductance_h, v, period_s)
+    return _coasting_mean_current(duty, back_emf_v, r, inductance_h, v, period_s)
+
+
+@njit(cache=True)
+def dc_motor_torque(state, duty: float, speed_rad_s: float, dt_s: float, k: float, r: float, inductance_h: float,
+                    v: float, coasts: bool, period_s: float) -> float:
+    """Shaft torque (N m) over the next ``dt_s``; ``state[0]`` is the armature current (A),
+    advanced here (module docstring of :class:`DCMotor`)."""
+    steady = bridge_mean_current(duty, k * speed_rad_s, r, inductance_h, v, coasts, period_s)
+    if inductance_h <= 0.0:
+        state[0] = steady
+    else:
+        state[0] = steady + (state[0] - steady) * math.exp(-dt_s * r / inductance_h)
+    return k * state[0]
 
 
 @dataclass
@@ -87,21 +135,20 @@ class DCMotor:
     back_emf_v_s_per_rad: float
     resistance_ohm: float
     inductance_h: float = 0.0
-    current_a: float = 0.0
+    state: np.ndarray = field(default_factory=lambda: np.zeros(1))  # [armature current (A)]
 
     @classmethod
     def from_params(cls, params: RobotParams) -> "DCMotor":
         c = drive_motor_constants(params)
         return cls(c.back_emf_v_s_per_rad, c.armature_resistance_ohm, params.drive.armature_inductance_h)
 
+    @property
+    def current_a(self) -> float:
+        return float(self.state[0])
+
     def torque(self, bridge: HBridge, duty: float, speed_rad_s: float, dt_s: float) -> float:
         """Shaft torque (N m) over the next ``dt_s`` with the bridge at ``duty`` and the shaft at
         ``speed_rad_s``."""
-        k, r = self.back_emf_v_s_per_rad, self.resistance_ohm
-        steady = bridge.mean_current(duty, k * speed_rad_s, r, self.inductance_h)
-        if self.inductance_h <= 0.0:
-            self.current_a = steady
-        else:
-            decay = math.exp(-dt_s * r / self.inductance_h)
-            self.current_a = steady + (self.current_a - steady) * decay
-        return k * self.current_a
+        return dc_motor_torque(self.state, _finite_duty(duty), float(speed_rad_s), float(dt_s),
+                               self.back_emf_v_s_per_rad, self.resistance_ohm, self.inductance_h,
+                               bridge.supply_voltage_v, bridge.coasts, bridge.pwm_period_s)

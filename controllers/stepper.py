@@ -19,13 +19,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from controllers.compiled import njit
 from model.params import StepperParams
 
 
 @njit(cache=True)
-def _phase_torque(currents, phases, volts, angle, speed, k, n, r, decay, detent):
+def stepper_torque(currents, v_a: float, v_b: float, v_c: float, v_d: float, angle: float, speed: float, k: float,
+                   n: float, r: float, decay: float, detent: float) -> float:
+    """Rotor torque (N m) with phase voltages A..D; ``currents`` (A) advanced over the step whose
+    current decay factor is ``decay`` = exp(-dt R / L) (module docstring)."""
     electrical = n * angle
     s0, c0 = math.sin(electrical), math.cos(electrical)
     ks = k * speed
@@ -33,7 +36,7 @@ def _phase_torque(currents, phases, volts, angle, speed, k, n, r, decay, detent)
     for p in range(4):
         # sin(N theta - p pi/2) for p = 0..3: s, -c, -s, c
         shape = s0 if p == 0 else (-c0 if p == 1 else (-s0 if p == 2 else c0))
-        v = volts if (phases >> p) & 1 else 0.0
+        v = v_a if p == 0 else (v_b if p == 1 else (v_c if p == 2 else v_d))
         steady = (v + ks * shape) / r
         i = steady + (currents[p] - steady) * decay
         if i < 0.0:
@@ -41,6 +44,15 @@ def _phase_torque(currents, phases, volts, angle, speed, k, n, r, decay, detent)
         currents[p] = i
         total -= k * i * shape
     return total - detent * math.sin(4.0 * electrical)
+
+
+@njit(cache=True)
+def phase_torque(currents, phases: int, volts: float, angle: float, speed: float, k: float, n: float, r: float,
+                 decay: float, detent: float) -> float:
+    """:func:`stepper_torque` with ``volts`` on the phases whose bits (bit 0 = A) are set."""
+    return stepper_torque(currents, volts if phases & 1 else 0.0, volts if phases & 2 else 0.0,
+                          volts if phases & 4 else 0.0, volts if phases & 8 else 0.0, angle, speed, k, n, r, decay,
+                          detent)
 
 
 class StepperMotor:
@@ -62,33 +74,26 @@ class StepperMotor:
     def torque(self, phase_voltages: tuple[float, float, float, float], angle_rad: float, speed_rad_s: float,
                dt_s: float) -> float:
         """Rotor torque (N m) over the next ``dt_s`` with the given phase voltages (A..D)."""
-        k, n, r = self._k, self._n, self._r
-        decay = math.exp(-dt_s * r / self._l)
-        electrical = n * angle_rad
-        s0, c0 = math.sin(electrical), math.cos(electrical)
-        # sin(N theta - p pi/2) for p = 0..3: s, -c, -s, c
-        shapes = (s0, -c0, -s0, c0)
-        total = 0.0
-        currents = self._currents_array
-        for p in range(4):
-            shape = shapes[p]
-            back_emf = -k * speed_rad_s * shape
-            steady = (phase_voltages[p] - back_emf) / r
-            i = steady + (currents[p] - steady) * decay
-            if i < 0.0:
-                i = 0.0
-            currents[p] = i
-            total -= k * i * shape
-        return total - self._detent * math.sin(4.0 * electrical)
+        v_a, v_b, v_c, v_d = (float(v) for v in phase_voltages)
+        return stepper_torque(self._currents_array, v_a, v_b, v_c, v_d, float(angle_rad), float(speed_rad_s),
+                              self._k, self._n, self._r, self.decay(dt_s), self._detent)
 
-    def torque_from_phases(self, phases: int, duty: float, angle_rad: float, speed_rad_s: float, dt_s: float) -> float:
-        """:meth:`torque` for the phases (bit 0 = A) powered at a PWM duty: the fast path the
-        twin calls every physics step (the same equations, compiled)."""
+    def decay(self, dt_s: float) -> float:
+        """The phase currents' decay factor over a step of ``dt_s``: exp(-dt R / L)."""
         if dt_s != self._dt:
             self._dt, self._decay = dt_s, math.exp(-dt_s * self._r / self._l)
-        volts = self.params.supply_voltage_v * min(1.0, abs(duty))
-        return _phase_torque(self._currents_array, phases, volts, angle_rad, speed_rad_s, self._k, self._n, self._r,
-                             self._decay, self._detent)
+        return self._decay
+
+    def torque_from_phases(self, phases: int, duty: float, angle_rad: float, speed_rad_s: float, dt_s: float) -> float:
+        """:meth:`torque` for the phases (bit 0 = A) powered at a PWM duty."""
+        return phase_torque(self._currents_array, int(phases), self.volts(duty), float(angle_rad),
+                            float(speed_rad_s), self._k, self._n, self._r, self.decay(dt_s), self._detent)
+
+    def volts(self, duty: float) -> float:
+        """The phase voltage at a PWM duty (its magnitude, at most 1); a non-finite duty is an error."""
+        if not math.isfinite(duty):
+            raise ValueError(f"PWM duty must be a finite number, got {duty}")
+        return self.params.supply_voltage_v * min(1.0, abs(duty))
 
     @property
     def currents(self) -> np.ndarray:
@@ -97,6 +102,6 @@ class StepperMotor:
 
     def phase_voltages(self, phases: int, duty: float) -> tuple[float, float, float, float]:
         """Voltages of the four phases (bit 0 = A) gated by a PWM duty 0..1 from the supply."""
-        v = self.params.supply_voltage_v * max(0.0, min(1.0, abs(duty)))
+        v = self.volts(duty)
         return (v if phases & 1 else 0.0, v if phases & 2 else 0.0, v if phases & 4 else 0.0,
                 v if phases & 8 else 0.0)

@@ -4,9 +4,9 @@ test with the thesis's figures beside the twin's, the plots, and what matches an
 
 from __future__ import annotations
 
-from pathlib import Path
 
-from experiments.runner import report_sections
+from calibration.targets import format_results
+from experiments.runner import Results, report_sections
 
 CHAPTER_7 = ("step-response", "turn-test", "trapezoidal", "curvature", "sonar-accuracy", "eeruf-crosstalk",
              "magnetometer")
@@ -145,22 +145,20 @@ SECTIONS = {
 }
 
 
-def chapter_7(out_dir: Path, seed: int = 0, progress: bool = True, quick: bool = False) -> list[str]:
-    """Run the Chapter 7 experiments into ``out_dir/<name>/`` and return the report's lines."""
+def chapter_7(results: Results, calibration: tuple[list, dict]) -> list[str]:
+    """The report's Chapter 7 lines: the calibration check (``check_all(fit=False)``'s result) and
+    each experiment's section."""
     lines = ["## Chapter 7: the hardware tests on the twin", ""]
-    lines += _calibration_check()
-    lines += report_sections(out_dir, CHAPTER_7, SECTIONS.__getitem__, seed, quick, progress)
+    lines += calibration_check_section(*calibration)
+    lines += report_sections(results, CHAPTER_7, SECTIONS.__getitem__)
     return lines
 
 
-def _calibration_check() -> list[str]:
+def calibration_check_section(results: list, fitted: dict) -> list[str]:
     """The calibration targets measured with the committed parameter set (`twin calibrate
     --check-only`): every figure, the tolerance claimed, met or not."""
-    from calibration.targets import check_all, format_results
-
-    results, _ = check_all(fit=False)
     missed = [r.name for r in results if not r.met]
     return ["### The calibration targets (`twin calibrate --check-only`)", "",
             "One parameter set for every experiment; the fitted rows were fitted once (calibration/RESULTS.md), the "
             "checked rows are its predictions. " + ("Not met: " + "; ".join(missed) + "." if missed else "All met."),
-            "", "```", format_results(results, {}), "```", ""]
+            "", "```", format_results(results, fitted), "```", ""]

@@ -4,9 +4,8 @@ turn their metrics into tables beside what the thesis reports (spec experiments.
 from __future__ import annotations
 
 from functools import partial
-from pathlib import Path
 
-from experiments.runner import report_sections
+from experiments.runner import Results, report_sections
 
 RESYNC = ("resync-translation", "resync-rotation", "resync-both")
 BEHAVIOUR = ("behaviour-mapping-rect", "behaviour-navigation-rect", "behaviour-mapping-circle",
@@ -121,12 +120,12 @@ TITLES = {
 }
 
 
-def chapter_8(out_dir: Path, seed: int = 0, progress: bool = True, quick: bool = False) -> list[str]:
-    """Run the Chapter 8 experiments into ``out_dir/<name>/`` and return the report's lines."""
+def chapter_8(results: Results) -> list[str]:
+    """The report's Chapter 8 lines, from the experiments' metrics."""
     lines = ["## Chapter 8: mapping and navigation on the twin", ""]
 
     def section_of(name: str):
         title, section = TITLES[name]
         return title, partial(section, name)
 
-    return lines + report_sections(out_dir, CHAPTER_8, section_of, seed, quick, progress)
+    return lines + report_sections(results, CHAPTER_8, section_of)

@@ -10,10 +10,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.hctl1100 import HCTL1100
-from twin.runtime import Twin
+from twin.runtime import CHIP_PERIOD_S, Twin
 from twin.sensors.magnetometer import SENSOR_A, SENSOR_B, THESIS_COEFFICIENTS, field_from_counts
 
-CHIP_PERIOD_S = 0.002048
 
 
 @dataclass
@@ -48,22 +47,27 @@ def trace_chip(twin: Twin, chip: HCTL1100, truth=None, start_s: float | None = N
     return trace
 
 
+STEER_SETTLED_S = 0.2  # CHOSEN: the steering has settled once it holds this long
 COUNTS_PER_WHEEL_DEGREE = 30  # 1440 counts x 7.5 / 360 (§6.3: one full step of the stepper = 1 degree of wheel)
 
 
 def steer_to(twin: Twin, wheel_deg: float, timeout_s: float = 4.0) -> None:
     """Turn the wheels to ``wheel_deg`` (the shorter way) and wait until the steering chip has
-    held its position for 0.2 s."""
+    held its position (within 2 counts) for 0.2 s, judged at every chip sample."""
     target = round(((wheel_deg + 180.0) % 360.0 - 180.0) * COUNTS_PER_WHEEL_DEGREE)
     twin.steering.move_to(target)
     chip = twin.steer_chip
-    steady = [0]
+    since: list[float | None] = [None]
 
     def settled() -> bool:
-        steady[0] = steady[0] + 1 if abs(chip.command - chip.actual_position) <= 2 else 0
-        return steady[0] > 200
+        if abs(chip.command - chip.actual_position) > 2:
+            since[0] = None
+            return False
+        if since[0] is None:
+            since[0] = twin.time_s
+        return twin.time_s - since[0] >= STEER_SETTLED_S
 
-    twin.run_until(settled, timeout_s)
+    twin.run_until(settled, timeout_s, poll_s=CHIP_PERIOD_S)
 
 
 def steer_and_drive(host, direction_rad: float, velocity_reg: int, turn_limit_rad: float = math.radians(30)) -> None:

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from experiments.common import steer_to
+from experiments.common import CHIP_PERIOD_S, steer_to
 from experiments.context import ExperimentContext
 from twin.runtime import Twin, TwinConfig
 
@@ -55,7 +55,7 @@ def drive_once(context: ExperimentContext, direction_deg: float, distance_m: flo
         pen.append((x + PEN_OFFSET_M * math.cos(yaw + side), y + PEN_OFFSET_M * math.sin(yaw + side)))
 
     twin.scheduler.every(0.05, record, "pen", phase_s=twin.time_s)
-    twin.run_until(lambda: not twin.drive.read_status().profile_running, 60.0)
+    twin.run_until(lambda: not twin.drive.read_status().profile_running, 60.0, poll_s=CHIP_PERIOD_S)
     return path_curvature_deg_per_m(np.array(pen))
 
 

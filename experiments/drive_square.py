@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from experiments.common import steer_to
+from experiments.common import CHIP_PERIOD_S, steer_to
 from experiments.context import ExperimentContext
 from experiments.plots import plot_paths
 from twin.runtime import TwinConfig
@@ -44,7 +44,7 @@ def run(context: ExperimentContext) -> dict:
         steer_to(twin, 90.0 * k)
         target = twin.drive.read_command_position() + round(side * counts_per_m)
         twin.drive.trapezoidal_move(target, ACCELERATION_REG, MAX_VELOCITY_REG)
-        twin.run_until(lambda: not twin.drive.read_status().profile_running, 30.0)
+        twin.run_until(lambda: not twin.drive.read_status().profile_running, 30.0, poll_s=CHIP_PERIOD_S)
         twin.run_for(0.5)
         twin.read_magnetometer(lambda a, b: fields.append((twin.time_s, a, b)))
         twin.run_for(0.05)

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import json
+import sys
 import time
 import traceback
+from functools import partial
 from pathlib import Path
 
 from experiments.context import ExperimentContext, write_json_atomic
+from experiments.parallel import run_parallel
 from experiments.registry import get_experiment
 from twin.runtime import TwinNumericalError
 
@@ -35,23 +39,70 @@ def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False,
     return metrics
 
 
-def run_and_read(name: str, out_dir: Path, seed: int = 0, quick: bool = False, progress: bool = True) -> dict:
-    """Run an experiment into ``out_dir/<name>/`` for a report, and read its metrics back as
-    written (plain JSON types)."""
-    import json
+class Results:
+    """The experiments of one report, each run into ``out_dir/<name>/``; their metrics as written
+    (plain JSON types). :meth:`run_all` runs many at once in separate processes; :meth:`metrics`
+    runs one here if it has not been run. Either way each run is the same pure function of its
+    name, seed and variant, so the report does not depend on how many ran at once."""
 
-    run_experiment(name, out_dir / name, seed=seed, quick=quick, progress=progress)
-    return json.loads((out_dir / name / "metrics.json").read_text())
+    def __init__(self, out_dir: Path, seed: int = 0, quick: bool = False, progress: bool = True):
+        self.out_dir, self.seed, self.quick, self.progress = Path(out_dir), seed, quick, progress
+        self._metrics: dict[str, dict] = {}
+
+    def _read(self, name: str) -> dict:
+        metrics = json.loads((self.out_dir / name / "metrics.json").read_text())
+        self._metrics[name] = metrics
+        return metrics
+
+    def metrics(self, name: str) -> dict:
+        if name not in self._metrics:
+            run_experiment(name, self.out_dir / name, seed=self.seed, quick=self.quick, progress=self.progress)
+            self._read(name)
+        return self._metrics[name]
+
+    def run_all(self, names: list[str], jobs: int, extra: dict | None = None) -> dict:
+        """Run the experiments not yet run, ``jobs`` at a time in worker processes, with the
+        ``extra`` picklable tasks (key -> callable) beside them; one line on stderr as each
+        finishes; the first failure stops the rest. Returns the extra tasks' results."""
+        todo = [name for name in dict.fromkeys(names) if name not in self._metrics]
+        extra = extra or {}
+        if jobs <= 1:
+            for name in todo:
+                self.metrics(name)
+            return {key: task() for key, task in extra.items()}
+        tasks = {name: partial(run_experiment, name, self.out_dir / name, seed=self.seed, quick=self.quick,
+                               progress=False) for name in todo}
+        tasks.update(extra)
+        out = {}
+        for key, result in run_parallel(tasks, jobs, self._announce(len(tasks), jobs)):
+            if key in extra:
+                out[key] = result
+            else:
+                self._read(key)
+        return out
+
+    def _announce(self, total: int, jobs: int):
+        start = time.perf_counter()
+        if self.progress:
+            print(f"running {total} tasks, {jobs} at a time", file=sys.stderr, flush=True)
+        finished = [0]
+
+        def done(name: str, seconds: float) -> None:
+            finished[0] += 1
+            if self.progress:
+                print(f"[{finished[0]}/{total}] {name}: done in {seconds:.1f} s "
+                      f"(wall {time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
+
+        return done
 
 
-def report_sections(out_dir: Path, names, section_of, seed: int = 0, quick: bool = False,
-                    progress: bool = True) -> list[str]:
-    """Run each experiment into ``out_dir/<name>/`` and return its report section:
-    ``section_of(name)`` gives (title, function of the metrics giving the section's lines)."""
+def report_sections(results: Results, names, section_of) -> list[str]:
+    """Each experiment's report section, from its metrics: ``section_of(name)`` gives (title,
+    function of the metrics giving the section's lines)."""
     lines: list[str] = []
     for name in names:
         title, section = section_of(name)
-        m = run_and_read(name, out_dir, seed, quick, progress)
+        m = results.metrics(name)
         lines += [f"### {title}", "", f"`twin run {name}`; metrics in `{name}/metrics.json`.", ""]
         lines += section(m) + [""]
     return lines

@@ -3,9 +3,8 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
-from experiments.runner import report_sections, run_and_read
+from experiments.runner import Results, report_sections
 
 CHAPTER_4 = ("ch4-gcs",)
 CHAPTER_5 = ("ch5-basic-map", "ch5-active-linking", "ch5-navigation", "ch5-maze", "compare-2d-twin")
@@ -133,15 +132,14 @@ SECTIONS_5 = {
 }
 
 
-def chapters_4_5(out_dir: Path, chapters: tuple[int, ...], seed: int = 0, progress: bool = True,
-                 quick: bool = False) -> list[str]:
-    """Run the chosen simulation chapters into ``out_dir/<name>/`` and return the report's lines."""
+def chapters_4_5(results: Results, chapters: tuple[int, ...]) -> list[str]:
+    """The report's lines for the chosen simulation chapters, from the experiments' metrics."""
     lines: list[str] = []
     if 4 in chapters:
         lines += ["## Chapter 4: the growing cell structure (2-D simulator)", "",
                   "`twin run ch4-gcs`; metrics in `ch4-gcs/metrics.json`.", ""]
-        lines += gcs_section(run_and_read("ch4-gcs", out_dir, seed, quick, progress)) + [""]
+        lines += gcs_section(results.metrics("ch4-gcs")) + [""]
     if 5 in chapters:
         lines += ["## Chapter 5: the thesis's simulations (2-D simulator; the twin too where the room fits)", ""]
-        lines += report_sections(out_dir, CHAPTER_5, SECTIONS_5.__getitem__, seed, quick, progress)
+        lines += report_sections(results, CHAPTER_5, SECTIONS_5.__getitem__)
     return lines

@@ -34,7 +34,7 @@ def run_case(context: ExperimentContext, case: str, distance_m: float, max_veloc
     start = twin.drive.read_position()
     trace = trace_chip(twin, twin.drive_chip)
     twin.drive.trapezoidal_move(start + round(distance_m * e), ACCELERATION_REG, max_velocity)
-    twin.run_until(lambda: not twin.drive.read_status().profile_running, 60.0)
+    twin.run_until(lambda: not twin.drive.read_status().profile_running, 60.0, poll_s=CHIP_PERIOD_S)
     twin.run_for(1.0)  # the final position error is read a second after the profile ends
     a = trace.arrays()
     return a["time_s"], (a["command"] - start) / e, (a["actual"] - start) / e

@@ -9,7 +9,7 @@
     twin run EXPERIMENT [--out DIR] [--seed N] [--no-rerun] [--quick]
     twin view FILE.rrd
     twin bench [--json]
-    twin reproduce [--out DIR] [--chapter N]
+    twin reproduce [--out DIR] [--chapter N] [--jobs N]
 
 A user mistake (an unknown arena, an impossible parameter) is a one-line error and exit
 code 2, never a traceback.
@@ -130,14 +130,19 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from twin.bench import benchmark
+    from twin.bench import as_rows, benchmark, check_arguments
 
-    result = benchmark(args.seconds)
+    try:
+        check_arguments(args.seconds, args.rounds)
+    except ValueError as error:
+        print(f"twin bench: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    result = benchmark(args.seconds, args.rounds)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        for key, value in result.items():
-            print(f"{key:<24} {value:.3f}" if isinstance(value, float) else f"{key:<24} {value}")
+        for name, value in as_rows(result):
+            print(f"{name:<32} {value}")
     return 0
 
 
@@ -159,7 +164,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from twin.reproduce import AVAILABLE_CHAPTERS, reproduce
 
     chapters = tuple(args.chapter) if args.chapter else AVAILABLE_CHAPTERS
-    report = reproduce(Path(args.out), progress=not args.quiet, chapters=chapters, quick=args.quick)
+    if args.jobs is not None and args.jobs < 1:
+        print(f"twin reproduce: error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr)
+        return EXIT_USAGE
+    report = reproduce(Path(args.out), progress=not args.quiet, chapters=chapters, quick=args.quick, jobs=args.jobs)
     print(report)
     return 0
 
@@ -212,7 +220,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="bare mj_step against the full twin")
     bench.add_argument("--json", action="store_true")
-    bench.add_argument("--seconds", type=float, default=5.0, help="simulated seconds (default 5)")
+    bench.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per round (default 5)")
+    bench.add_argument("--rounds", type=int, default=3, help="rounds; the figures are medians (default 3)")
     bench.set_defaults(func=_cmd_bench)
 
     calibrate = commands.add_parser("calibrate", help="refit the model's unknowns and compare every calibration target")
@@ -227,6 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--chapter", type=int, action="append", metavar="N",
                            help="a chapter to reproduce (repeatable; default: all that the twin has: 4, 5, 7, 8)")
     reproduce.add_argument("--quick", action="store_true", help="shortened experiments (for tests)")
+    reproduce.add_argument("--jobs", type=int, default=None, metavar="N",
+                           help="runs at a time in separate processes (default: the machine's cores); "
+                                "the report is the same for any N")
     reproduce.set_defaults(func=_cmd_reproduce)
     return parser
 

@@ -78,8 +78,8 @@ class Host:
     def __post_init__(self) -> None:
         self._counts_per_m = self.params.odometry.counts_per_m
         self._wheel_rad_per_count = 2 * math.pi / self.params.steering.encoder_counts_per_rev / self.params.steering.gear_ratio
-        self._interrupt_counts = 4 * ODOMETRY_INTERRUPT_PULSES
-        self._last_position = self.drive.read_position()
+        self.interrupt_counts = 4 * ODOMETRY_INTERRUPT_PULSES
+        self.last_interrupt_position = self.drive.read_position()
         self._velocity = (0.0, 0.0)
         self._velocity_anchor = (0.0, 0.0, 0.0)  # x, y, t
 
@@ -93,17 +93,17 @@ class Host:
         """The head's angle from the steps the software has made (0.75 degrees each)."""
         return math.radians(self.params.head_degrees_per_step()) * self.head.step_index
 
-    def on_chip_sample(self, t: float) -> None:
-        """Runs at each drive-chip sample: the encoder's interrupt every n pulses."""
-        position = self.drive.chip.actual_position  # the counter the interrupt logic watches
-        if abs(position - self._last_position) >= self._interrupt_counts:
-            self._odometry_interrupt(t)
+    def interrupt_due(self) -> bool:
+        """Whether the drive chip's counter has moved n pulses since the last interrupt (the
+        twin's compiled loop makes the same test at every drive-chip sample)."""
+        return abs(self.drive.chip.actual_position - self.last_interrupt_position) >= self.interrupt_counts
 
-    def _odometry_interrupt(self, t: float) -> None:
+    def odometry_interrupt(self, t: float) -> None:
+        """The encoder's interrupt (every n pulses): integrate the step since the last one."""
         position = self.drive.read_position()
         angle = self.wheel_angle()
-        step = (position - self._last_position) / self._counts_per_m
-        self._last_position = position
+        step = (position - self.last_interrupt_position) / self._counts_per_m
+        self.last_interrupt_position = position
         o = self.odometry
         o.x_m += step * math.cos(angle + o.theta_rad)
         o.y_m += step * math.sin(angle + o.theta_rad)
@@ -131,7 +131,7 @@ class Host:
         self.odometry.x_m, self.odometry.y_m = x_m, y_m
         if theta_rad is not None:
             self.odometry.theta_rad = theta_rad
-        self._last_position = self.drive.read_position()
+        self.last_interrupt_position = self.drive.read_position()
 
     # ----------------------------------------------------------------- collisions
 

@@ -18,12 +18,13 @@ import mujoco
 import rerun as rr
 import rerun.blueprint as rrb
 
-from twin.runtime import Twin
+from twin.runtime import CHIP_PERIOD_S, Twin
+from twin.scheduler import Scheduler
 from twin.sensors.magnetometer import SENSOR_A, SENSOR_B, THESIS_COEFFICIENTS, field_from_counts
 
 APP_ID = "durham_synchro_twin"
 POSE_RATE_HZ = 25.0
-SIGNAL_DECIMATION = 5  # every 5th chip sample: 98 Hz
+SIGNAL_DECIMATION = 5  # every 5th chip sample: 98 Hz (a scheduler event: the loop stays compiled between)
 SIGNAL_BATCH = 512  # samples buffered before they are sent as columns
 POSE_BATCH = 50  # poses (2 s) buffered likewise
 PATH_PIECE_S = 10.0  # the paths are logged in pieces of this much simulated time
@@ -66,10 +67,8 @@ class Recorder:
         rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
         rec.save(str(self.path))
         self.rec = rec
-        self._next_pose = 0.0
         self._truth: list[list[float]] = []
         self._odometry: list[list[float]] = []
-        self._samples = 0
         self._piece = 0
         self._pose_times: list[float] = []
         self._pose_buffer: dict[int, tuple[list, list]] = {}
@@ -100,7 +99,11 @@ class Recorder:
             for signal, colour in (("command", [40, 120, 255]), ("position", [255, 140, 0]), ("error", [200, 0, 0]),
                                    ("motor_command", [0, 160, 0]), ("pwm", [120, 120, 120])):
                 rec.log(f"/signals/{chip}/{signal}", rr.SeriesLines(colors=[colour], names=signal), static=True)
-        twin.listeners.append(self._on_step)
+        now = twin.time_s
+        self._events = [twin.scheduler.every(SIGNAL_DECIMATION * CHIP_PERIOD_S, self._on_signal_time,
+                                             "recording.signals", phase_s=now + SIGNAL_DECIMATION * CHIP_PERIOD_S, observer=True),
+                        twin.scheduler.every(1.0 / POSE_RATE_HZ, self._on_pose_time, "recording.poses",
+                                             phase_s=now + 1.0 / POSE_RATE_HZ, observer=True)]
         twin.reading_listeners.append(self._on_reading)
         twin.magnetometer_listeners.append(self._on_magnetometer)
         self._log_poses()
@@ -108,14 +111,11 @@ class Recorder:
     def _time(self) -> None:
         self.rec.set_time("sim_time", duration=self.twin.time_s)
 
-    def _on_step(self, twin: Twin) -> None:
-        if twin.scheduler.steps % 2 == 0:
-            self._samples += 1
-            if self._samples % SIGNAL_DECIMATION == 0:
-                self._log_signals()
-        if twin.time_s >= self._next_pose:
-            self._next_pose += 1.0 / POSE_RATE_HZ
-            self._log_poses()
+    def _on_signal_time(self, t: float) -> None:
+        self._log_signals()
+
+    def _on_pose_time(self, t: float) -> None:
+        self._log_poses()
 
     def _log_signals(self) -> None:
         self._signal_times.append(self.twin.time_s)
@@ -204,6 +204,8 @@ class Recorder:
         self.rec.log("/signals/magnetometer/B", rr.Scalars(float(count_b)))
 
     def close(self) -> None:
+        for event in self._events:
+            Scheduler.cancel(event)
         self._send_signals()
         self._log_poses()
         self._send_poses()

@@ -3,8 +3,13 @@
 Today that is the model (its summary beside the thesis's figures, renders of the robot and of
 each arena), the drive loop's linear design model beside the thesis's predictions, the Ch 4 and
 Ch 5 simulations (2-D simulator), the Chapter 7 hardware tests, the Chapter 8 mapping and
-navigation runs, the `drive-square` demo run on
-the whole twin, and the twin's speed.
+navigation runs, the `drive-square` demo run on the whole twin; and the twin's speed, apart.
+
+The experiments (and the calibration check) are independent runs, so they run ``jobs`` at a
+time in separate processes (experiments/parallel.py); the report is assembled from their
+metrics afterwards and is the same, byte for byte, whatever ``jobs`` is. The speed of the twin
+is a measurement of this machine at this moment, not a result: it goes to ``speed.md`` and
+``speed.json`` beside the report, measured alone after the runs.
 """
 
 from __future__ import annotations
@@ -12,13 +17,20 @@ from __future__ import annotations
 import json
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 from calibration.design import design_report, format_design, root_locus_figure
-from experiments.runner import run_experiment
+from calibration.targets import check_all
+from experiments.chapter7 import CHAPTER_7, chapter_7
+from experiments.chapter8 import CHAPTER_8, chapter_8
+from experiments.parallel import default_jobs
+from experiments.runner import Results
+from experiments.simulations import CHAPTER_5, chapters_4_5
 from model.arenas import ARENAS
 from model.scene import load_scene
 from model.summary import format_summary, scene_summary
+from twin.bench import as_rows, benchmark
 from twin.render import render_frame, save_png
 
 
@@ -30,14 +42,37 @@ def _progress(enabled: bool, message: str) -> None:
 AVAILABLE_CHAPTERS = (4, 5, 7, 8)
 
 
+def experiments_for(chapters: tuple[int, ...]) -> list[str]:
+    """The experiments a report of these chapters needs, the longest first (they set the wall time)."""
+    names = list(CHAPTER_8) if 8 in chapters else []
+    names += (["ch4-gcs"] if 4 in chapters else []) + (list(CHAPTER_5) if 5 in chapters else [])
+    names += list(CHAPTER_7) if 7 in chapters else []
+    return names + ["drive-square"]
+
+
+def run_experiments(results: Results, chapters: tuple[int, ...], jobs: int) -> tuple[list, dict] | None:
+    """Every run the report needs, ``jobs`` at a time: the experiments and, for Chapter 7, the
+    calibration check (returned)."""
+    names = experiments_for(chapters)
+    if jobs <= 1:
+        results.run_all(names, 1)
+        return check_all(fit=False) if 7 in chapters else None
+    extra = {"calibration-check": partial(check_all, fit=False)} if 7 in chapters else {}
+    return results.run_all(names, jobs, extra).get("calibration-check")
+
+
 def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = AVAILABLE_CHAPTERS,
-              quick: bool = False) -> Path:
-    """Write ``report.md`` (the model, the design model, the chapters asked for, the demo, the
-    speed), ``model_summary.json`` and the renders into ``out_dir``."""
+              quick: bool = False, jobs: int | None = None) -> Path:
+    """Write ``report.md`` (the model, the design model, the chapters asked for, the demo),
+    ``model_summary.json``, the renders and ``speed.md`` into ``out_dir``; ``jobs`` runs at a
+    time (default: the machine's cores)."""
     unknown = sorted(set(chapters) - set(AVAILABLE_CHAPTERS))
     if unknown:
         raise ValueError(f"chapter(s) {unknown} are not reproduced yet; available: "
                          f"{', '.join(map(str, AVAILABLE_CHAPTERS))}")
+    jobs = default_jobs() if jobs is None else jobs
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be a whole number of at least 1, got {jobs!r}")
     out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     steps = 1 + len(ARENAS)  # then the design model, the demo, the benchmark
@@ -86,26 +121,16 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
     lines += ["## The drive loop's linear design model (§7.2)", "", "```", format_design(design), "```", "",
               "![root locus](root_locus_case2.png)", ""]
 
+    results = Results(out_dir, seed=0, quick=quick, progress=progress)
+    _progress(progress, f"the experiments, {jobs} at a time")
+    calibration = run_experiments(results, chapters, jobs)
     if 4 in chapters or 5 in chapters:
-        from experiments.simulations import chapters_4_5
-
-        _progress(progress, "Chapters 4 and 5: the simulations on the 2-D simulator")
-        lines += chapters_4_5(out_dir, chapters, seed=0, progress=progress, quick=quick)
-
+        lines += chapters_4_5(results, chapters)
     if 7 in chapters:
-        from experiments.chapter7 import chapter_7
-
-        _progress(progress, "Chapter 7: the hardware tests")
-        lines += chapter_7(out_dir, seed=0, progress=progress, quick=quick)
-
+        lines += chapter_7(results, calibration)
     if 8 in chapters:
-        from experiments.chapter8 import chapter_8
-
-        _progress(progress, "Chapter 8: mapping and navigation on the twin")
-        lines += chapter_8(out_dir, seed=0, progress=progress, quick=quick)
-
-    _progress(progress, "demo: drive-square on the whole twin")
-    square = run_experiment("drive-square", out_dir / "drive-square", seed=0, progress=progress, quick=quick)
+        lines += chapter_8(results)
+    square = results.metrics("drive-square")
     lines += [
         "## Demo: a 1 m square on the whole twin (`twin run drive-square`)", "",
         "Both chips, both steppers, the DC motor and its belts, EERUF sonar at 200 ms, the magnetometer and the",
@@ -119,20 +144,26 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
         f"| EERUF rejections while moving at 0.23 m/s | {100 * square['eeruf_rejected_fraction']:.0f}% |",
         "", "![drive-square](drive-square/paths.png)", "",
         "Recording: `drive-square/recording.rrd` (`twin view` it on a machine with a display).", "",
+        "## Speed", "",
+        "The twin's speed on the machine that wrote this report is in [speed.md](speed.md) (`twin bench`, measured",
+        "after the runs): a measurement of that machine at that moment, kept out of this report so that the report",
+        "is a pure function of the code and the seed.", "",
     ]
-
-    _progress(progress, "speed of the twin")
-    from twin.bench import benchmark
-
-    bench = benchmark(1.0 if quick else 3.0)
-    lines += ["## Speed (`twin bench`, this machine, this run)", "", "| measure | value |", "| --- | --- |",
-              f"| bare `mj_step` | {bench['mj_step_us']:.1f} us ({bench['bare_real_time_factor']:.0f} x real time) |",
-              f"| full twin step (chips, motors, sensors, host; no logging) | {bench['twin_step_us']:.1f} us "
-              f"({bench['real_time_factor']:.0f} x real time) |",
-              f"| overhead ratio | {bench['overhead_ratio']:.2f} |", ""]
     lines += ["## Model summary", "", "```", format_summary(summary), "```", ""]
     report = out_dir / "report.md"
     report.write_text("\n".join(lines))
+    _progress(progress, "speed of the twin (twin bench)")
+    write_speed(out_dir, benchmark(1.0 if quick else 3.0, rounds=3))
     print(format_summary(summary))
     _progress(progress, f"done in {time.perf_counter() - start:.1f} s")
     return report
+
+
+def write_speed(out_dir: Path, bench: dict) -> None:
+    """``speed.json`` and ``speed.md``: the benchmark's figures as measured."""
+    (out_dir / "speed.json").write_text(json.dumps(bench, indent=2) + "\n")
+    lines = ["# Speed of the twin (`twin bench`, this machine, this run)", "",
+             f"Medians over {bench['rounds']} rounds of {bench['simulated_s']:g} simulated seconds; ratios within a round.",
+             "", "| measure | value |", "| --- | --- |"]
+    lines += [f"| {name} | {value} |" for name, value in as_rows(bench)]
+    (out_dir / "speed.md").write_text("\n".join(lines) + "\n")

@@ -3,9 +3,10 @@
 Every physics step (1.024 ms) the motor models turn the chips' outputs into torques on the
 model's motor shafts; the chips sample every second step (2.048 ms); the sonar fires at its
 EERUF times; the magnetometer counts over its 40 ms window; the host's odometry interrupt and
-behaviour loop run when they are due. Ground truth (:attr:`Twin.truth`) is kept apart from the
-host's information. A MuJoCo warning or a non-finite state stops the run with
-:class:`TwinNumericalError` naming the time and the cause.
+behaviour loop run when they are due. The per-step work runs in the compiled inner loop
+(twin/inner_loop.py), which returns to Python only when something is due there. Ground truth
+(:attr:`Twin.truth`) is kept apart from the host's information. A MuJoCo warning or a
+non-finite state stops the run with :class:`TwinNumericalError` naming the time and the cause.
 """
 
 from __future__ import annotations
@@ -19,13 +20,14 @@ import mujoco
 import numpy as np
 
 from controllers.head_stepper import HeadStepperDriver
-from controllers.hctl1100 import HCTL1100
-from controllers.host_api import MotionController
+from controllers.hctl1100 import HCTL1100, sample_period_s
+from controllers.host_api import SAMPLE_TIMER_2048_US, MotionController
 from controllers.motors import DCMotor, HBridge
 from controllers.stepper import StepperMotor
 from model.arenas import get_arena
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
+from twin import inner_loop as loop
 from twin.host import Host
 from twin.scheduler import Scheduler
 from twin.sensors.bumpers import Bumpers
@@ -34,7 +36,16 @@ from twin.sensors.encoders import Encoders
 from twin.sensors.magnetometer import Magnetometer, MagnetometerParams
 from twin.sensors.sonar import SonarArray, SonarParams
 
-CHIP_SAMPLE_STEPS = 2  # 2.048 ms = two physics steps of 1.024 ms (§7.2)
+CHIP_PERIOD_S = sample_period_s(SAMPLE_TIMER_2048_US)  # 2.048 ms (§7.2)
+
+
+def chip_sample_steps(timestep_s: float) -> int:
+    """Physics steps per chip sample: the timestep must divide the chips' 2.048 ms period."""
+    steps = round(CHIP_PERIOD_S / timestep_s)
+    if steps < 1 or abs(steps * timestep_s - CHIP_PERIOD_S) > 1e-12:
+        raise ValueError(f"the physics timestep {timestep_s} s does not divide the chips' sample period "
+                         f"{CHIP_PERIOD_S} s")
+    return steps
 
 
 class TwinNumericalError(RuntimeError):
@@ -60,12 +71,13 @@ class GroundTruth:
     def __init__(self, twin: "Twin"):
         self._twin = twin
         m = twin.model
-        self._root = int(m.joint("root").qposadr[0])
+        self.root_qpos_address = int(m.joint("root").qposadr[0])
         self._head = int(m.joint("head").qposadr[0])
 
     @property
     def xy(self) -> np.ndarray:
-        return self._twin.data.qpos[self._root:self._root + 2].copy()
+        root = self.root_qpos_address
+        return self._twin.data.qpos[root:root + 2].copy()
 
     @property
     def yaw(self) -> float:
@@ -94,6 +106,7 @@ class Twin:
         self.model = self.scene.model
         self.data = self.scene.make_data()
         self.scheduler = Scheduler(self.model.opt.timestep)
+        self.chip_sample_steps = chip_sample_steps(self.model.opt.timestep)
         seeds = np.random.SeedSequence(config.seed).generate_state(4)
 
         self.drive_chip, self.steer_chip = HCTL1100("drive"), HCTL1100("steering")
@@ -118,19 +131,51 @@ class Twin:
                            self.host.sensor_axis_angle, self._on_round, self._on_reading,
                            lambda: (self.host.odometry.x_m, self.host.odometry.y_m))
         self.truth = GroundTruth(self)
-        self.listeners: list[Callable[["Twin"], None]] = []  # called after every physics step (logging)
         self.round_listeners: list[Callable] = []
         self.reading_listeners: list[Callable] = []
         self.magnetometer_listeners: list[Callable[[int, int], None]] = []
 
         m = self.model
         self._a_drive, self._a_steer, self._a_head = (m.actuator(n).id for n in ("drive_motor", "steer_motor", "head_motor"))
-        self._q_drive, self._q_steer, self._q_head = (int(m.joint(n).qposadr[0]) for n in ("drive_motor", "steer_motor",
-                                                                                              "head_motor"))
-        self._v_drive, self._v_steer, self._v_head = (int(m.joint(n).dofadr[0]) for n in ("drive_motor", "steer_motor",
-                                                                                             "head_motor"))
         self._warnings = self.data.warning
-        self.scheduler.every(CHIP_SAMPLE_STEPS * self.model.opt.timestep, self._sample_chips, "chips")
+        self._setup_inner_loop()
+
+    def _setup_inner_loop(self) -> None:
+        """The arrays the compiled loop shares with the Python objects (module inner_loop)."""
+        m, p = self.model, self.params
+        qadr = lambda name: int(m.joint(name).qposadr[0])  # noqa: E731
+        vadr = lambda name: int(m.joint(name).dofadr[0])  # noqa: E731
+        stepper = self.steer_stepper
+        fp = np.zeros(loop.FP_SIZE)
+        fp[loop.FP_DT] = m.opt.timestep
+        fp[loop.FP_DC_K], fp[loop.FP_DC_R] = self.dc_motor.back_emf_v_s_per_rad, self.dc_motor.resistance_ohm
+        fp[loop.FP_DC_L] = self.dc_motor.inductance_h
+        fp[loop.FP_SUPPLY_V], fp[loop.FP_PWM_PERIOD] = self.bridge.supply_voltage_v, self.bridge.pwm_period_s
+        fp[loop.FP_ST_K], fp[loop.FP_ST_N] = p.stepper.torque_constant_nm_per_a, p.stepper.pole_pairs
+        fp[loop.FP_ST_R], fp[loop.FP_ST_DETENT] = p.stepper.phase_resistance_ohm, p.stepper.detent_torque_nm
+        fp[loop.FP_ST_DECAY] = stepper.decay(m.opt.timestep)
+        fp[loop.FP_ST_SUPPLY_V] = p.stepper.supply_voltage_v
+        fp[loop.FP_BUMP_THRESHOLD] = self.bumpers.threshold_n
+        fp[loop.FP_ODOMETRY_CPR] = self.encoders.odometry_counts_per_rad
+        fp[loop.FP_STEERING_CPR] = self.encoders.steering_counts_per_rad
+        ip = np.zeros(loop.IP_BUMPER_ADR + len(self.bumpers.sensor_addresses), dtype=np.int64)
+        ip[loop.IP_Q_ODOMETRY], ip[loop.IP_Q_STEER], ip[loop.IP_Q_HEAD] = (qadr(n) for n in ("odometry_wheel", "steer_motor",
+                                                                                           "head_motor"))
+        ip[loop.IP_V_DRIVE], ip[loop.IP_V_STEER], ip[loop.IP_V_HEAD] = (vadr(n) for n in ("drive_motor", "steer_motor",
+                                                                                        "head_motor"))
+        ip[loop.IP_A_DRIVE], ip[loop.IP_A_STEER], ip[loop.IP_A_HEAD] = self._a_drive, self._a_steer, self._a_head
+        ip[loop.IP_COASTS] = int(self.bridge.coasts)
+        ip[loop.IP_INTERRUPT_COUNTS] = self.host.interrupt_counts
+        ip[loop.IP_SAMPLE_STEPS] = self.chip_sample_steps
+        ip[loop.IP_BUMPERS] = len(self.bumpers.sensor_addresses)
+        ip[loop.IP_BUMPER_ADR:] = self.bumpers.sensor_addresses
+        self._fp, self._ip = fp, ip
+        self._rs = np.zeros(loop.RS_SIZE, dtype=np.int64)
+        self._no_trace = (np.zeros((0, m.nu)), np.zeros((0, m.nq)))
+        d = self.data
+        self._loop_args = (m._address, d._address, d.qpos, d.qvel, d.ctrl, d.sensordata, self._warnings.number,
+                           self.drive_chip.state_array, self.steer_chip.state_array, self.dc_motor.state,
+                           self.steer_stepper.currents, self.head_stepper.currents, fp, ip, self.bumpers.state)
 
     # ------------------------------------------------------------------ clock
 
@@ -138,38 +183,39 @@ class Twin:
     def time_s(self) -> float:
         return self.scheduler.time_s
 
-    def _sample_chips(self, t: float) -> None:
-        self.steer_chip.sample(self.encoders.steering_counts(self.data))
-        self.drive_chip.sample(self.encoders.odometry_counts(self.data))
-        self.host.on_chip_sample(t)
-        new = self.bumpers.poll(self.data)
-        if new:
-            self.host.handle_new_bumps(new)
-
-    def _motor_torques(self) -> None:
-        d, dt = self.data, self.model.opt.timestep
-        qpos, qvel, ctrl = d.qpos, d.qvel, d.ctrl
-        steer_q, head_q = self._q_steer, self._q_head
-        drive_v, steer_v, head_v = self._v_drive, self._v_steer, self._v_head
-        duty = self.drive_chip.pwm_duty
-        ctrl[self._a_drive] = self.dc_motor.torque(self.bridge, duty, float(qvel[drive_v]), dt)
-        chip = self.steer_chip
-        ctrl[self._a_steer] = self.steer_stepper.torque_from_phases(chip.phases, chip.pwm_duty, float(qpos[steer_q]),
-                                                                    float(qvel[steer_v]), dt)
-        ctrl[self._a_head] = self.head_stepper.torque_from_phases(self.head_driver.phases, 1.0, float(qpos[head_q]),
-                                                                  float(qvel[head_v]), dt)
+    def _advance(self, stop_step: int, done: Callable[[], bool] | None = None,
+                 trace: tuple[np.ndarray, np.ndarray] | None = None) -> bool:
+        """Run the compiled loop up to ``stop_step``, handling in Python what it hands back;
+        with ``done``, stop as soon as ``done()`` holds after Python has run (return True)."""
+        rs, scheduler, host = self._rs, self.scheduler, self.host
+        trace_ctrl, trace_qpos = self._no_trace if trace is None else trace
+        rs[loop.RS_TRACE_ROW] = 0
+        rs[loop.RS_STOP_STEP] = stop_step
+        while True:
+            rs[loop.RS_STEP] = scheduler.steps
+            rs[loop.RS_EVENT_STEP] = scheduler.next_due_step(loop.NEVER)
+            rs[loop.RS_LAST_ODOMETRY] = host.last_interrupt_position
+            rs[loop.RS_HEAD_PHASES] = self.head_driver.phases
+            reason = loop.advance(*self._loop_args, rs, trace_ctrl, trace_qpos)
+            scheduler.steps = int(rs[loop.RS_STEP])
+            if reason == loop.DONE:
+                return False
+            acted = True
+            if reason == loop.WARNING:
+                self._check()
+            elif reason == loop.HOST:
+                if rs[loop.RS_INTERRUPT]:
+                    host.odometry_interrupt(self.time_s)
+                if rs[loop.RS_NEW_BUMPS]:
+                    host.handle_new_bumps(int(rs[loop.RS_NEW_BUMPS]))
+            else:
+                acted = scheduler.run_due()
+            if done is not None and acted and done():  # never judged at an observer's times
+                return True
 
     def step(self) -> None:
-        scheduler = self.scheduler
-        if scheduler.has_due():
-            scheduler.run_due()
-        self._motor_torques()
-        mujoco.mj_step(self.model, self.data)
-        scheduler.steps += 1
-        if self._warnings.number.any():
-            self._check()
-        for listener in self.listeners:
-            listener(self)
+        """One physics step (with the chips' sample and the events due at its start)."""
+        self._advance(self.scheduler.steps + 1)
 
     def _check(self) -> None:
         counts = self._warnings.number
@@ -180,22 +226,52 @@ class Twin:
         # MuJoCo's own checks (mj_checkPos/Vel/Acc) raise BADQPOS/BADQVEL/BADQACC warnings on a
         # non-finite or huge state, so the warning counters cover it.
 
-    def run_for(self, seconds: float, progress: Callable[[float], None] | None = None) -> None:
-        steps = int(round(seconds / self.model.opt.timestep))
-        report = max(1, steps // 100)
-        for i in range(steps):
-            self.step()
-            if progress is not None and i % report == 0:
-                progress(self.time_s)
+    def _steps_in(self, seconds: float, what: str) -> int:
+        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not math.isfinite(seconds) \
+                or seconds < 0:
+            raise ValueError(f"{what} must be a finite, non-negative number of seconds, got {seconds!r}")
+        return int(round(seconds / self.model.opt.timestep))
 
-    def run_until(self, done: Callable[[], bool], timeout_s: float) -> bool:
-        """Step until ``done()`` or ``timeout_s`` of simulated time; return whether done."""
-        end = self.time_s + timeout_s
-        while self.time_s < end:
-            if done():
-                return True
-            self.step()
-        return done()
+    def run_for(self, seconds: float, progress: Callable[[float], None] | None = None) -> None:
+        """Run ``seconds`` of simulated time; ``progress(t)`` about a hundred times on the way."""
+        steps = self._steps_in(seconds, "run_for's seconds")
+        end = self.scheduler.steps + steps
+        if progress is None:
+            self._advance(end)
+            return
+        report = max(1, steps // 100)
+        while self.scheduler.steps < end:
+            self._advance(min(end, self.scheduler.steps + report))
+            progress(self.time_s)
+
+    def run_until(self, done: Callable[[], bool], timeout_s: float, poll_s: float | None = None) -> bool:
+        """Run until ``done()`` or ``timeout_s`` of simulated time; return whether done.
+
+        ``done()`` is asked whenever Python has run (an event, an interrupt, a bump; not a
+        recorder's event, so that recording never changes a run) and, with ``poll_s``, at least
+        every ``poll_s`` seconds (for a condition on the chips alone, such as a profile's end,
+        poll at the chips' period)."""
+        end = self.scheduler.steps + self._steps_in(timeout_s, "run_until's timeout")
+        if done():
+            return True
+        if poll_s is not None:
+            if not (isinstance(poll_s, (int, float)) and math.isfinite(poll_s) and poll_s > 0):
+                raise ValueError(f"run_until's poll_s must be a positive number of seconds, got {poll_s!r}")
+            poll = self.scheduler.every(poll_s, lambda t: None, "run_until.poll", phase_s=self.time_s + poll_s)
+        try:
+            return self._advance(end, done) or done()
+        finally:
+            if poll_s is not None:
+                Scheduler.cancel(poll)
+
+    def run_traced(self, seconds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Run ``seconds`` recording every physics step: the times after each step (s), the
+        controls (the motor torques, steps x nu) and ``qpos`` (steps x nq)."""
+        steps = self._steps_in(seconds, "run_traced's seconds")
+        t0 = self.scheduler.steps
+        ctrl, qpos = np.zeros((steps, self.model.nu)), np.zeros((steps, self.model.nq))
+        self._advance(t0 + steps, trace=(ctrl, qpos))
+        return (t0 + np.arange(1, steps + 1)) * self.model.opt.timestep, ctrl, qpos
 
     # ------------------------------------------------------------ the experimenter
 
@@ -203,7 +279,7 @@ class Twin:
         """The experimenter lifts the robot, moves it by (dx, dy) and turns it by dyaw about its
         own vertical axis, and puts it down at rest (§8.2's disturbances): every joint inside
         the robot keeps its angle, so no encoder sees it."""
-        root = self.truth._root
+        root = self.truth.root_qpos_address
         dof = int(self.model.joint("root").dofadr[0])
         q = self.data.qpos
         q[root] += dx_m
@@ -219,6 +295,11 @@ class Twin:
 
     def step_head(self, steps: int, rate_steps_per_s: float = 100.0) -> None:
         """Queue ``steps`` full head steps (signed) at a rate, as the host's stepping routine."""
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
+            raise ValueError(f"step_head takes a whole number of steps, got {steps!r}")
+        if not (isinstance(rate_steps_per_s, (int, float)) and math.isfinite(rate_steps_per_s)
+                and rate_steps_per_s > 0):
+            raise ValueError(f"step_head's rate must be a positive number of steps per second, got {rate_steps_per_s!r}")
         direction = 1 if steps > 0 else -1
         for k in range(abs(steps)):
             self.scheduler.after((k + 1) / rate_steps_per_s, lambda t: self.head_driver.step(direction), "head.step")

@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from twin.scheduler import Scheduler
-from twin.sensors.sonar import Arrivals, SonarArray, SonarReading
+from twin.sensors.sonar import ArrivalStore, SonarArray, SonarReading
 
 # sensors.md: T_lag, T_wait,a, T_wait,b (ms) for sensors 1..8, at the 200 ms reference period.
 REFERENCE_PERIOD_S = 0.200
@@ -89,7 +89,7 @@ class EERUF:
         self.on_reading = on_reading
         self.position = position
         self._poses: dict[tuple[int, float], tuple[float, float, float]] = {}
-        self._arrivals: list[Arrivals] = []
+        self._arrivals = ArrivalStore()
         self._fire_times: dict[int, list[float]] = {}  # sensor -> recent and scheduled firing times
         self._previous: dict[int, SonarReading] = {}
         self._round_readings: dict[int, list[SonarReading]] = {}
@@ -154,16 +154,15 @@ class EERUF:
         if self.position is not None:
             x, y = self.position()
             self._poses[(sensor, t)] = (x, y, self.axis_angle(sensor))
-        self._arrivals.append(self.sonar.burst(data, sensor, t, self._listening(t)))
+        self.sonar.burst_into(self._arrivals, data, sensor, t, self._listening(t))
         self.fired += 1
         close = t + self.sonar.params.max_time_s
         self.scheduler.at(close, lambda tc, s=sensor, ti=t, r=round_index: self._close_window(s, ti, r), f"sonar.timer.{sensor + 1}")
 
     def _close_window(self, sensor: int, t_init: float, round_index: int) -> None:
         horizon = t_init - self.sonar.params.max_time_s
-        self._arrivals = [a for a in self._arrivals if len(a) and a.time_s.max() > horizon]
-        arrivals = Arrivals.concatenate(self._arrivals)
-        reading = self.sonar.reading(sensor, t_init, arrivals, self.params.mode)
+        self._arrivals.forget_before(horizon)
+        reading = self.sonar.reading_from(self._arrivals, sensor, t_init, self.params.mode)
         reading.host_pose = self._poses.pop((sensor, t_init), None)
         self._round_readings.setdefault(round_index, []).append(reading)
 

@@ -8,6 +8,7 @@ import math
 import mujoco
 
 from model.params import RobotParams
+from twin.inner_loop import encoder_counts
 
 INDEX_HALF_WIDTH_RAD = math.radians(0.5)  # CHOSEN: the index slot's width seen by the IR pair
 HEAD_LIMIT_MARGIN_RAD = math.radians(0.5)  # CHOSEN: the limit plate interrupts the beam this far from the stop
@@ -28,11 +29,11 @@ class Encoders:
 
     def odometry_counts(self, data: mujoco.MjData) -> int:
         """500 slots in quadrature: 2000 counts a revolution of the odometry wheel."""
-        return math.floor(data.qpos[self._odometry] * self.odometry_counts_per_rad)
+        return encoder_counts(float(data.qpos[self._odometry]), self.odometry_counts_per_rad)
 
     def steering_counts(self, data: mujoco.MjData) -> int:
         """360 slots in quadrature on the stepper shaft: 1440 counts a revolution."""
-        return math.floor(data.qpos[self._steer_motor] * self.steering_counts_per_rad)
+        return encoder_counts(float(data.qpos[self._steer_motor]), self.steering_counts_per_rad)
 
     def wheel_index(self, data: mujoco.MjData) -> bool:
         """The IR pair over the index disk on wheel 1's steering shaft: the wheels point along x."""

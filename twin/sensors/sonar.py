@@ -39,7 +39,7 @@ import numpy as np
 from scipy.special import j1
 
 from model.mjcf import USER_GEOM_ROUGHNESS
-from twin.sensors.sonar_kernels import burst_kernel, detect_kernel
+from twin.sensors.sonar_kernels import burst_kernel, cast_fan, detect_at, detect_kernel, forget_before, gather_hits
 
 
 @dataclass(frozen=True)
@@ -148,6 +148,39 @@ class Arrivals:
         return len(self.time_s)
 
 
+class ArrivalStore:
+    """The echoes still travelling, in the order they were made: what every receiver may yet
+    hear. Bursts write into it, range timers read from it (compiled, no copies per reading)."""
+
+    FIELDS = ("receiver", "time_s", "intensity", "transmitter", "path_m")
+
+    def __init__(self, capacity: int = 4096):
+        self.size = 0
+        self.receiver, self.transmitter = np.zeros(capacity, dtype=np.int64), np.zeros(capacity, dtype=np.int64)
+        self.time_s, self.intensity, self.path_m = np.zeros(capacity), np.zeros(capacity), np.zeros(capacity)
+
+    def reserve(self, extra: int) -> None:
+        """Room for ``extra`` more arrivals (the store grows, keeping what it holds)."""
+        need = self.size + extra
+        if need <= len(self.time_s):
+            return
+        capacity = max(2 * len(self.time_s), need)
+        for name in self.FIELDS:
+            old = getattr(self, name)
+            new = np.zeros(capacity, dtype=old.dtype)
+            new[:self.size] = old[:self.size]
+            setattr(self, name, new)
+
+    def forget_before(self, horizon_s: float) -> None:
+        """Drop the arrivals at or before ``horizon_s``."""
+        self.size = forget_before(self.receiver, self.time_s, self.intensity, self.transmitter, self.path_m,
+                                  self.size, horizon_s)
+
+    def arrivals(self) -> Arrivals:
+        """A copy of what is stored."""
+        return Arrivals(*(getattr(self, name)[:self.size].copy() for name in self.FIELDS))
+
+
 @dataclass
 class SonarReading:
     sensor: int  # 0..7 (sensor 1 is index 0)
@@ -195,6 +228,11 @@ class SonarArray:
         self._geomid = np.zeros(n, dtype=np.int32)
         self._dist = np.zeros(n)
         self._normal = np.zeros(3 * n)
+        self._origin, self._vec = np.zeros(3), np.zeros(3 * n)
+        self._hit_dirs, self._hit_normals = np.zeros((n, 3)), np.zeros((n, 3))
+        self._hit_dist, self._hit_roughness, self._hit_weight, self._hit_solid = (np.zeros(n) for _ in range(4))
+        self._site_ids_array = np.asarray(self.site_ids, dtype=np.int64)
+        self._all_receivers = np.arange(len(self.site_ids), dtype=np.int64)
         self._roughness = model.geom_user[:, USER_GEOM_ROUGHNESS].copy() if model.nuser_geom else np.zeros(model.ngeom)
         self._threshold_value = self._threshold()
         self._calibration = {name: self._reference_delay(mode) for name, mode in MODES.items()}
@@ -211,35 +249,39 @@ class SonarArray:
               receivers: np.ndarray | None = None) -> Arrivals:
         """The echoes of one burst of ``transmitter`` at the receivers (default: the whole ring;
         pass those that will be listening to save work)."""
+        store = ArrivalStore(len(self.rays.theta) * len(self.site_ids))
+        self.burst_into(store, data, transmitter, fire_time_s, receivers)
+        return store.arrivals()
+
+    def burst_into(self, store: ArrivalStore, data: mujoco.MjData, transmitter: int, fire_time_s: float,
+                   receivers: np.ndarray | None = None) -> int:
+        """:meth:`burst`, appending the arrivals to ``store``; returns how many."""
         p = self.params
-        sid = self.site_ids[transmitter]
-        rot = data.site_xmat[sid].reshape(3, 3)
-        origin = data.site_xpos[sid] + rot[:, 2] * p.start_offset_m
-        vec = (self.rays.directions @ rot.T).ravel()
-        n = len(self.rays.theta)
-        mujoco.mj_multiRay(self.model, data, origin, vec, self.geomgroup, 1, self.head_body, self._geomid, self._dist,
-                           self._normal, n, p.max_range_m)
-        hit = self._geomid >= 0
-        if not hit.any():
-            return Arrivals.empty()
-        dirs = vec.reshape(-1, 3)[hit]
-        dist = self._dist[hit] + p.start_offset_m
-        normals = self._normal.reshape(-1, 3)[hit]
-        rx_index = np.arange(len(self.site_ids)) if receivers is None else np.asarray(receivers, dtype=np.int64)
-        rx_pos = data.site_xpos[self.site_ids][rx_index]
-        rx_axes = data.site_xmat[self.site_ids].reshape(-1, 3, 3)[rx_index, :, 2]
-        size = len(dist) * len(rx_index)
-        out_receiver = np.empty(size, dtype=np.int64)
-        out_time, out_intensity, out_path = np.empty(size), np.empty(size), np.empty(size)
-        count = burst_kernel(origin, np.ascontiguousarray(dirs), dist, np.ascontiguousarray(normals),
-                             self._roughness[self._geomid[hit]], self.tx_weight[hit], self.rays.solid_angle[hit],
-                             np.ascontiguousarray(rx_pos), np.ascontiguousarray(rx_axes), rx_index,
-                             self.directivity.theta, self.directivity.intensity, p.wavelength_m, p.speed_of_sound_m_s,
-                             p.diffuse_albedo, p.specular_reflectivity, p.transducer_radius_m,
-                             math.radians(p.fan_step_deg), p.start_offset_m, fire_time_s, out_receiver, out_time,
-                             out_intensity, out_path)
-        return Arrivals(out_receiver[:count], out_time[:count], out_intensity[:count],
-                        np.full(count, transmitter, dtype=np.int64), out_path[:count])
+        mujoco_ids = self._site_ids_array
+        cast_fan(self.model._address, data._address, data.site_xpos, data.site_xmat, int(mujoco_ids[transmitter]),
+                 self.rays.directions, p.start_offset_m, self.geomgroup, self.head_body, p.max_range_m, self._origin,
+                 self._vec, self._geomid, self._dist, self._normal)
+        hits = gather_hits(self._geomid, self._dist, self._normal, self._vec, p.start_offset_m, self._roughness,
+                           self.tx_weight, self.rays.solid_angle, self._hit_dirs, self._hit_dist, self._hit_normals,
+                           self._hit_roughness, self._hit_weight, self._hit_solid)
+        if hits == 0:
+            return 0
+        rx_index = self._all_receivers if receivers is None else np.asarray(receivers, dtype=np.int64)
+        rx_sites = mujoco_ids[rx_index]
+        rx_pos = data.site_xpos[rx_sites]
+        rx_axes = data.site_xmat[rx_sites][:, 2::3]
+        store.reserve(hits * len(rx_index))
+        start = store.size
+        count = burst_kernel(self._origin, self._hit_dirs[:hits], self._hit_dist[:hits], self._hit_normals[:hits],
+                             self._hit_roughness[:hits], self._hit_weight[:hits], self._hit_solid[:hits],
+                             rx_pos, np.ascontiguousarray(rx_axes), rx_index, self.directivity.theta,
+                             self.directivity.intensity, p.wavelength_m, p.speed_of_sound_m_s, p.diffuse_albedo,
+                             p.specular_reflectivity, p.transducer_radius_m, math.radians(p.fan_step_deg),
+                             p.start_offset_m, fire_time_s, store.receiver[start:], store.time_s[start:],
+                             store.intensity[start:], store.path_m[start:])
+        store.transmitter[start:start + count] = transmitter
+        store.size = start + count
+        return count
 
     # ---------------------------------------------------------------- detection
 
@@ -308,8 +350,22 @@ class SonarArray:
 
     def reading(self, sensor: int, init_time_s: float, arrivals: Arrivals, mode: str = "long") -> SonarReading:
         """What the range hardware reports for one firing: c (t - t_cal)/2, timer-quantised."""
-        m = MODES[mode]
-        detection = self._detect(arrivals.select(arrivals.receiver == sensor), init_time_s, m)
+        return self._reading(sensor, init_time_s, self._detect(arrivals.select(arrivals.receiver == sensor),
+                                                              init_time_s, MODES[mode]), mode)
+
+    def reading_from(self, store: ArrivalStore, sensor: int, init_time_s: float, mode: str = "long") -> SonarReading:
+        """:meth:`reading` of what ``store`` holds for ``sensor`` (compiled: no copies)."""
+        p, m = self.params, MODES[mode]
+        t, source = detect_at(store.receiver, store.time_s, store.intensity, store.transmitter, store.size, sensor,
+                              init_time_s, p.listen_from_s(m), p.max_time_s, 1.0 / p.range_timer_hz, m.pulses,
+                              p.frequency_hz, p.q_cycles, self._threshold_value, LONG_MODE.blanking_s,
+                              p.gain_ramp_end_s, self._gain_reference)
+        detection = None
+        if source >= 0:
+            detection = (float(t + self.rng.normal(0.0, p.timing_jitter_s)), int(source))
+        return self._reading(sensor, init_time_s, detection, mode)
+
+    def _reading(self, sensor: int, init_time_s: float, detection: tuple[float, int] | None, mode: str) -> SonarReading:
         if detection is None:
             return SonarReading(sensor, init_time_s, None, None)
         t, source = detection

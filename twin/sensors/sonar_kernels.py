@@ -7,7 +7,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from controllers.compiled import njit
+from twin.mujoco_c import mj_multi_ray
 
 
 @njit(cache=True)
@@ -159,3 +160,77 @@ def detect_kernel(times, intensity, init_time, blanking, max_time, dt, pulses, f
         while k < n and times[k] <= stop:
             k += 1
     return -1.0, -1
+
+
+@njit(cache=True)
+def cast_fan(model_address, data_address, site_xpos, site_xmat, site, directions, start_offset, geomgroup,
+             body_exclude, max_range, origin, vec, geomid, dist, normal) -> None:
+    """Cast a transducer's fan of rays (``directions`` in the sensor frame, z out of the face)
+    from just outside its face against the arena with ``mj_multiRay``: fills ``origin``, the
+    world directions ``vec`` (n x 3, flattened) and the hits (geom id or -1, distance, normal)."""
+    rot = site_xmat[site]
+    for r in range(3):
+        origin[r] = site_xpos[site, r] + rot[3 * r + 2] * start_offset
+    n = directions.shape[0]
+    for i in range(n):
+        for r in range(3):
+            vec[3 * i + r] = directions[i, 0] * rot[3 * r] + directions[i, 1] * rot[3 * r + 1] + \
+                directions[i, 2] * rot[3 * r + 2]
+    mj_multi_ray(model_address, data_address, origin.ctypes.data, vec.ctypes.data, geomgroup.ctypes.data, 1,
+                 body_exclude, geomid.ctypes.data, dist.ctypes.data, normal.ctypes.data, n, max_range)
+
+
+@njit(cache=True)
+def gather_hits(geomid, dist, normal, vec, start_offset, roughness_by_geom, tx_weight, solid, hit_dirs, hit_dist,
+                hit_normals, hit_roughness, hit_weight, hit_solid) -> int:
+    """The rays that hit something, packed to the front of the ``hit_*`` arrays; returns how many."""
+    count = 0
+    for i in range(geomid.shape[0]):
+        g = geomid[i]
+        if g < 0:
+            continue
+        for r in range(3):
+            hit_dirs[count, r] = vec[3 * i + r]
+            hit_normals[count, r] = normal[3 * i + r]
+        hit_dist[count] = dist[i] + start_offset
+        hit_roughness[count] = roughness_by_geom[g]
+        hit_weight[count] = tx_weight[i]
+        hit_solid[count] = solid[i]
+        count += 1
+    return count
+
+
+@njit(cache=True)
+def forget_before(receiver, time_s, intensity, transmitter, path_m, size, horizon_s) -> int:
+    """Drop the stored arrivals heard at or before ``horizon_s`` (they can no longer be
+    detected), keeping the others in their order; returns the new size."""
+    kept = 0
+    for i in range(size):
+        if time_s[i] > horizon_s:
+            receiver[kept], time_s[kept], intensity[kept] = receiver[i], time_s[i], intensity[i]
+            transmitter[kept], path_m[kept] = transmitter[i], path_m[i]
+            kept += 1
+    return kept
+
+
+@njit(cache=True)
+def detect_at(receiver, time_s, intensity, transmitter, size, sensor, init_time, blanking, max_time, dt, pulses,
+              frequency, q_cycles, threshold, gain_start, gain_end, gain_reference):
+    """:func:`detect_kernel` over the stored arrivals at receiver ``sensor`` (stably sorted by
+    time); returns (time, the transmitter whose sound dominated) or (-1.0, -1)."""
+    mine = 0
+    for i in range(size):
+        if receiver[i] == sensor:
+            mine += 1
+    times, power, source = np.empty(mine), np.empty(mine), np.empty(mine, dtype=np.int64)
+    k = 0
+    for i in range(size):
+        if receiver[i] == sensor:
+            times[k], power[k], source[k] = time_s[i], intensity[i], transmitter[i]
+            k += 1
+    order = np.argsort(times, kind="mergesort")
+    t, index = detect_kernel(times[order], power[order], init_time, blanking, max_time, dt, pulses, frequency,
+                             q_cycles, threshold, gain_start, gain_end, gain_reference)
+    if index < 0:
+        return -1.0, -1
+    return t, source[order][index]
