@@ -300,67 +300,13 @@ class HCTL1100:
 
     def read(self, register: int) -> int:
         """Read one 8-bit register (R14H first latches the 24-bit actual position)."""
-        if not _is_int(register) or register not in _KNOWN:
-            raise ChipError(f"{self.name}: no register {_register_name(register)}")
-        reg = Reg(register)
-        if reg == Reg.FLAGS:
-            return self.flags & 0x3F
-        if reg == Reg.PROGRAM_COUNTER:
-            return int(self.state)
-        if reg == Reg.STATUS:
-            return self.status
-        if reg == Reg.MOTOR_COMMAND:
-            return (self.motor_command + 0x80) & 0xFF
-        if reg == Reg.PWM:
-            return min(abs(self.motor_command), PWM_FULL_SCALE)
-        if reg == Reg.ACTUAL_POSITION_LSB:
-            self.latched_actual = self.counter
-            return self.latched_actual & 0xFF
-        if reg == Reg.ACTUAL_POSITION_MID:
-            return (self.latched_actual >> 8) & 0xFF
-        if reg == Reg.ACTUAL_POSITION_MSB:
-            return (self.latched_actual >> 16) & 0xFF
-        if reg in (Reg.COMMAND_POSITION_MSB, Reg.COMMAND_POSITION_MID, Reg.COMMAND_POSITION_LSB):
-            return ((self.command & MASK24) >> (8 * (Reg.COMMAND_POSITION_LSB - reg))) & 0xFF
-        if reg in (Reg.FINAL_POSITION_LSB, Reg.FINAL_POSITION_MID, Reg.FINAL_POSITION_MSB):
-            return ((self.final & MASK24) >> (8 * (reg - Reg.FINAL_POSITION_LSB))) & 0xFF
-        if reg == Reg.SAMPLE_TIMER:
-            return self.pending_timer
-        if reg == Reg.FILTER_ZERO_A:
-            return self.a
-        if reg == Reg.FILTER_POLE_B:
-            return self.b
-        if reg == Reg.FILTER_GAIN_K:
-            return self.k
-        if reg == Reg.COMMAND_VELOCITY_LSB:
-            return self.velocity_cmd_reg & 0xFF
-        if reg == Reg.COMMAND_VELOCITY_MSB:
-            return (self.velocity_cmd_reg >> 8) & 0xFF
-        if reg == Reg.ACTUAL_VELOCITY_LSB:
-            return self.actual_velocity & 0xFF
-        if reg == Reg.ACTUAL_VELOCITY_MSB:
-            return (self.actual_velocity >> 8) & 0xFF
-        if reg == Reg.ACCELERATION_LSB:
-            return self.accel_reg & 0xFF
-        if reg == Reg.ACCELERATION_MSB:
-            return self.accel_reg >> 8
-        if reg == Reg.MAXIMUM_VELOCITY:
-            return self.max_velocity
-        if reg == Reg.INTEGRAL_COMMAND_VELOCITY:
-            return self.integral_velocity_cmd & 0xFF
-        if reg == Reg.COMMUTATOR_RING:
-            return self.ring
-        if reg == Reg.COMMUTATOR_VELOCITY_TIMER:
-            return self.comm_velocity_timer
-        if reg == Reg.COMMUTATOR_X:
-            return self.comm_x
-        if reg == Reg.COMMUTATOR_Y:
-            return self.comm_y
-        if reg == Reg.COMMUTATOR_OFFSET:
-            return self.comm_offset & 0xFF
-        if reg == Reg.COMMUTATOR_MAX_ADVANCE:
-            return self.comm_max_advance
-        raise ChipError(f"{self.name}: {reg.name} (R{register:02X}H) is write-only")
+        reader = _READERS.get(register) if _is_int(register) else None
+        if reader is None:
+            if not _is_int(register) or register not in _KNOWN:
+                raise ChipError(f"{self.name}: no register {_register_name(register)}")
+            reg = Reg(register)
+            raise ChipError(f"{self.name}: {reg.name} (R{register:02X}H) is write-only")
+        return reader(self)
 
     def _write_flag(self, value: int) -> None:
         if value & 0xF0:
@@ -489,6 +435,49 @@ HCTL1100.state = property(lambda self: State(int(self.state_array[I_STATE])),
 HCTL1100.mode = property(lambda self: Mode(int(self.state_array[I_MODE])),
                          lambda self, value: self.state_array.__setitem__(I_MODE, int(value)),
                          doc="the control mode (a Mode)")
+
+
+def _latch_actual(chip: HCTL1100) -> int:
+    chip.latched_actual = chip.counter
+    return chip.latched_actual & 0xFF
+
+
+# What each readable register returns (a table: the host reads at every encoder interrupt).
+_READERS = {
+    Reg.FLAGS: lambda c: c.flags & 0x3F,
+    Reg.PROGRAM_COUNTER: lambda c: int(c.state),
+    Reg.STATUS: lambda c: c.status,
+    Reg.MOTOR_COMMAND: lambda c: (c.motor_command + 0x80) & 0xFF,
+    Reg.PWM: lambda c: min(abs(c.motor_command), PWM_FULL_SCALE),
+    Reg.ACTUAL_POSITION_LSB: _latch_actual,
+    Reg.ACTUAL_POSITION_MID: lambda c: (c.latched_actual >> 8) & 0xFF,
+    Reg.ACTUAL_POSITION_MSB: lambda c: (c.latched_actual >> 16) & 0xFF,
+    Reg.COMMAND_POSITION_MSB: lambda c: ((c.command & MASK24) >> 16) & 0xFF,
+    Reg.COMMAND_POSITION_MID: lambda c: ((c.command & MASK24) >> 8) & 0xFF,
+    Reg.COMMAND_POSITION_LSB: lambda c: (c.command & MASK24) & 0xFF,
+    Reg.FINAL_POSITION_LSB: lambda c: (c.final & MASK24) & 0xFF,
+    Reg.FINAL_POSITION_MID: lambda c: ((c.final & MASK24) >> 8) & 0xFF,
+    Reg.FINAL_POSITION_MSB: lambda c: ((c.final & MASK24) >> 16) & 0xFF,
+    Reg.SAMPLE_TIMER: lambda c: c.pending_timer,
+    Reg.FILTER_ZERO_A: lambda c: c.a,
+    Reg.FILTER_POLE_B: lambda c: c.b,
+    Reg.FILTER_GAIN_K: lambda c: c.k,
+    Reg.COMMAND_VELOCITY_LSB: lambda c: c.velocity_cmd_reg & 0xFF,
+    Reg.COMMAND_VELOCITY_MSB: lambda c: (c.velocity_cmd_reg >> 8) & 0xFF,
+    Reg.ACTUAL_VELOCITY_LSB: lambda c: c.actual_velocity & 0xFF,
+    Reg.ACTUAL_VELOCITY_MSB: lambda c: (c.actual_velocity >> 8) & 0xFF,
+    Reg.ACCELERATION_LSB: lambda c: c.accel_reg & 0xFF,
+    Reg.ACCELERATION_MSB: lambda c: c.accel_reg >> 8,
+    Reg.MAXIMUM_VELOCITY: lambda c: c.max_velocity,
+    Reg.INTEGRAL_COMMAND_VELOCITY: lambda c: c.integral_velocity_cmd & 0xFF,
+    Reg.COMMUTATOR_RING: lambda c: c.ring,
+    Reg.COMMUTATOR_VELOCITY_TIMER: lambda c: c.comm_velocity_timer,
+    Reg.COMMUTATOR_X: lambda c: c.comm_x,
+    Reg.COMMUTATOR_Y: lambda c: c.comm_y,
+    Reg.COMMUTATOR_OFFSET: lambda c: c.comm_offset & 0xFF,
+    Reg.COMMUTATOR_MAX_ADVANCE: lambda c: c.comm_max_advance,
+}
+_READERS = {int(register): reader for register, reader in _READERS.items()}
 
 
 # ------------------------------------------------------------- the compiled sample period

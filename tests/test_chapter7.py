@@ -1,6 +1,8 @@
 """The Chapter 7 experiments on the twin (quick variants, run once through the main job), and
 the physics they must show. The assertions are about the mechanism, not the thesis's numbers."""
 
+import contextlib
+import io
 import json
 
 import pytest
@@ -15,8 +17,28 @@ from twin.cli import main
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("chapter7")
-    assert main(["reproduce", "--out", str(out), "--chapter", "7", "--quick", "--quiet"]) == 0
+    progress = io.StringIO()
+    with contextlib.redirect_stderr(progress):
+        assert main(["reproduce", "--out", str(out), "--chapter", "7", "--quick", "--jobs", "2"]) == 0
+    (out / "progress.txt").write_text(progress.getvalue())
     return out
+
+
+def test_the_report_is_the_same_byte_for_byte_whatever_the_number_of_jobs(report, tmp_path):
+    assert main(["reproduce", "--out", str(tmp_path), "--chapter", "7", "--quick", "--quiet", "--jobs", "1"]) == 0
+    assert (tmp_path / "report.md").read_bytes() == (report / "report.md").read_bytes()
+    for name in ("step-response", "trapezoidal", "magnetometer"):
+        assert (tmp_path / name / "metrics.json").read_bytes() == (report / name / "metrics.json").read_bytes()
+
+
+def test_parallel_runs_report_one_line_each_and_the_speed_apart(report):
+    lines = (report / "progress.txt").read_text().splitlines()
+    done = [line for line in lines if ": done in " in line]
+    assert len(done) == 9  # seven experiments, drive-square, the calibration check
+    assert done[-1].startswith("[9/9] ") and any("calibration-check" in line for line in done)
+    speed = json.loads((report / "speed.json").read_text())
+    assert speed["overhead_ratio"] > 1.0 and speed["rounds"] == 3
+    assert "speed.md" in (report / "report.md").read_text() and "overhead_ratio" not in (report / "report.md").read_text()
 
 
 def metrics(report, name):

@@ -5,7 +5,8 @@ Each round runs the same scene three ways and times them in the same process, on
 * the twin: chips, motor models, encoders, bumpers, host, EERUF sonar at its 200 ms default
   period, while the drive chip runs a trapezoidal move and the steering chip holds its wheels,
   no logging;
-* the same run with its Rerun recording (to a temporary ``.rrd``);
+* the same run with its Rerun recording (to a temporary ``.rrd``): the run and the recording's
+  close timed, not the one-off logging of the static scene when the recorder is made;
 * bare MuJoCo: the same model stepped with the twin's own motor torques, replayed step for step
   from a compiled loop (the cheapest way ``mj_step`` can be called), and from a Python loop.
 

@@ -3,10 +3,12 @@
 Entity tree (after Rerun's examples): ``/world/arena/<geom>`` static; ``/world/robot/<body>``
 moving, with its geoms beneath it; ``/world/paths/truth/<k>`` and ``/world/paths/odometry/<k>``
 (the paths in pieces of PATH_PIECE_S, so that logging them costs linear, not quadratic, time);
-``/world/sonar/<n>`` beams (green accepted, red rejected, grey first reading) and echo points;
+``/world/sonar/<n>`` beams (green accepted, red rejected, grey first reading) and echo points
+(sent in columns, SONAR_BATCH readings at a time);
 ``/world/magnetometer`` the field the head measured; ``/signals/<chip>/<signal>`` the chips'
 command, position, error, motor command and PWM as time series (sent in columns, a batch at a
 time). Simulated time is the ``sim_time`` timeline. It only reads the twin's state; it draws no random numbers.
+Its periodic work runs as observer events of the scheduler (the compiled loop runs between them).
 """
 
 from __future__ import annotations
@@ -15,9 +17,11 @@ import math
 from pathlib import Path
 
 import mujoco
+import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from controllers.hctl1100 import I_COMMAND, I_COUNTER, I_MOTOR_COMMAND, PWM_FULL_SCALE
 from twin.runtime import CHIP_PERIOD_S, Twin
 from twin.scheduler import Scheduler
 from twin.sensors.magnetometer import SENSOR_A, SENSOR_B, THESIS_COEFFICIENTS, field_from_counts
@@ -26,9 +30,14 @@ APP_ID = "durham_synchro_twin"
 POSE_RATE_HZ = 25.0
 SIGNAL_DECIMATION = 5  # every 5th chip sample: 98 Hz (a scheduler event: the loop stays compiled between)
 SIGNAL_BATCH = 512  # samples buffered before they are sent as columns
-POSE_BATCH = 50  # poses (2 s) buffered likewise
+POSE_BATCH = 250  # poses (10 s) buffered likewise
 PATH_PIECE_S = 10.0  # the paths are logged in pieces of this much simulated time
+PATH_RATE_HZ = 2.0  # the present piece re-logged this often (its points kept at POSE_RATE_HZ)
+SONAR_BATCH = 512  # readings buffered before they are sent as columns (each send has a fixed cost)
+NO_ECHO_BEAM_M = 0.3  # a reading with no echo is drawn as a short grey stub
 SIGNALS = ("command", "position", "error", "motor_command", "pwm")
+_SIGNAL_FIELDS = [I_COMMAND, I_COUNTER, I_MOTOR_COMMAND]  # of a chip's state array
+_GREY, _GREEN, _RED = (160, 160, 160), (0, 180, 0), (220, 0, 0)
 
 
 def _xyzw(wxyz) -> list[float]:
@@ -71,11 +80,12 @@ class Recorder:
         self._odometry: list[list[float]] = []
         self._piece = 0
         self._pose_times: list[float] = []
-        self._pose_buffer: dict[int, tuple[list, list]] = {}
+        self._pose_translations: list[np.ndarray] = []
+        self._pose_quaternions: list[np.ndarray] = []
         self._signal_times: list[float] = []
-        self._signal_values: dict[tuple[str, str], list[float]] = {(c, k): [] for c in ("drive", "steering") for k in SIGNALS}
+        self._signal_rows: list[np.ndarray] = []
         m = twin.model
-        self._bodies = [b for b in range(m.nbody) if m.body_rootid[b] == m.body("chassis").id]
+        self._bodies = np.array([b for b in range(m.nbody) if m.body_rootid[b] == m.body("chassis").id])
         start = twin.scene.arena.start_pose
         self._start = start
         rec.send_blueprint(rrb.Blueprint(
@@ -103,7 +113,12 @@ class Recorder:
         self._events = [twin.scheduler.every(SIGNAL_DECIMATION * CHIP_PERIOD_S, self._on_signal_time,
                                              "recording.signals", phase_s=now + SIGNAL_DECIMATION * CHIP_PERIOD_S, observer=True),
                         twin.scheduler.every(1.0 / POSE_RATE_HZ, self._on_pose_time, "recording.poses",
-                                             phase_s=now + 1.0 / POSE_RATE_HZ, observer=True)]
+                                             phase_s=now + 1.0 / POSE_RATE_HZ, observer=True),
+                        twin.scheduler.every(1.0 / PATH_RATE_HZ, lambda t: self._log_paths(), "recording.paths",
+                                             phase_s=now + 1.0 / PATH_RATE_HZ, observer=True)]
+        self._beams: dict[int, list[tuple]] = {}  # sensor -> (time, origin, axis, length, colour, radius, echo)
+        self._sonar_sites = list(twin.sonar.site_ids)
+        self._buffered_readings = 0
         twin.reading_listeners.append(self._on_reading)
         twin.magnetometer_listeners.append(self._on_magnetometer)
         self._log_poses()
@@ -118,12 +133,11 @@ class Recorder:
         self._log_poses()
 
     def _log_signals(self) -> None:
+        """Buffer both chips' raw registers (command, counter, motor command); the signals are
+        derived from them, vectorised, when a batch is sent."""
         self._signal_times.append(self.twin.time_s)
-        for name, chip in (("drive", self.twin.drive_chip), ("steering", self.twin.steer_chip)):
-            actual = chip.actual_position
-            values = (chip.command, actual, chip.command - actual, chip.motor_command, chip.pwm_duty * 100)
-            for signal, value in zip(SIGNALS, values):
-                self._signal_values[(name, signal)].append(float(value))
+        self._signal_rows.append(np.concatenate((self.twin.drive_chip.state_array[_SIGNAL_FIELDS],
+                                                 self.twin.steer_chip.state_array[_SIGNAL_FIELDS])))
         if len(self._signal_times) >= SIGNAL_BATCH:
             self._send_signals()
 
@@ -131,24 +145,27 @@ class Recorder:
         if not self._signal_times:
             return
         times = [rr.TimeColumn("sim_time", duration=self._signal_times)]
-        for (name, signal), values in self._signal_values.items():
-            self.rec.send_columns(f"/signals/{name}/{signal}", indexes=times, columns=rr.Scalars.columns(scalars=values))
-            values.clear()
-        self._signal_times = []
+        rows = np.asarray(self._signal_rows)
+        for k, name in enumerate(("drive", "steering")):
+            command, counter, motor_command = rows[:, 3 * k], rows[:, 3 * k + 1], rows[:, 3 * k + 2]
+            actual = np.where(counter >= 1 << 23, counter - (1 << 24), counter)  # the 24-bit counter, signed
+            pwm = np.clip(motor_command, -PWM_FULL_SCALE, PWM_FULL_SCALE) / PWM_FULL_SCALE * 100
+            for signal, values in zip(SIGNALS, (command, actual, command - actual, motor_command, pwm)):
+                self.rec.send_columns(f"/signals/{name}/{signal}", indexes=times,
+                                      columns=rr.Scalars.columns(scalars=values.astype(float)))
+        self._signal_times, self._signal_rows = [], []
 
     def _log_poses(self) -> None:
-        twin, rec = self.twin, self.rec
-        self._time()
+        twin = self.twin
         d = twin.data
         self._pose_times.append(twin.time_s)
-        for b in self._bodies:
-            translations, quaternions = self._pose_buffer.setdefault(b, ([], []))
-            translations.append(d.xpos[b].tolist())
-            quaternions.append(_xyzw(d.xquat[b]))
+        self._pose_translations.append(d.xpos[self._bodies])
+        self._pose_quaternions.append(d.xquat[self._bodies][:, [1, 2, 3, 0]])  # MuJoCo's wxyz as xyzw
         if len(self._pose_times) >= POSE_BATCH:
             self._send_poses()
         piece = int(twin.time_s // PATH_PIECE_S)
         if piece != self._piece and self._truth:  # a new piece starts where the last ended
+            self._log_paths()  # the old piece, complete
             self._piece, self._truth, self._odometry = piece, self._truth[-1:], self._odometry[-1:]
         x, y = twin.truth.xy
         self._truth.append([float(x), float(y), 0.002])
@@ -156,36 +173,60 @@ class Recorder:
         o = twin.host.odometry
         c, s = math.cos(syaw), math.sin(syaw)
         self._odometry.append([sx + c * o.x_m - s * o.y_m, sy + s * o.x_m + c * o.y_m, 0.004])
+
+    def _log_paths(self) -> None:
+        """The present piece of each path, as it stands (at PATH_RATE_HZ: a strip re-logged at
+        every pose would cost more than the simulation)."""
+        self._time()
         k = f"{self._piece:05d}"
-        rec.log(f"/world/paths/truth/{k}", rr.LineStrips3D([self._truth], colors=[[30, 30, 30]], radii=[0.004]))
-        rec.log(f"/world/paths/odometry/{k}", rr.LineStrips3D([self._odometry], colors=[[0, 90, 255]], radii=[0.004]))
+        self.rec.log(f"/world/paths/truth/{k}", rr.LineStrips3D([self._truth], colors=[[30, 30, 30]], radii=[0.004]))
+        self.rec.log(f"/world/paths/odometry/{k}", rr.LineStrips3D([self._odometry], colors=[[0, 90, 255]],
+                                                                    radii=[0.004]))
 
     def _send_poses(self) -> None:
         if not self._pose_times:
             return
         times = [rr.TimeColumn("sim_time", duration=self._pose_times)]
-        for b, (translations, quaternions) in self._pose_buffer.items():
+        translations, quaternions = np.stack(self._pose_translations), np.stack(self._pose_quaternions)
+        for k, b in enumerate(self._bodies):
             self.rec.send_columns(f"/world/robot/{self.twin.model.body(b).name}", indexes=times,
-                                  columns=rr.Transform3D.columns(translation=translations, quaternion=quaternions))
-            translations.clear()
-            quaternions.clear()
-        self._pose_times = []
+                                  columns=rr.Transform3D.columns(translation=translations[:, k],
+                                                                 quaternion=quaternions[:, k]))
+        self._pose_times, self._pose_translations, self._pose_quaternions = [], [], []
 
     def _on_reading(self, reading, accepted) -> None:
-        twin = self.twin
-        self._time()
-        site = twin.sonar.site_ids[reading.sensor]
-        origin = twin.data.site_xpos[site]
-        axis = twin.data.site_xmat[site].reshape(3, 3)[:, 2]
-        path = f"/world/sonar/{reading.sensor + 1}"
+        """Buffer the reading's beam (green accepted, red rejected, grey first reading or no
+        echo) and echo point; sent as columns every SONAR_BATCH readings."""
+        data = self.twin.data
+        site = self._sonar_sites[reading.sensor]
         if reading.range_m is None:
-            self.rec.log(path, rr.LineStrips3D([[origin.tolist(), (origin + axis * 0.3).tolist()]],
-                                               colors=[[160, 160, 160]], radii=[0.002]))
-            return
-        end = origin + axis * reading.range_m
-        colour = [160, 160, 160] if accepted is None else ([0, 180, 0] if accepted else [220, 0, 0])
-        self.rec.log(path, rr.LineStrips3D([[origin.tolist(), end.tolist()]], colors=[colour], radii=[0.003]))
-        self.rec.log(f"{path}/echo", rr.Points3D([end.tolist()], colors=[colour], radii=[0.01]))
+            length, colour, radius = NO_ECHO_BEAM_M, _GREY, 0.002
+        else:
+            length, radius = reading.range_m, 0.003
+            colour = _GREY if accepted is None else (_GREEN if accepted else _RED)
+        self._beams.setdefault(reading.sensor, []).append((self.twin.time_s, data.site_xpos[site].copy(),
+                                                           data.site_xmat[site][2::3].copy(), length, colour, radius,
+                                                           reading.range_m is not None))
+        self._buffered_readings += 1
+        if self._buffered_readings >= SONAR_BATCH:
+            self._send_readings()
+
+    def _send_readings(self) -> None:
+        for sensor, beams in self._beams.items():
+            times, origins, axes, lengths, colours, radii, echoed = (np.asarray(v) for v in zip(*beams))
+            ends = origins + axes * lengths[:, None]
+            strips = np.stack((origins, ends), axis=1).astype(np.float32)
+            colours = colours.astype(np.uint8)
+            path = f"/world/sonar/{sensor + 1}"
+            self.rec.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=times)],
+                                  columns=rr.LineStrips3D.columns(strips=strips, colors=colours,
+                                                                  radii=radii.astype(np.float32)))
+            if echoed.any():
+                self.rec.send_columns(f"{path}/echo", indexes=[rr.TimeColumn("sim_time", duration=times[echoed])],
+                                      columns=rr.Points3D.columns(positions=ends[echoed].astype(np.float32),
+                                                                  colors=colours[echoed],
+                                                                  radii=np.full(int(echoed.sum()), 0.01, np.float32)))
+        self._beams, self._buffered_readings = {}, 0
 
     def _on_magnetometer(self, count_a: int, count_b: int) -> None:
         """The field the head measured (the robot's own calibration of its counts), drawn from
@@ -207,7 +248,9 @@ class Recorder:
         for event in self._events:
             Scheduler.cancel(event)
         self._send_signals()
+        self._send_readings()
         self._log_poses()
         self._send_poses()
+        self._log_paths()
         self.rec.flush()
         self.rec.disconnect()

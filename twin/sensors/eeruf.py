@@ -9,7 +9,9 @@ is loaded with the number of rounds plus two.
 
 Each firing opens that sensor's listening window (its range timer, up to the 10.5 m maximum
 range); the echoes heard there come from the physics: its own burst and every other burst
-that reaches it while it listens (twin/sensors/sonar.py).
+that reaches it while it listens (twin/sensors/sonar.py). The windows of a round are read when
+the round closes, in the order their timers ran out (the same readings as reading each at its
+own end: see ``EERUF._close_windows``).
 """
 
 from __future__ import annotations
@@ -90,9 +92,11 @@ class EERUF:
         self.position = position
         self._poses: dict[tuple[int, float], tuple[float, float, float]] = {}
         self._arrivals = ArrivalStore()
-        self._fire_times: dict[int, list[float]] = {}  # sensor -> recent and scheduled firing times
+        self._fire_times = np.full((len(sonar.site_ids), 3), -np.inf)  # sensor -> its recent and scheduled firings
+        self._sensor_index = np.asarray(params.sensors, dtype=np.int64)
         self._previous: dict[int, SonarReading] = {}
         self._round_readings: dict[int, list[SonarReading]] = {}
+        self._open_windows: dict[int, list[tuple[int, float]]] = {}  # round -> (sensor, firing time)
         self.rounds_done = 0
         self.running = False
         self.fired = 0
@@ -129,10 +133,10 @@ class EERUF:
         phase = "a" if round_index % 2 == 0 else "b"
         offsets = fire_offsets_s(self.params.period_s, phase, self.params.lags)
         self._round_readings[round_index] = []
-        for sensor in self.params.sensors:
-            times = self._fire_times.setdefault(sensor, [])
-            times.append(t + offsets[sensor])
-            del times[:-3]  # the last period's, this one's: enough to know who listens
+        sensors = self._sensor_index
+        table = self._fire_times  # the last three firings of each sensor: enough to know who listens
+        table[sensors, :-1] = table[sensors, 1:]
+        table[sensors, -1] = t + offsets[sensors]
         for sensor in self.params.sensors:
             self.scheduler.at(t + offsets[sensor], lambda tf, s=sensor, r=round_index, ph=phase: self._fire(tf, s, r, ph),
                               f"sonar.fire.{sensor + 1}")
@@ -145,9 +149,7 @@ class EERUF:
     def _listening(self, t: float) -> np.ndarray:
         """The receivers a burst at ``t`` can reach while they listen: those whose range timer
         runs at some time during the burst's echoes (fired or firing within 61 ms of it)."""
-        span = self.sonar.params.max_time_s
-        return np.array([s for s, times in self._fire_times.items() if any(abs(tf - t) < span for tf in times)],
-                        dtype=int)
+        return np.flatnonzero((np.abs(self._fire_times - t) < self.sonar.params.max_time_s).any(axis=1))
 
     def _fire(self, t: float, sensor: int, round_index: int, phase: str) -> None:
         data = self.data()
@@ -156,12 +158,21 @@ class EERUF:
             self._poses[(sensor, t)] = (x, y, self.axis_angle(sensor))
         self.sonar.burst_into(self._arrivals, data, sensor, t, self._listening(t))
         self.fired += 1
-        close = t + self.sonar.params.max_time_s
-        self.scheduler.at(close, lambda tc, s=sensor, ti=t, r=round_index: self._close_window(s, ti, r), f"sonar.timer.{sensor + 1}")
+        self._open_windows.setdefault(round_index, []).append((sensor, t))
+
+    def _close_windows(self, round_index: int) -> None:
+        """Each range timer of the round, in the order they ran out. They are read together when
+        the round closes (after the last has run out): a reading depends only on the echoes
+        inside its own window, which are all stored by then, and the readings are taken (and
+        their jitter drawn) in the order the timers ran out, so this is the same as reading each
+        when its timer ran out, for one event a round instead of one a sensor."""
+        windows = self._open_windows.pop(round_index, [])
+        if windows:
+            self._arrivals.forget_before(min(t for _, t in windows) - self.sonar.params.max_time_s)
+        for sensor, t_init in windows:
+            self._close_window(sensor, t_init, round_index)
 
     def _close_window(self, sensor: int, t_init: float, round_index: int) -> None:
-        horizon = t_init - self.sonar.params.max_time_s
-        self._arrivals.forget_before(horizon)
         reading = self.sonar.reading_from(self._arrivals, sensor, t_init, self.params.mode)
         reading.host_pose = self._poses.pop((sensor, t_init), None)
         self._round_readings.setdefault(round_index, []).append(reading)
@@ -169,6 +180,7 @@ class EERUF:
     # --------------------------------------------------------------- rejection
 
     def _close_round(self, t: float, round_index: int, phase: str) -> None:
+        self._close_windows(round_index)
         readings = {r.sensor: r for r in self._round_readings.pop(round_index, [])}
         ranges: list[float | None] = [None] * 8
         valid = [False] * 8

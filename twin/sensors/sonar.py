@@ -39,7 +39,7 @@ import numpy as np
 from scipy.special import j1
 
 from model.mjcf import USER_GEOM_ROUGHNESS
-from twin.sensors.sonar_kernels import burst_kernel, cast_fan, detect_at, detect_kernel, forget_before, gather_hits
+from twin.sensors.sonar_kernels import burst_into_store, detect_at, detect_kernel, forget_before
 
 
 @dataclass(frozen=True)
@@ -228,14 +228,21 @@ class SonarArray:
         self._geomid = np.zeros(n, dtype=np.int32)
         self._dist = np.zeros(n)
         self._normal = np.zeros(3 * n)
-        self._origin, self._vec = np.zeros(3), np.zeros(3 * n)
-        self._hit_dirs, self._hit_normals = np.zeros((n, 3)), np.zeros((n, 3))
-        self._hit_dist, self._hit_roughness, self._hit_weight, self._hit_solid = (np.zeros(n) for _ in range(4))
         self._site_ids_array = np.asarray(self.site_ids, dtype=np.int64)
         self._all_receivers = np.arange(len(self.site_ids), dtype=np.int64)
+        # scratch space of a burst: ray directions, normals, distances, geoms; the hits' directions,
+        # normals and (distance, roughness, weight, solid angle); the fan's origin
+        self._scratch = (np.zeros(3 * n), np.zeros(3 * n), self._dist, self._geomid, np.zeros((n, 3)),
+                         np.zeros((n, 3)), np.zeros((4, n)), np.zeros(3))
+        self._views = None  # (data, its site_xpos, its site_xmat): the bindings' views, made once
         self._roughness = model.geom_user[:, USER_GEOM_ROUGHNESS].copy() if model.nuser_geom else np.zeros(model.ngeom)
         self._threshold_value = self._threshold()
         self._calibration = {name: self._reference_delay(mode) for name, mode in MODES.items()}
+        p = params
+        self._fan_arguments = (self.rays.directions, p.start_offset_m, self.geomgroup, self.head_body, p.max_range_m,
+                               self._roughness, self.tx_weight, self.rays.solid_angle, self.directivity.theta,
+                               self.directivity.intensity, p.wavelength_m, p.speed_of_sound_m_s, p.diffuse_albedo,
+                               p.specular_reflectivity, p.transducer_radius_m, math.radians(p.fan_step_deg))
 
     # ------------------------------------------------------------------ geometry
 
@@ -256,31 +263,18 @@ class SonarArray:
     def burst_into(self, store: ArrivalStore, data: mujoco.MjData, transmitter: int, fire_time_s: float,
                    receivers: np.ndarray | None = None) -> int:
         """:meth:`burst`, appending the arrivals to ``store``; returns how many."""
-        p = self.params
-        mujoco_ids = self._site_ids_array
-        cast_fan(self.model._address, data._address, data.site_xpos, data.site_xmat, int(mujoco_ids[transmitter]),
-                 self.rays.directions, p.start_offset_m, self.geomgroup, self.head_body, p.max_range_m, self._origin,
-                 self._vec, self._geomid, self._dist, self._normal)
-        hits = gather_hits(self._geomid, self._dist, self._normal, self._vec, p.start_offset_m, self._roughness,
-                           self.tx_weight, self.rays.solid_angle, self._hit_dirs, self._hit_dist, self._hit_normals,
-                           self._hit_roughness, self._hit_weight, self._hit_solid)
-        if hits == 0:
-            return 0
         rx_index = self._all_receivers if receivers is None else np.asarray(receivers, dtype=np.int64)
-        rx_sites = mujoco_ids[rx_index]
-        rx_pos = data.site_xpos[rx_sites]
-        rx_axes = data.site_xmat[rx_sites][:, 2::3]
-        store.reserve(hits * len(rx_index))
-        start = store.size
-        count = burst_kernel(self._origin, self._hit_dirs[:hits], self._hit_dist[:hits], self._hit_normals[:hits],
-                             self._hit_roughness[:hits], self._hit_weight[:hits], self._hit_solid[:hits],
-                             rx_pos, np.ascontiguousarray(rx_axes), rx_index, self.directivity.theta,
-                             self.directivity.intensity, p.wavelength_m, p.speed_of_sound_m_s, p.diffuse_albedo,
-                             p.specular_reflectivity, p.transducer_radius_m, math.radians(p.fan_step_deg),
-                             p.start_offset_m, fire_time_s, store.receiver[start:], store.time_s[start:],
-                             store.intensity[start:], store.path_m[start:])
-        store.transmitter[start:start + count] = transmitter
-        store.size = start + count
+        if not 0 <= transmitter < len(self.site_ids):
+            raise ValueError(f"no sonar {transmitter} (0..{len(self.site_ids) - 1})")
+        store.reserve(len(self.rays.theta) * len(rx_index))
+        if self._views is None or self._views[0] is not data:
+            self._views = (data, data.site_xpos, data.site_xmat)
+        _, site_xpos, site_xmat = self._views
+        count = burst_into_store(self.model._address, data._address, site_xpos, site_xmat, self._site_ids_array,
+                                 transmitter, rx_index, *self._fan_arguments, fire_time_s, *self._scratch,
+                                 store.receiver, store.time_s, store.intensity, store.transmitter, store.path_m,
+                                 store.size)
+        store.size += count
         return count
 
     # ---------------------------------------------------------------- detection

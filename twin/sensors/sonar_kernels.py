@@ -234,3 +234,36 @@ def detect_at(receiver, time_s, intensity, transmitter, size, sensor, init_time,
     if index < 0:
         return -1.0, -1
     return t, source[order][index]
+
+
+@njit(cache=True)
+def burst_into_store(model_address, data_address, site_xpos, site_xmat, site_ids, transmitter, receivers,
+                     directions, start_offset, geomgroup, body_exclude, max_range, roughness_by_geom, tx_weight,
+                     solid, dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius,
+                     fan_step, fire_time, scratch_vec, scratch_normal, scratch_dist, scratch_geomid, hit_dirs,
+                     hit_normals, hit_scalars, origin, store_receiver, store_time, store_intensity,
+                     store_transmitter, store_path, start) -> int:
+    """One burst of ``transmitter`` heard at ``receivers`` (indices into ``site_ids``), its
+    arrivals written into the store's arrays from ``start``: :func:`cast_fan`, :func:`gather_hits`
+    and :func:`burst_kernel` in one call. Returns how many arrivals were written."""
+    cast_fan(model_address, data_address, site_xpos, site_xmat, site_ids[transmitter], directions, start_offset,
+             geomgroup, body_exclude, max_range, origin, scratch_vec, scratch_geomid, scratch_dist, scratch_normal)
+    hits = gather_hits(scratch_geomid, scratch_dist, scratch_normal, scratch_vec, start_offset, roughness_by_geom,
+                       tx_weight, solid, hit_dirs, hit_scalars[0], hit_normals, hit_scalars[1], hit_scalars[2],
+                       hit_scalars[3])
+    if hits == 0:
+        return 0
+    n_rx = receivers.shape[0]
+    rx_pos, rx_axes = np.empty((n_rx, 3)), np.empty((n_rx, 3))
+    for j in range(n_rx):
+        site = site_ids[receivers[j]]
+        for r in range(3):
+            rx_pos[j, r] = site_xpos[site, r]
+            rx_axes[j, r] = site_xmat[site, 3 * r + 2]
+    count = burst_kernel(origin, hit_dirs[:hits], hit_scalars[0, :hits], hit_normals[:hits], hit_scalars[1, :hits],
+                         hit_scalars[2, :hits], hit_scalars[3, :hits], rx_pos, rx_axes, receivers, dir_grid,
+                         dir_values, wavelength, speed, albedo, reflectivity, transducer_radius, fan_step, start_offset,
+                         fire_time, store_receiver[start:], store_time[start:], store_intensity[start:],
+                         store_path[start:])
+    store_transmitter[start:start + count] = transmitter
+    return count
