@@ -10,7 +10,7 @@ import pytest
 
 from controllers.hctl1100 import FIELDS, HCTL1100, I_LATCHED_ACTUAL
 from controllers.host_api import MotionController
-from twin.inner_loop import encoder_counts
+from twin.sensors.encoders import encoder_counts
 from twin.runtime import Twin, TwinConfig, chip_sample_steps
 from twin.scheduler import Scheduler
 

@@ -11,7 +11,9 @@ Each round runs the same scene three ways and times them in the same process, on
   from a compiled loop (the cheapest way ``mj_step`` can be called), and from a Python loop.
 
 The figures are medians over the rounds; ratios are taken within a round, since machines are
-noisy and differ. ``overhead_ratio`` = twin / bare compiled replay; ``recording_ratio`` =
+noisy and differ. A round is 10 simulated seconds by default: the recording's one-off costs at
+its close (the last columns sent, the file flushed: about 25 ms here) would otherwise weigh more
+than in any experiment, the shortest of which runs for tens of seconds. ``overhead_ratio`` = twin / bare compiled replay; ``recording_ratio`` =
 recorded / unrecorded twin; ``real_time_factor`` = simulated over wall-clock time of the twin.
 """
 
@@ -104,7 +106,10 @@ def _round(seconds: float, recording_dir: Path, index: int) -> dict:
     }
 
 
-def benchmark(seconds: float = 5.0, rounds: int = 3) -> dict:
+DEFAULT_SECONDS = 10.0
+
+
+def benchmark(seconds: float = DEFAULT_SECONDS, rounds: int = 3) -> dict:
     """Medians over ``rounds`` rounds of ``seconds`` simulated seconds each (module docstring)."""
     check_arguments(seconds, rounds)
     with tempfile.TemporaryDirectory(prefix="twin-bench-") as folder:

@@ -220,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="bare mj_step against the full twin")
     bench.add_argument("--json", action="store_true")
-    bench.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per round (default 5)")
+    bench.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per round (default 10)")
     bench.add_argument("--rounds", type=int, default=3, help="rounds; the figures are medians (default 3)")
     bench.set_defaults(func=_cmd_bench)
 

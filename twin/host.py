@@ -3,7 +3,8 @@
 It sees only what the robot's software saw: the two chips' registers, the collision register,
 the magnetometer's counters, the sonar readings and its own head-step count. From them it
 keeps the odometric pose (integrated at an encoder interrupt every n pulses from the drive
-chip's forward position and the steering chip's wheel angle), the head's angle, the collision
+chip's forward position and the steering chip's wheel angle: the compiled
+:func:`odometry_interrupt`, which the twin's inner loop runs at the drive chip's samples), the head's angle, the collision
 state (stopping the drive through LIMIT), and it calls the behaviour hook once per sensing
 round with the sensor vector.
 """
@@ -14,30 +15,83 @@ import math
 from dataclasses import dataclass, field
 from typing import Callable
 
+import numpy as np
+
+from controllers.compiled import njit
 from controllers.head_stepper import HeadStepperDriver
-from controllers.hctl1100 import State
+from controllers.hctl1100 import I_COUNTER, I_LATCHED_ACTUAL, MASK24, State, to_signed
 from controllers.host_api import MotionController
 from model.params import RobotParams
 from twin.sensors.bumpers import Bumpers
 from twin.sensors.eeruf import SensingRound
+from twin.sensors.sonar_kernels import sensor_axis_angle
 
 ODOMETRY_INTERRUPT_PULSES = 8  # CHOSEN: channel A interrupts every 8 pulses = 32 counts = 3.0 mm (§6.4.3)
 
 
-@dataclass
+# The host's odometric state, one float each, in this order in OdometryEstimate.array (the twin's
+# compiled loop runs the encoder interrupt on it).
+ODOMETRY_FIELDS = ("x_m", "y_m", "theta_rad", "wheel_angle_rad", "head_angle_rad", "distance_m", "interrupts",
+                   "velocity_x_m_s", "velocity_y_m_s", "anchor_x_m", "anchor_y_m", "anchor_t_s", "last_position",
+                   "head_angle_now_rad")
+(O_X, O_Y, O_THETA, O_WHEEL, O_HEAD, O_DISTANCE, O_INTERRUPTS, O_VX, O_VY, O_ANCHOR_X, O_ANCHOR_Y, O_ANCHOR_T,
+ O_LAST_POSITION, O_HEAD_NOW) = range(len(ODOMETRY_FIELDS))
+VELOCITY_WINDOW_S = 0.05  # CHOSEN: the velocity estimate for EERUF spans at least this long
+
+
 class OdometryEstimate:
     """The host's pose estimate in the frame of the run's start: x, y (m); the chassis's angle
     (theta_b, rad: zero unless a correction from the magnetometer has moved it, §8.2); the
     wheels' direction relative to the chassis (rad); the head's angle relative to the chassis
-    (rad)."""
+    (rad); the distance driven and the interrupts counted. Backed by :attr:`array`."""
 
-    x_m: float = 0.0
-    y_m: float = 0.0
-    theta_rad: float = 0.0
-    wheel_angle_rad: float = 0.0
-    head_angle_rad: float = 0.0
-    distance_m: float = 0.0
-    interrupts: int = 0
+    PUBLIC = ("x_m", "y_m", "theta_rad", "wheel_angle_rad", "head_angle_rad", "distance_m", "interrupts")
+
+    def __init__(self, x_m: float = 0.0, y_m: float = 0.0, theta_rad: float = 0.0):
+        self.array = np.zeros(len(ODOMETRY_FIELDS))
+        self.array[[O_X, O_Y, O_THETA]] = x_m, y_m, theta_rad
+
+    def _values(self) -> tuple:
+        return tuple(getattr(self, name) for name in self.PUBLIC)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, OdometryEstimate) and self._values() == other._values()
+
+    def __repr__(self) -> str:
+        return "OdometryEstimate(" + ", ".join(f"{n}={getattr(self, n)!r}" for n in self.PUBLIC) + ")"
+
+
+def _odometry_property(index: int, kind: type) -> property:
+    return property(lambda self: kind(self.array[index]), lambda self, value: self.array.__setitem__(index, value))
+
+
+for _index, _name in enumerate(ODOMETRY_FIELDS[:7]):
+    setattr(OdometryEstimate, _name, _odometry_property(_index, int if _name == "interrupts" else float))
+
+
+@njit(cache=True)
+def odometry_interrupt(odometry, drive, steering, t: float, counts_per_m: float, wheel_rad_per_count: float) -> None:
+    """The encoder interrupt (every n pulses): the drive chip's position and the steering chip's
+    wheel angle read as the host reads them (R14H first, which latches each chip's counter), the
+    step since the last interrupt integrated along the wheels' direction, and every
+    VELOCITY_WINDOW_S the velocity estimate EERUF compensates with."""
+    drive[I_LATCHED_ACTUAL] = drive[I_COUNTER]
+    steering[I_LATCHED_ACTUAL] = steering[I_COUNTER]
+    position = to_signed(drive[I_LATCHED_ACTUAL] & MASK24, 24)
+    angle = to_signed(steering[I_LATCHED_ACTUAL] & MASK24, 24) * wheel_rad_per_count
+    o = odometry
+    step = (position - o[O_LAST_POSITION]) / counts_per_m
+    o[O_LAST_POSITION] = position
+    o[O_X] += step * math.cos(angle + o[O_THETA])
+    o[O_Y] += step * math.sin(angle + o[O_THETA])
+    o[O_DISTANCE] += abs(step)
+    o[O_WHEEL] = angle
+    o[O_HEAD] = o[O_HEAD_NOW]
+    o[O_INTERRUPTS] += 1
+    if t - o[O_ANCHOR_T] >= VELOCITY_WINDOW_S:
+        o[O_VX] = (o[O_X] - o[O_ANCHOR_X]) / (t - o[O_ANCHOR_T])
+        o[O_VY] = (o[O_Y] - o[O_ANCHOR_Y]) / (t - o[O_ANCHOR_T])
+        o[O_ANCHOR_X], o[O_ANCHOR_Y], o[O_ANCHOR_T] = o[O_X], o[O_Y], t
 
 
 @dataclass
@@ -76,55 +130,46 @@ class Host:
     keep_rounds: bool = True
 
     def __post_init__(self) -> None:
-        self._counts_per_m = self.params.odometry.counts_per_m
-        self._wheel_rad_per_count = 2 * math.pi / self.params.steering.encoder_counts_per_rev / self.params.steering.gear_ratio
+        self.counts_per_m = self.params.odometry.counts_per_m
+        self.wheel_rad_per_count = 2 * math.pi / self.params.steering.encoder_counts_per_rev / self.params.steering.gear_ratio
         self.interrupt_counts = 4 * ODOMETRY_INTERRUPT_PULSES
         self.last_interrupt_position = self.drive.read_position()
-        self._velocity = (0.0, 0.0)
-        self._velocity_anchor = (0.0, 0.0, 0.0)  # x, y, t
 
     # ------------------------------------------------------------------ odometry
 
     def wheel_angle(self) -> float:
         """The wheels' direction relative to the chassis from the steering chip (§6.4.4)."""
-        return self.steering.read_position() * self._wheel_rad_per_count
+        return self.steering.read_position() * self.wheel_rad_per_count
 
     def head_angle(self) -> float:
         """The head's angle from the steps the software has made (0.75 degrees each)."""
         return math.radians(self.params.head_degrees_per_step()) * self.head.step_index
 
-    def interrupt_due(self) -> bool:
-        """Whether the drive chip's counter has moved n pulses since the last interrupt (the
-        twin's compiled loop makes the same test at every drive-chip sample)."""
-        return abs(self.drive.chip.actual_position - self.last_interrupt_position) >= self.interrupt_counts
+    @property
+    def last_interrupt_position(self) -> int:
+        """The drive chip's position at the last encoder interrupt (counts)."""
+        return int(self.odometry.array[O_LAST_POSITION])
+
+    @last_interrupt_position.setter
+    def last_interrupt_position(self, position: int) -> None:
+        self.odometry.array[O_LAST_POSITION] = position
 
     def odometry_interrupt(self, t: float) -> None:
-        """The encoder's interrupt (every n pulses): integrate the step since the last one."""
-        position = self.drive.read_position()
-        angle = self.wheel_angle()
-        step = (position - self.last_interrupt_position) / self._counts_per_m
-        self.last_interrupt_position = position
-        o = self.odometry
-        o.x_m += step * math.cos(angle + o.theta_rad)
-        o.y_m += step * math.sin(angle + o.theta_rad)
-        o.distance_m += abs(step)
-        o.wheel_angle_rad = angle
-        o.head_angle_rad = self.head_angle()
-        o.interrupts += 1
-        x0, y0, t0 = self._velocity_anchor
-        if t - t0 >= 0.05:
-            self._velocity = ((o.x_m - x0) / (t - t0), (o.y_m - y0) / (t - t0))
-            self._velocity_anchor = (o.x_m, o.y_m, t)
+        """The encoder's interrupt (every n pulses): integrate the step since the last one (the
+        compiled :func:`odometry_interrupt`, which the twin's loop runs itself)."""
+        self.odometry.array[O_HEAD_NOW] = self.head_angle()
+        odometry_interrupt(self.odometry.array, self.drive.chip.state_array, self.steering.chip.state_array, t,
+                           self.counts_per_m, self.wheel_rad_per_count)
 
     def velocity(self) -> tuple[float, float]:
         """The host's velocity estimate (m/s) from its odometry, for EERUF's compensation."""
-        return self._velocity
+        return float(self.odometry.array[O_VX]), float(self.odometry.array[O_VY])
 
     def sensor_axis_angle(self, sensor: int) -> float:
         """Sensor ``sensor``'s direction in the odometric frame: its place on the head plus the
         head's angle plus the chassis's estimated angle (zero, as synchro-drive intends, until a
         correction says otherwise)."""
-        return self.odometry.theta_rad + self.head_angle() + sensor * math.pi / 4
+        return sensor_axis_angle(self.odometry.theta_rad, self.head_angle(), sensor)
 
     def reset_odometry(self, x_m: float = 0.0, y_m: float = 0.0, theta_rad: float | None = None) -> None:
         """Set the pose estimate (a correction, or a new start); the chassis angle kept unless given."""

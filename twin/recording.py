@@ -21,14 +21,14 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from controllers.hctl1100 import I_COMMAND, I_COUNTER, I_MOTOR_COMMAND, PWM_FULL_SCALE
-from twin.runtime import CHIP_PERIOD_S, Twin
+from controllers.hctl1100 import PWM_FULL_SCALE
+from twin.runtime import Twin
 from twin.scheduler import Scheduler
 from twin.sensors.magnetometer import SENSOR_A, SENSOR_B, THESIS_COEFFICIENTS, field_from_counts
 
 APP_ID = "durham_synchro_twin"
 POSE_RATE_HZ = 25.0
-SIGNAL_DECIMATION = 5  # every 5th chip sample: 98 Hz (a scheduler event: the loop stays compiled between)
+SIGNAL_DECIMATION = 5  # every 5th chip sample: 98 Hz (noted by the compiled loop itself)
 SIGNAL_BATCH = 512  # samples buffered before they are sent as columns
 POSE_BATCH = 250  # poses (10 s) buffered likewise
 PATH_PIECE_S = 10.0  # the paths are logged in pieces of this much simulated time
@@ -36,7 +36,6 @@ PATH_RATE_HZ = 2.0  # the present piece re-logged this often (its points kept at
 SONAR_BATCH = 512  # readings buffered before they are sent as columns (each send has a fixed cost)
 NO_ECHO_BEAM_M = 0.3  # a reading with no echo is drawn as a short grey stub
 SIGNALS = ("command", "position", "error", "motor_command", "pwm")
-_SIGNAL_FIELDS = [I_COMMAND, I_COUNTER, I_MOTOR_COMMAND]  # of a chip's state array
 _GREY, _GREEN, _RED = (160, 160, 160), (0, 180, 0), (220, 0, 0)
 
 
@@ -110,9 +109,8 @@ class Recorder:
                                    ("motor_command", [0, 160, 0]), ("pwm", [120, 120, 120])):
                 rec.log(f"/signals/{chip}/{signal}", rr.SeriesLines(colors=[colour], names=signal), static=True)
         now = twin.time_s
-        self._events = [twin.scheduler.every(SIGNAL_DECIMATION * CHIP_PERIOD_S, self._on_signal_time,
-                                             "recording.signals", phase_s=now + SIGNAL_DECIMATION * CHIP_PERIOD_S, observer=True),
-                        twin.scheduler.every(1.0 / POSE_RATE_HZ, self._on_pose_time, "recording.poses",
+        twin.log_chip_signals(SIGNAL_DECIMATION, self._take_signals)
+        self._events = [twin.scheduler.every(1.0 / POSE_RATE_HZ, self._on_pose_time, "recording.poses",
                                              phase_s=now + 1.0 / POSE_RATE_HZ, observer=True),
                         twin.scheduler.every(1.0 / PATH_RATE_HZ, lambda t: self._log_paths(), "recording.paths",
                                              phase_s=now + 1.0 / PATH_RATE_HZ, observer=True)]
@@ -126,18 +124,14 @@ class Recorder:
     def _time(self) -> None:
         self.rec.set_time("sim_time", duration=self.twin.time_s)
 
-    def _on_signal_time(self, t: float) -> None:
-        self._log_signals()
-
     def _on_pose_time(self, t: float) -> None:
         self._log_poses()
 
-    def _log_signals(self) -> None:
-        """Buffer both chips' raw registers (command, counter, motor command); the signals are
-        derived from them, vectorised, when a batch is sent."""
-        self._signal_times.append(self.twin.time_s)
-        self._signal_rows.append(np.concatenate((self.twin.drive_chip.state_array[_SIGNAL_FIELDS],
-                                                 self.twin.steer_chip.state_array[_SIGNAL_FIELDS])))
+    def _take_signals(self, times_s: np.ndarray, rows: np.ndarray) -> None:
+        """The chips' raw registers (command, counter, motor command of each) from the twin's
+        compiled loop; the signals are derived from them, vectorised, when a batch is sent."""
+        self._signal_times.extend(times_s.tolist())
+        self._signal_rows.extend(rows)
         if len(self._signal_times) >= SIGNAL_BATCH:
             self._send_signals()
 
@@ -179,9 +173,9 @@ class Recorder:
         every pose would cost more than the simulation)."""
         self._time()
         k = f"{self._piece:05d}"
-        self.rec.log(f"/world/paths/truth/{k}", rr.LineStrips3D([self._truth], colors=[[30, 30, 30]], radii=[0.004]))
-        self.rec.log(f"/world/paths/odometry/{k}", rr.LineStrips3D([self._odometry], colors=[[0, 90, 255]],
-                                                                    radii=[0.004]))
+        for name, points, colour in (("truth", self._truth, [30, 30, 30]), ("odometry", self._odometry, [0, 90, 255])):
+            self.rec.log(f"/world/paths/{name}/{k}", rr.LineStrips3D(np.asarray(points, dtype=np.float32)[None],
+                                                                      colors=[colour], radii=[0.004]))
 
     def _send_poses(self) -> None:
         if not self._pose_times:
@@ -247,6 +241,8 @@ class Recorder:
     def close(self) -> None:
         for event in self._events:
             Scheduler.cancel(event)
+        self.twin.flush_chip_signals()
+        self.twin.log_chip_signals(0, None)
         self._send_signals()
         self._send_readings()
         self._log_poses()

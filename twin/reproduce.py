@@ -153,7 +153,7 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
     report = out_dir / "report.md"
     report.write_text("\n".join(lines))
     _progress(progress, "speed of the twin (twin bench)")
-    write_speed(out_dir, benchmark(1.0 if quick else 3.0, rounds=3))
+    write_speed(out_dir, benchmark(1.0) if quick else benchmark())
     print(format_summary(summary))
     _progress(progress, f"done in {time.perf_counter() - start:.1f} s")
     return report

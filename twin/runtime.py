@@ -28,10 +28,10 @@ from model.arenas import get_arena
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
 from twin import inner_loop as loop
-from twin.host import Host
+from twin.host import O_HEAD_NOW, Host
 from twin.scheduler import Scheduler
 from twin.sensors.bumpers import Bumpers
-from twin.sensors.eeruf import EERUF, EERUFParams
+from twin.sensors.eeruf import EERUF, EERUFParams, FiringQueue
 from twin.sensors.encoders import Encoders
 from twin.sensors.magnetometer import Magnetometer, MagnetometerParams
 from twin.sensors.sonar import SonarArray, SonarParams
@@ -129,7 +129,7 @@ class Twin:
         self.host = Host(params, self.drive, self.steering, self.head_driver, self.bumpers)
         self.eeruf = EERUF(self.scheduler, self.sonar, lambda: self.data, config.eeruf, self.host.velocity,
                            self.host.sensor_axis_angle, self._on_round, self._on_reading,
-                           lambda: (self.host.odometry.x_m, self.host.odometry.y_m))
+                           lambda: (self.host.odometry.x_m, self.host.odometry.y_m), queue=FiringQueue())
         self.truth = GroundTruth(self)
         self.round_listeners: list[Callable] = []
         self.reading_listeners: list[Callable] = []
@@ -158,6 +158,7 @@ class Twin:
         fp[loop.FP_BUMP_THRESHOLD] = self.bumpers.threshold_n
         fp[loop.FP_ODOMETRY_CPR] = self.encoders.odometry_counts_per_rad
         fp[loop.FP_STEERING_CPR] = self.encoders.steering_counts_per_rad
+        fp[loop.FP_COUNTS_PER_M], fp[loop.FP_WHEEL_RAD_PER_COUNT] = self.host.counts_per_m, self.host.wheel_rad_per_count
         ip = np.zeros(loop.IP_BUMPER_ADR + len(self.bumpers.sensor_addresses), dtype=np.int64)
         ip[loop.IP_Q_ODOMETRY], ip[loop.IP_Q_STEER], ip[loop.IP_Q_HEAD] = (qadr(n) for n in ("odometry_wheel", "steer_motor",
                                                                                            "head_motor"))
@@ -171,6 +172,8 @@ class Twin:
         ip[loop.IP_BUMPER_ADR:] = self.bumpers.sensor_addresses
         self._fp, self._ip = fp, ip
         self._rs = np.zeros(loop.RS_SIZE, dtype=np.int64)
+        self._signal_log = np.zeros((256, loop.SIGNAL_COLUMNS), dtype=np.int64)
+        self._signal_sink: Callable[[np.ndarray, np.ndarray], None] | None = None
         self._no_trace = (np.zeros((0, m.nu)), np.zeros((0, m.nq)))
         d = self.data
         self._loop_args = (m._address, d._address, d.qpos, d.qvel, d.ctrl, d.sensordata, self._warnings.number,
@@ -188,30 +191,54 @@ class Twin:
         """Run the compiled loop up to ``stop_step``, handling in Python what it hands back;
         with ``done``, stop as soon as ``done()`` holds after Python has run (return True)."""
         rs, scheduler, host = self._rs, self.scheduler, self.host
-        trace_ctrl, trace_qpos = self._no_trace if trace is None else trace
+        trace_arrays = self._no_trace if trace is None else trace
         rs[loop.RS_TRACE_ROW] = 0
         rs[loop.RS_STOP_STEP] = stop_step
+        eeruf, odometry, estimate = self.eeruf, host.odometry, self.eeruf.queue.host
+        args, sonar_args = None, None
         while True:
             rs[loop.RS_STEP] = scheduler.steps
             rs[loop.RS_EVENT_STEP] = scheduler.next_due_step(loop.NEVER)
-            rs[loop.RS_LAST_ODOMETRY] = host.last_interrupt_position
             rs[loop.RS_HEAD_PHASES] = self.head_driver.phases
-            reason = loop.advance(*self._loop_args, rs, trace_ctrl, trace_qpos)
+            head = host.head_angle()
+            odometry.array[O_HEAD_NOW] = head
+            estimate[:] = (odometry.x_m, odometry.y_m, odometry.theta_rad, head)
+            latest = eeruf.loop_arguments()
+            if latest is not sonar_args:  # made anew only when the sonar's arrays grew
+                sonar_args = latest
+                args = self._loop_args + (odometry.array, rs, *trace_arrays, self._signal_log) + sonar_args
+            reason = loop.advance(*args)
             scheduler.steps = int(rs[loop.RS_STEP])
+            eeruf.take_fired()
             if reason == loop.DONE:
                 return False
             acted = True
             if reason == loop.WARNING:
                 self._check()
             elif reason == loop.HOST:
-                if rs[loop.RS_INTERRUPT]:
-                    host.odometry_interrupt(self.time_s)
                 if rs[loop.RS_NEW_BUMPS]:
                     host.handle_new_bumps(int(rs[loop.RS_NEW_BUMPS]))
+                if rs[loop.RS_SIGNAL_ROWS] >= len(self._signal_log):
+                    self.flush_chip_signals()
+                acted = bool(rs[loop.RS_NEW_BUMPS])
             else:
                 acted = scheduler.run_due()
             if done is not None and acted and done():  # never judged at an observer's times
                 return True
+
+    def log_chip_signals(self, every_samples: int, sink: Callable[[np.ndarray, np.ndarray], None]) -> None:
+        """Have the compiled loop note both chips' command, counter and motor command every
+        ``every_samples`` chip samples; ``sink(times_s, rows)`` receives them (rows: drive's
+        three, then steering's) when the log fills and at :meth:`flush_chip_signals`."""
+        self._rs[loop.RS_SIGNAL_EVERY], self._rs[loop.RS_SIGNAL_COUNT] = every_samples, 0
+        self._signal_sink = sink
+
+    def flush_chip_signals(self) -> None:
+        rows = int(self._rs[loop.RS_SIGNAL_ROWS])
+        if rows and self._signal_sink is not None:
+            log = self._signal_log[:rows].copy()
+            self._signal_sink(log[:, 0] * self.model.opt.timestep, log[:, 1:])
+        self._rs[loop.RS_SIGNAL_ROWS] = 0
 
     def step(self) -> None:
         """One physics step (with the chips' sample and the events due at its start)."""

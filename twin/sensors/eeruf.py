@@ -24,6 +24,7 @@ import numpy as np
 
 from twin.scheduler import Scheduler
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarReading
+from twin.sensors.sonar_kernels import H_SIZE, Q_HEAD, Q_LOGGED, Q_SIZE, Q_TAIL
 
 # sensors.md: T_lag, T_wait,a, T_wait,b (ms) for sensors 1..8, at the 200 ms reference period.
 REFERENCE_PERIOD_S = 0.200
@@ -70,6 +71,45 @@ class SensingRound:
     raw: list[SonarReading] = field(repr=False, default_factory=list)
 
 
+class FiringQueue:
+    """The firings EERUF has scheduled, for the twin's compiled loop to make at their times
+    (twin/inner_loop.py, :func:`twin.sensors.sonar_kernels.fire_due`), and the log of those made
+    (time, sensor, round, the host's x and y, the sensor's axis), which EERUF takes back."""
+
+    def __init__(self, capacity: int = 64):
+        self.queue = np.zeros((capacity, 3))  # time, sensor, round; in time order
+        self.log = np.zeros((capacity, 6))
+        self.state = np.zeros(Q_SIZE, dtype=np.int64)  # head, tail, rows logged
+        self.host = np.zeros(H_SIZE)  # the host's x, y, chassis angle, head angle, written before each run
+
+    @property
+    def pending(self) -> int:
+        return int(self.state[Q_TAIL] - self.state[Q_HEAD])
+
+    def push(self, times: np.ndarray, sensors: np.ndarray, round_index: int) -> None:
+        """Queue firings (in time order, after those queued already)."""
+        head, tail = int(self.state[Q_HEAD]), int(self.state[Q_TAIL])
+        live = self.queue[head:tail].copy()
+        capacity = len(self.queue)
+        need = len(live) + len(times)
+        if need > capacity:
+            capacity = 2 * need
+            self.queue, self.log = np.zeros((capacity, 3)), np.zeros((capacity, 6))
+        self.queue[:len(live)] = live
+        rows = np.column_stack((times, sensors, np.full(len(times), round_index)))
+        self.queue[len(live):need] = rows
+        self.state[Q_HEAD], self.state[Q_TAIL] = 0, need
+
+    def take_log(self) -> np.ndarray:
+        """The firings made since the last call."""
+        n = int(self.state[Q_LOGGED])
+        if n == 0:
+            return self.log[:0]
+        rows = self.log[:n].copy()
+        self.state[Q_LOGGED] = 0
+        return rows
+
+
 VelocityProvider = Callable[[], tuple[float, float]]  # the host's estimate, world (odometric) frame
 AxisProvider = Callable[[int], float]  # a sensor's axis angle in the odometric frame (host's estimate)
 
@@ -80,7 +120,10 @@ class EERUF:
     def __init__(self, scheduler: Scheduler, sonar: SonarArray, data_provider, params: EERUFParams,
                  velocity: VelocityProvider, axis_angle: AxisProvider, on_round: Callable[[SensingRound], None],
                  on_reading: Callable[[SonarReading, bool | None], None] | None = None,
-                 position: Callable[[], tuple[float, float]] | None = None):
+                 position: Callable[[], tuple[float, float]] | None = None, queue: FiringQueue | None = None):
+        """With a ``queue`` the firings are made by the twin's compiled loop (which calls
+        :meth:`take_fired` after it runs); without one, each is a scheduler event here. The two
+        make the same bursts with the same compiled code."""
         self.scheduler = scheduler
         self.sonar = sonar
         self.data = data_provider
@@ -100,6 +143,9 @@ class EERUF:
         self.rounds_done = 0
         self.running = False
         self.fired = 0
+        self.queue = queue
+        self._loop_key: tuple | None = None  # the arrays the cached loop arguments hold
+        self._arrivals_per_burst = len(sonar.rays.theta) * len(sonar.site_ids)
 
     # ---------------------------------------------------------------- sequencing
 
@@ -137,9 +183,14 @@ class EERUF:
         table = self._fire_times  # the last three firings of each sensor: enough to know who listens
         table[sensors, :-1] = table[sensors, 1:]
         table[sensors, -1] = t + offsets[sensors]
-        for sensor in self.params.sensors:
-            self.scheduler.at(t + offsets[sensor], lambda tf, s=sensor, r=round_index, ph=phase: self._fire(tf, s, r, ph),
-                              f"sonar.fire.{sensor + 1}")
+        if self.queue is not None:
+            times = t + offsets[sensors]
+            order = np.argsort(times, kind="stable")  # ties in the sensors' order, as the scheduler's
+            self.queue.push(times[order], sensors[order], round_index)
+        else:
+            for sensor in self.params.sensors:
+                self.scheduler.at(t + offsets[sensor], lambda tf, s=sensor, r=round_index: self._fire(tf, s, r),
+                                  f"sonar.fire.{sensor + 1}")
         # The round is complete when the last of its range timers has run out.
         last = t + max(offsets[s] for s in self.params.sensors) + self.sonar.params.max_time_s
         self.scheduler.at(last + 1e-6, lambda te, r=round_index, ph=phase: self._close_round(te, r, ph), "eeruf.round")
@@ -151,7 +202,7 @@ class EERUF:
         runs at some time during the burst's echoes (fired or firing within 61 ms of it)."""
         return np.flatnonzero((np.abs(self._fire_times - t) < self.sonar.params.max_time_s).any(axis=1))
 
-    def _fire(self, t: float, sensor: int, round_index: int, phase: str) -> None:
+    def _fire(self, t: float, sensor: int, round_index: int) -> None:
         data = self.data()
         if self.position is not None:
             x, y = self.position()
@@ -159,6 +210,29 @@ class EERUF:
         self.sonar.burst_into(self._arrivals, data, sensor, t, self._listening(t))
         self.fired += 1
         self._open_windows.setdefault(round_index, []).append((sensor, t))
+
+    def loop_arguments(self) -> tuple:
+        """What the compiled loop needs to make the queued firings (twin/inner_loop.py); the
+        store is first given room for all of them."""
+        queue, sonar, store = self.queue, self.sonar, self._arrivals
+        store.reserve(max(1, queue.pending) * self._arrivals_per_burst)
+        key = (store.receiver, queue.queue)
+        if self._loop_key is None or self._loop_key[0] is not key[0] or self._loop_key[1] is not key[1]:
+            self._loop_key = key
+            self._loop_args = (queue.queue, queue.state, queue.log, queue.host, self._fire_times,
+                               sonar.params.max_time_s, *sonar.fan_loop_arguments(self.data()), store.receiver,
+                               store.time_s, store.intensity, store.transmitter, store.path_m, store.size_array)
+        return self._loop_args
+
+    def take_fired(self) -> None:
+        """Take back the firings the compiled loop made: their host poses, their windows."""
+        for row in self.queue.take_log():
+            t, sensor, round_index, x, y, axis = float(row[0]), int(row[1]), int(row[2]), float(row[3]), \
+                float(row[4]), float(row[5])
+            if self.position is not None:
+                self._poses[(sensor, t)] = (x, y, axis)
+            self.fired += 1
+            self._open_windows.setdefault(round_index, []).append((sensor, t))
 
     def _close_windows(self, round_index: int) -> None:
         """Each range timer of the round, in the order they ran out. They are read together when

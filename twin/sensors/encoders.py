@@ -7,11 +7,17 @@ import math
 
 import mujoco
 
+from controllers.compiled import njit
 from model.params import RobotParams
-from twin.inner_loop import encoder_counts
 
 INDEX_HALF_WIDTH_RAD = math.radians(0.5)  # CHOSEN: the index slot's width seen by the IR pair
 HEAD_LIMIT_MARGIN_RAD = math.radians(0.5)  # CHOSEN: the limit plate interrupts the beam this far from the stop
+
+
+@njit(cache=True)
+def encoder_counts(angle_rad: float, counts_per_rad: float) -> int:
+    """A quadrature encoder's running count at a shaft angle (the counts below it)."""
+    return int(math.floor(angle_rad * counts_per_rad))
 
 
 class Encoders:

@@ -154,8 +154,16 @@ class ArrivalStore:
 
     FIELDS = ("receiver", "time_s", "intensity", "transmitter", "path_m")
 
+    @property
+    def size(self) -> int:
+        return int(self.size_array[0])
+
+    @size.setter
+    def size(self, value: int) -> None:
+        self.size_array[0] = value
+
     def __init__(self, capacity: int = 4096):
-        self.size = 0
+        self.size_array = np.zeros(1, dtype=np.int64)  # shared with the compiled loop
         self.receiver, self.transmitter = np.zeros(capacity, dtype=np.int64), np.zeros(capacity, dtype=np.int64)
         self.time_s, self.intensity, self.path_m = np.zeros(capacity), np.zeros(capacity), np.zeros(capacity)
 
@@ -259,6 +267,14 @@ class SonarArray:
         store = ArrivalStore(len(self.rays.theta) * len(self.site_ids))
         self.burst_into(store, data, transmitter, fire_time_s, receivers)
         return store.arrivals()
+
+    def fan_loop_arguments(self, data: mujoco.MjData) -> tuple:
+        """The fixed arguments of a compiled burst (``sonar_kernels.fire_due``) on ``data``."""
+        if self._views is None or self._views[0] is not data:
+            self._views = (data, data.site_xpos, data.site_xmat)
+        _, site_xpos, site_xmat = self._views
+        return (self.model._address, data._address, site_xpos, site_xmat, self._site_ids_array, *self._fan_arguments,
+                *self._scratch)
 
     def burst_into(self, store: ArrivalStore, data: mujoco.MjData, transmitter: int, fire_time_s: float,
                    receivers: np.ndarray | None = None) -> int:

@@ -267,3 +267,61 @@ def burst_into_store(model_address, data_address, site_xpos, site_xmat, site_ids
                          store_path[start:])
     store_transmitter[start:start + count] = transmitter
     return count
+
+
+@njit(cache=True)
+def sensor_axis_angle(base_angle_rad: float, head_angle_rad: float, sensor: int) -> float:
+    """A sensor's direction in the odometric frame: the chassis's estimated angle, the head's
+    angle, and the sensor's place on the head (eight at 45 degrees)."""
+    return base_angle_rad + head_angle_rad + sensor * math.pi / 4
+
+
+# The firing queue's state (int64) and the host's estimate the loop reads at a firing (float).
+Q_HEAD, Q_TAIL, Q_LOGGED, Q_SIZE = range(4)
+H_X, H_Y, H_THETA, H_HEAD, H_SIZE = range(5)
+
+
+@njit(cache=True)
+def fire_due(horizon_s, queue, qstate, log, host, fire_table, max_time, model_address, data_address, site_xpos,
+             site_xmat, site_ids, directions, start_offset, geomgroup, body_exclude, max_range, roughness_by_geom,
+             tx_weight, solid, dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius,
+             fan_step, scratch_vec, scratch_normal, scratch_dist, scratch_geomid, hit_dirs, hit_normals, hit_scalars,
+             origin, store_receiver, store_time, store_intensity, store_transmitter, store_path, store_size) -> int:
+    """Fire every queued burst (rows of time, sensor, round) due by ``horizon_s``, in order: each
+    heard by the sensors listening then (those with a firing in ``fire_table`` within
+    ``max_time`` of it), its arrivals appended to the store, and a row (time, sensor, round, the
+    host's x, y and the sensor's axis) appended to ``log``. Returns how many fired."""
+    fired = 0
+    n_sensors = fire_table.shape[0]
+    while qstate[Q_HEAD] < qstate[Q_TAIL] and queue[qstate[Q_HEAD], 0] <= horizon_s:
+        row = qstate[Q_HEAD]
+        t, sensor = queue[row, 0], int(queue[row, 1])
+        listening = 0
+        for s in range(n_sensors):
+            for j in range(fire_table.shape[1]):
+                if abs(fire_table[s, j] - t) < max_time:
+                    listening += 1
+                    break
+        receivers = np.empty(listening, dtype=np.int64)
+        k = 0
+        for s in range(n_sensors):
+            for j in range(fire_table.shape[1]):
+                if abs(fire_table[s, j] - t) < max_time:
+                    receivers[k] = s
+                    k += 1
+                    break
+        start = store_size[0]
+        store_size[0] += burst_into_store(
+            model_address, data_address, site_xpos, site_xmat, site_ids, sensor, receivers, directions, start_offset,
+            geomgroup, body_exclude, max_range, roughness_by_geom, tx_weight, solid, dir_grid, dir_values, wavelength,
+            speed, albedo, reflectivity, transducer_radius, fan_step, t, scratch_vec, scratch_normal, scratch_dist,
+            scratch_geomid, hit_dirs, hit_normals, hit_scalars, origin, store_receiver, store_time, store_intensity,
+            store_transmitter, store_path, start)
+        out = qstate[Q_LOGGED]
+        log[out, 0], log[out, 1], log[out, 2] = t, sensor, queue[row, 2]
+        log[out, 3], log[out, 4] = host[H_X], host[H_Y]
+        log[out, 5] = sensor_axis_angle(host[H_THETA], host[H_HEAD], sensor)
+        qstate[Q_LOGGED] = out + 1
+        qstate[Q_HEAD] = row + 1
+        fired += 1
+    return fired
