@@ -8,7 +8,10 @@ call is a sequence of register accesses, as the 29K made them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from controllers.hctl1100 import HCTL1100, ChipError, Flag, Reg, State, to_signed
 
@@ -45,7 +48,15 @@ class ChipStatus:
     limit_triggered: bool
 
 
+def _whole(name: str, value) -> int:
+    """A register-unit argument: a whole number (the chip has no fractions), else ChipError."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ChipError(f"{name} must be a whole number of register units, got {value!r}")
+    return int(value)
+
+
 def _bytes24(value: int) -> tuple[int, int, int]:
+    value = _whole("a position", value)
     if not -(1 << 23) <= value < (1 << 23):
         raise ChipError(f"position {value} does not fit the chip's 24-bit two's complement")
     v = value & 0xFFFFFF
@@ -113,6 +124,9 @@ class MotionController:
         thesis's "acceleration 1"); ``max_velocity_reg`` counts per sample (0..127).
         """
         chip = self.chip
+        final_counts = _whole("final_counts", final_counts)
+        acceleration_reg = _whole("acceleration_reg", acceleration_reg)
+        max_velocity_reg = _whole("max_velocity_reg", max_velocity_reg)
         if not 0 < acceleration_reg <= 0x7FFF:
             raise ChipError(f"acceleration register value must be 1..32767, got {acceleration_reg}")
         if not 0 < max_velocity_reg <= 0x7F:
@@ -129,6 +143,9 @@ class MotionController:
 
     def set_proportional_velocity(self, counts_per_sample: float) -> None:
         """Proportional Velocity Control at a velocity in counts/sample (12.4 fixed point)."""
+        if isinstance(counts_per_sample, bool) or not isinstance(counts_per_sample, (int, float, np.number)) \
+                or not math.isfinite(counts_per_sample):
+            raise ChipError(f"command velocity must be a finite number of counts/sample, got {counts_per_sample!r}")
         value = round(counts_per_sample * 16)
         if not -(1 << 15) <= value < (1 << 15):
             raise ChipError(f"command velocity {counts_per_sample} counts/sample exceeds the 12.4 register")
@@ -140,6 +157,8 @@ class MotionController:
 
     def set_integral_velocity(self, counts_per_sample: int, acceleration_reg: int) -> None:
         """Integral Velocity Control: ramp to an 8-bit velocity at an 8.8 acceleration."""
+        counts_per_sample = _whole("counts_per_sample", counts_per_sample)
+        acceleration_reg = _whole("acceleration_reg", acceleration_reg)
         if not -128 <= counts_per_sample <= 127:
             raise ChipError(f"integral command velocity is 8-bit (-128..127), got {counts_per_sample}")
         if not 0 < acceleration_reg <= 0x7FFF:

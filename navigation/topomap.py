@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -155,7 +156,10 @@ class TopoMap:
     # -------------------------------------------------------------------- growth
 
     def update(self, x: float, y: float, ranges: list[float], field_oe: list[float] | None = None) -> int | None:
-        """One sample at the estimated position (x, y); returns the id of a node made, if any."""
+        """One sample at the estimated position (x, y); returns the id of a node made, if any.
+        A position or range that is not a finite number (a range is also at least 0) is refused:
+        it would poison the map and could not be saved as JSON."""
+        _check_sample(x, y, ranges, field_oe)
         if not self.nodes:
             self.start(x, y, ranges, field_oe)
             return None
@@ -268,3 +272,15 @@ class TopoMap:
         except (KeyError, TypeError, ValueError) as error:
             raise MapFileError(f"{path}: corrupted map ({error})") from None
         return m
+
+
+def _check_sample(x: float, y: float, ranges, field_oe) -> None:
+    for name, value in (("x", x), ("y", y)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+            raise ValueError(f"TopoMap.update: {name} must be a finite number, got {value!r}")
+    for k, r in enumerate(ranges):
+        if isinstance(r, bool) or not isinstance(r, numbers.Real) or not math.isfinite(r) or r < 0:
+            raise ValueError(f"TopoMap.update: range {k} must be a finite number of metres, at least 0, got {r!r}")
+    for k, h in enumerate(field_oe or ()):
+        if isinstance(h, bool) or not isinstance(h, numbers.Real) or not math.isfinite(h):
+            raise ValueError(f"TopoMap.update: field component {k} must be a finite number, got {h!r}")

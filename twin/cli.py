@@ -26,6 +26,7 @@ from typing import Sequence
 import twin  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from model.arenas import ARENAS, FLOOR_TYPES, UnknownNameError
 from model.params import ParameterError
+from twin.render import RenderError
 
 EXIT_USAGE = 2
 
@@ -69,6 +70,8 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
     if args.view not in VIEWS:
         raise UnknownNameError(f"unknown view {args.view!r}; known views: {', '.join(VIEWS)}")
+    if Path(args.out).suffix.lower() != ".png":
+        raise ValueError(f"--out must name a .png file, got {args.out!r}")
     scene = load_scene(args.arena, args.floor)
     path = save_png(render_frame(scene, width=args.width, height=args.height, view=args.view), Path(args.out))
     print(path)
@@ -252,6 +255,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except BrokenPipeError:  # output piped into `head` and the like
         return 0
+    except RenderError as error:
+        print(f"twin: error: {error}", file=sys.stderr)
+        return 1
     except OSError as error:
         print(f"twin: error: {error}", file=sys.stderr)
         return 1

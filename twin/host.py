@@ -12,6 +12,7 @@ round with the sensor vector.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -26,6 +27,7 @@ from twin.sensors.bumpers import Bumpers
 from twin.sensors.eeruf import SensingRound
 from twin.sensors.sonar_kernels import sensor_axis_angle
 
+KEPT_ROUNDS = 600  # CHOSEN: two minutes of rounds at EERUF's 200 ms default
 ODOMETRY_INTERRUPT_PULSES = 8  # CHOSEN: channel A interrupts every 8 pulses = 32 counts = 3.0 mm (§6.4.3)
 
 
@@ -126,7 +128,9 @@ class Host:
     behaviour: Callable[[SensorVector, "Host"], None] | None = None
     on_collision: Callable[[int, "Host"], None] | None = None
     collision_bits: int = 0
-    rounds: list[SensingRound] = field(default_factory=list)
+    # the last KEPT_ROUNDS sensing rounds (bounded, so a long run's memory stays flat; a round
+    # listener of the twin sees every round)
+    rounds: deque[SensingRound] = field(default_factory=lambda: deque(maxlen=KEPT_ROUNDS))
     keep_rounds: bool = True
 
     def __post_init__(self) -> None:
@@ -173,6 +177,9 @@ class Host:
 
     def reset_odometry(self, x_m: float = 0.0, y_m: float = 0.0, theta_rad: float | None = None) -> None:
         """Set the pose estimate (a correction, or a new start); the chassis angle kept unless given."""
+        for name, value in (("x_m", x_m), ("y_m", y_m), ("theta_rad", 0.0 if theta_rad is None else theta_rad)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"reset_odometry's {name} must be a finite number, got {value!r}")
         self.odometry.x_m, self.odometry.y_m = x_m, y_m
         if theta_rad is not None:
             self.odometry.theta_rad = theta_rad

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import mujoco
 import numpy as np
 from PIL import Image
 
+import twin
 from model.scene import Scene
 
 VIEWS = ("robot", "arena")
@@ -22,6 +24,11 @@ def render_frame(scene: Scene, data: mujoco.MjData | None = None, width: int = 9
     """
     if view not in VIEWS:
         raise ValueError(f"unknown view {view!r}; known views: {', '.join(VIEWS)}")
+    if twin.GL_PROBLEM is not None:
+        raise RenderError(twin.GL_PROBLEM)
+    for name, size in (("width", width), ("height", height)):
+        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+            raise ValueError(f"image {name} must be a whole number of pixels, at least 1, got {size!r}")
     model = scene.model
     if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
         raise ValueError(f"image size at most {model.vis.global_.offwidth}x{model.vis.global_.offheight}")
@@ -38,12 +45,23 @@ def render_frame(scene: Scene, data: mujoco.MjData | None = None, width: int = 9
         camera.distance, camera.azimuth, camera.elevation = 1.25 * extent, 240.0, -55.0
     option = mujoco.MjvOption()
     option.geomgroup[:] = [1, 1, 1, 0, 0, 0]  # world, arena, visual geoms; no collision geoms
-    with mujoco.Renderer(model, height, width) as renderer:
-        renderer.update_scene(data, camera=camera, scene_option=option)
-        return renderer.render().copy()
+    try:
+        with mujoco.Renderer(model, height, width) as renderer:
+            renderer.update_scene(data, camera=camera, scene_option=option)
+            return renderer.render().copy()
+    except Exception as error:  # no OpenGL: a missing EGL/OSMesa library or display
+        raise RenderError(f"off-screen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
+                          f"{str(error).strip().splitlines()[-1] if str(error).strip() else type(error).__name__}") \
+            from error
+
+
+class RenderError(RuntimeError):
+    """Rendering cannot run here (the message says why, in one line)."""
 
 
 def save_png(image: np.ndarray, path: Path) -> Path:
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"the image file must end in .png, got {str(path)!r}")
     path.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(image).save(path)
     return path

@@ -53,6 +53,10 @@ class EERUFParams:
     sensors: tuple[int, ...] = tuple(range(8))
 
     def __post_init__(self) -> None:
+        for name in ("period_s", "rejection_threshold_m"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"EERUFParams.{name} must be a positive number, got {value!r}")
         if self.period_s < 0.05:
             raise ValueError(f"EERUF period {self.period_s} s is too short for the 61 ms range timer")
         if self.mode not in ("long", "short"):

@@ -78,6 +78,16 @@ class MagnetometerParams:
     distortion_oe: float = 0.02
     distortion_wavelength_m: float = 3.0
 
+    def __post_init__(self) -> None:
+        for name in ("window_s", "distortion_wavelength_m"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"MagnetometerParams.{name} must be a positive number, got {value!r}")
+        for name in ("stepper_field_oe", "distortion_oe"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"MagnetometerParams.{name} must be a finite number, got {value!r}")
+
 
 class Magnetometer:
     def __init__(self, earth_field_oe: tuple[float, float], params: MagnetometerParams = MagnetometerParams(),

@@ -1,0 +1,136 @@
+"""Bad inputs get a clear error naming what was wrong, never a traceback or silent garbage
+(issue 18): a table of Python API calls with the exception and message each must raise, and of
+command lines with their exit code and message."""
+
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from controllers.hctl1100 import ChipError, HCTL1100, Reg
+from controllers.host_api import MotionController
+from controllers.motors import HBridge
+from controllers.stepper import StepperMotor
+from model.params import DEFAULT_PARAMS
+from navigation.topomap import TopoMap
+from twin.cli import main
+from twin.runtime import Twin
+from twin.sensors.eeruf import EERUFParams
+from twin.sensors.magnetometer import MagnetometerParams
+
+
+def _drive() -> MotionController:
+    host = MotionController(HCTL1100("drive"))
+    host.initialise("2")
+    return host
+
+
+def _map() -> TopoMap:
+    return TopoMap(delta_m=0.4)
+
+
+EIGHT = [1.0] * 8
+API = [
+    ("magnetometer window NaN", lambda: MagnetometerParams(window_s=math.nan), ValueError,
+     "MagnetometerParams.window_s must be a positive number"),
+    ("magnetometer window negative", lambda: MagnetometerParams(window_s=-0.04), ValueError,
+     "MagnetometerParams.window_s"),
+    ("EERUF period NaN", lambda: EERUFParams(period_s=math.nan), ValueError, "EERUFParams.period_s"),
+    ("EERUF threshold infinite", lambda: EERUFParams(rejection_threshold_m=math.inf), ValueError,
+     "EERUFParams.rejection_threshold_m"),
+    ("H-bridge duty NaN", lambda: HBridge().mean_current(math.nan, 0.0, 24.0), ValueError, "PWM duty must be a finite"),
+    ("stepper duty NaN", lambda: StepperMotor(DEFAULT_PARAMS.stepper).torque_from_phases(3, math.nan, 0.0, 0.0, 1e-3),
+     ValueError, "PWM duty must be a finite"),
+    ("chip register float", lambda: HCTL1100("drive").write(Reg.FILTER_GAIN_K, 3.5), ChipError,
+     "R22H takes an integer byte"),
+    ("chip register bool", lambda: HCTL1100("drive").write(Reg.FILTER_GAIN_K, True), ChipError,
+     "R22H takes an integer byte"),
+    ("chip register number float", lambda: HCTL1100("drive").read(34.0), ChipError, "no register 34.0"),
+    ("chip encoder count float", lambda: HCTL1100("drive").sample(1.5), ChipError, "the encoder count is an integer"),
+    ("trapezoid velocity float", lambda: _drive().trapezoidal_move(1000, 1, 5.5), ChipError,
+     "max_velocity_reg must be a whole number"),
+    ("trapezoid final float", lambda: _drive().trapezoidal_move(1000.5, 1, 5), ChipError,
+     "final_counts must be a whole number"),
+    ("integral velocity float", lambda: _drive().set_integral_velocity(2.5, 16), ChipError,
+     "counts_per_sample must be a whole number"),
+    ("proportional velocity NaN", lambda: _drive().set_proportional_velocity(math.nan), ChipError,
+     "command velocity must be a finite number"),
+    ("position float", lambda: _drive().move_to(1.5), ChipError, "a position must be a whole number"),
+    ("position too large", lambda: _drive().move_to(1 << 24), ChipError, "does not fit the chip's 24-bit"),
+    ("map position NaN", lambda: _map().update(math.nan, 0.0, EIGHT), ValueError, "TopoMap.update: x must be a finite"),
+    ("map range infinite", lambda: _map().update(0.0, 0.0, [math.inf] + EIGHT[1:]), ValueError,
+     "range 0 must be a finite number of metres"),
+    ("map range negative", lambda: _map().update(0.0, 0.0, EIGHT[:7] + [-0.5]), ValueError,
+     "range 7 must be a finite number of metres, at least 0"),
+    ("map field NaN", lambda: _map().update(0.0, 0.0, EIGHT, [math.nan, 0.0]), ValueError,
+     "field component 0 must be a finite number"),
+]
+
+
+@pytest.mark.parametrize("label, call, error, message", API, ids=[row[0] for row in API])
+def test_the_python_api_refuses_bad_input_with_a_message(label, call, error, message):
+    with pytest.raises(error, match=message):
+        call()
+
+
+@pytest.fixture(scope="module")
+def twin():
+    return Twin()
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda t: t.host.reset_odometry(math.nan), "reset_odometry's x_m must be a finite number"),
+    (lambda t: t.host.reset_odometry(0.0, 0.0, math.inf), "reset_odometry's theta_rad must be a finite number"),
+    (lambda t: t.run_for(math.nan), "run_for's seconds must be a finite, non-negative number"),
+    (lambda t: t.run_until(lambda: False, 1.0, poll_s=0.0), "poll_s must be a positive number"),
+    (lambda t: t.step_head(1, rate_steps_per_s=-3.0), "rate must be a positive number"),
+])
+def test_the_twin_refuses_bad_input_before_it_runs(twin, call, message):
+    before = twin.time_s
+    with pytest.raises(ValueError, match=message):
+        call(twin)
+    assert twin.time_s == before
+
+
+CLI = [
+    (["render", "--out", "frame"], 2, "--out must name a .png file"),
+    (["render", "--out", "frame.png", "--width", "-5"], 2, "image width must be a whole number of pixels"),
+    (["bench", "--seconds", "0"], 2, "--seconds must be a number of simulated seconds in (0, 600]"),
+    (["bench", "--seconds", "nan"], 2, "--seconds must be"),
+    (["bench", "--seconds", "1e9"], 2, "--seconds must be"),
+    (["bench", "--rounds", "0"], 2, "--rounds must be a whole number from 1 to 100"),
+    (["reproduce", "--jobs", "0"], 2, "--jobs must be at least 1"),
+]
+
+
+@pytest.mark.parametrize("argv, code, message", CLI, ids=[" ".join(row[0]) for row in CLI])
+def test_the_command_line_refuses_bad_input_with_one_line(argv, code, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == code
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_an_unknown_rendering_backend_stops_only_rendering(tmp_path):
+    env = dict(os.environ, MUJOCO_GL="bogus")
+    run = lambda *argv: subprocess.run([sys.executable, "-m", "twin", *argv], env=env, cwd=tmp_path,  # noqa: E731
+                                       capture_output=True, text=True, timeout=120)
+    assert run("--help").returncode == 0
+    listing = run("list")
+    assert listing.returncode == 0 and "step-response" in listing.stdout
+    render = run("render", "--out", str(tmp_path / "x.png"))
+    assert render.returncode == 1 and "Traceback" not in render.stderr
+    assert "MUJOCO_GL='bogus' is not a rendering backend" in render.stderr
+
+
+def test_the_host_keeps_a_bounded_number_of_rounds():
+    from twin.host import KEPT_ROUNDS
+
+    twin = Twin()
+    assert twin.host.rounds.maxlen == KEPT_ROUNDS
+    for k in range(KEPT_ROUNDS + 5):
+        twin.host.on_round(type("Round", (), {"time_s": float(k), "ranges_m": [None] * 8, "valid": [False] * 8})())
+    assert len(twin.host.rounds) == KEPT_ROUNDS and twin.host.rounds[0].time_s == 5.0
