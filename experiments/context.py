@@ -3,22 +3,13 @@ and (optionally) a Rerun recorder attached to each twin it makes."""
 
 from __future__ import annotations
 
-import json
-import os
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from model.params import DEFAULT_PARAMS, RobotParams
 from twin.runtime import Twin, TwinConfig
-
-
-def write_json_atomic(path: Path, payload: Any) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=2, sort_keys=True, default=float) + "\n")
-    os.replace(tmp, path)
 
 
 class Progress:
@@ -72,10 +63,12 @@ class ExperimentContext:
     progress: bool = True
     params: RobotParams = DEFAULT_PARAMS
     recorders: list = field(default_factory=list)
+    twins: list = field(default_factory=list)  # every twin made, for where an interrupted run stopped
 
     def make_twin(self, config: TwinConfig, label: str = "twin") -> Twin:
         """A twin with this run's seed; recorded to ``recording.rrd`` (one per label) if asked."""
         twin = Twin(config, self.params)
+        self.twins.append(twin)
         if self.rerun:
             from twin.recording import Recorder
 
@@ -107,7 +100,18 @@ class ExperimentContext:
     def progress_bar(self, label: str, total_s: float, counting: str | None = None) -> Progress:
         return Progress(label, total_s, self.progress, counting)
 
+    def sim_time_s(self) -> float | None:
+        """The simulated time the last twin made had reached (None: no twin made)."""
+        return round(self.twins[-1].time_s, 4) if self.twins else None
+
     def close(self) -> None:
+        """Close every recorder (finalising its file); the first error is raised after all are tried."""
+        failure = None
         for recorder in self.recorders:
-            recorder.close()
+            try:
+                recorder.close()
+            except (OSError, RuntimeError) as error:
+                failure = failure or error
         self.recorders.clear()
+        if failure is not None:
+            raise failure

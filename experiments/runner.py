@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+import signal
 import sys
 import time
 import traceback
 from functools import partial
 from pathlib import Path
 
-from experiments.context import ExperimentContext, write_json_atomic
+from experiments.context import ExperimentContext
+from experiments.output import Interrupted, Staging, check_output_folder, write_json_atomic
 from experiments.parallel import run_parallel
 from experiments.registry import get_experiment
 from twin.runtime import TwinNumericalError
@@ -19,24 +21,58 @@ class ExperimentFailed(RuntimeError):
     """The run stopped (the physics failed); partial outputs are in the folder."""
 
 
+def check_seed(seed) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"the seed must be a whole number, at least 0, got {seed!r}")
+    return seed
+
+
 def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False, rerun: bool = True,
-                   progress: bool = True) -> dict:
+                   progress: bool = True, force: bool = False) -> dict:
+    """Run one experiment into ``out_dir`` as a transaction (experiments/output.py): the folder
+    appears when the run ends, holding ``run.json`` (how it ended), ``metrics.json`` when it
+    completed, plots and recordings. A recording that cannot be written costs that recording
+    only (``run.json`` says so, the metrics are kept). ``force`` replaces a folder that holds
+    another experiment's results or unknown files."""
     experiment = get_experiment(name)
+    check_seed(seed)
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    context = ExperimentContext(out_dir, seed=seed, quick=quick, rerun=rerun, progress=progress)
+    check_output_folder(out_dir, name, force)
+    staging = Staging(out_dir, name, seed, quick)
+    context = ExperimentContext(staging.path, seed=seed, quick=quick, rerun=rerun, progress=progress)
     start = time.perf_counter()
     try:
         metrics = experiment.run(context)
     except TwinNumericalError as error:
-        context.close()
-        write_json_atomic(out_dir / "error.json", {"experiment": name, "seed": seed, "error": str(error),
-                                                   "traceback": traceback.format_exc()})
+        recording = _close(context)
+        write_json_atomic(staging.path / "error.json", {"experiment": name, "seed": seed, "error": str(error),
+                                                        "traceback": traceback.format_exc()})
+        staging.finish("failed", error=str(error), sim_time_s=context.sim_time_s(), recording=recording)
         raise ExperimentFailed(f"{name}: {error} (partial outputs kept in {out_dir})") from error
-    context.close()
-    write_json_atomic(out_dir / "metrics.json", metrics)
+    except (KeyboardInterrupt, Interrupted) as stop:
+        number = stop.signal_number if isinstance(stop, Interrupted) else signal.SIGINT
+        recording = _close(context)
+        staging.finish("interrupted", signal=signal.Signals(number).name, sim_time_s=context.sim_time_s(),
+                       recording=recording)
+        raise Interrupted(number, out_dir, context.sim_time_s()) from None
+    write_json_atomic(staging.path / "metrics.json", metrics)  # before the recorders close
+    recording = _close(context)
+    staging.finish("complete", wall_s=round(time.perf_counter() - start, 3), recording=recording)
+    if recording != "complete":
+        print(f"twin: warning: {name}: the recording could not be written ({recording}); the metrics are kept",
+              file=sys.stderr)
     metrics.setdefault("_wall_s", time.perf_counter() - start)
+    metrics.setdefault("_recording", recording)
     return metrics
+
+
+def _close(context: ExperimentContext) -> str:
+    """Close the recorders; 'complete', or what went wrong (a recording's loss is not the run's)."""
+    try:
+        context.close()
+    except (OSError, RuntimeError) as error:
+        return f"failed: {error}"
+    return "complete"
 
 
 class Results:
@@ -56,7 +92,8 @@ class Results:
 
     def metrics(self, name: str) -> dict:
         if name not in self._metrics:
-            run_experiment(name, self.out_dir / name, seed=self.seed, quick=self.quick, progress=self.progress)
+            run_experiment(name, self.out_dir / name, seed=self.seed, quick=self.quick, progress=self.progress,
+                           force=True)
             self._read(name)
         return self._metrics[name]
 
@@ -71,7 +108,7 @@ class Results:
                 self.metrics(name)
             return {key: task() for key, task in extra.items()}
         tasks = {name: partial(run_experiment, name, self.out_dir / name, seed=self.seed, quick=self.quick,
-                               progress=False) for name in todo}
+                               progress=False, force=True) for name in todo}
         tasks.update(extra)
         out = {}
         for key, result in run_parallel(tasks, jobs, self._announce(len(tasks), jobs)):

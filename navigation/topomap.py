@@ -40,6 +40,12 @@ def shifted_ranges(ranges: list[float], dx: float, dy: float) -> list[float]:
             for k, r in enumerate(ranges)]
 
 
+def _distances(ranges: list[float]) -> list[float]:
+    """Ranges a node may hold: distances, so never below 0 (a reading referred to a node that
+    lies, by the odometry's error, beyond the surface it saw would otherwise go negative)."""
+    return [r if r > 0.0 else 0.0 for r in ranges]
+
+
 class MapFileError(ValueError):
     """A map file that cannot be read: corrupted, of a newer version, or for another arena."""
 
@@ -124,7 +130,7 @@ class TopoMap:
         ids = []
         for a in (math.pi / 2, math.pi / 2 + 2 * math.pi / 3, math.pi / 2 + 4 * math.pi / 3):
             nx, ny = x + radius * math.cos(a), y + radius * math.sin(a)
-            held = shifted_ranges(ranges, x - nx, y - ny) if self.refer_to_node else ranges
+            held = _distances(shifted_ranges(ranges, x - nx, y - ny)) if self.refer_to_node else ranges
             ids.append(self._new_node(nx, ny, held, field_oe))
         for i in range(3):
             self.link(ids[i], ids[(i + 1) % 3])
@@ -170,7 +176,7 @@ class TopoMap:
             nearest = made
         else:
             n = self.nodes[nearest]
-            referred = shifted_ranges(ranges, x - n.x_m, y - n.y_m) if self.refer_to_node else ranges
+            referred = _distances(shifted_ranges(ranges, x - n.x_m, y - n.y_m)) if self.refer_to_node else ranges
             self._adapt(nearest, referred, field_oe)
         if self.current is not None and nearest != self.current and made is None:
             self._link_on_traverse(self.current, nearest)
@@ -236,42 +242,112 @@ class TopoMap:
                 "triangles": sorted([list(t) for t in self.triangles])}
 
     def save(self, path: Path) -> Path:
+        """Write the map as JSON (atomically: a temporary file replaced into place; no NaN)."""
         path = Path(path)
+        text = json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
         tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
-        os.replace(tmp, path)
+        try:
+            tmp.write_text(text)
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)
         return path
 
     @classmethod
     def load(cls, path: Path, arena: str | None = None) -> "TopoMap":
+        """Read a map file; anything but a well-formed map of a known version is a
+        :class:`MapFileError` naming the file and what is wrong."""
         path = Path(path)
         try:
-            data = json.loads(path.read_text())
+            text = path.read_bytes().decode("utf-8")
         except OSError as error:
             raise MapFileError(f"{path}: cannot read it ({error.strerror})") from None
+        except UnicodeDecodeError:
+            raise MapFileError(f"{path}: not a map file (not UTF-8 text)") from None
+        try:
+            data = json.loads(text, parse_constant=_refuse_constant)
         except json.JSONDecodeError as error:
             raise MapFileError(f"{path}: not a map file (corrupted JSON at line {error.lineno})") from None
+        except ValueError as error:
+            raise MapFileError(f"{path}: corrupted map ({error})") from None
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             raise MapFileError(f"{path}: not a {FORMAT} file")
-        if not isinstance(data.get("version"), int) or data["version"] > VERSION:
-            raise MapFileError(f"{path}: map format version {data.get('version')!r} is newer than this twin reads "
-                               f"({VERSION})")
+        version = data.get("version")
+        if isinstance(version, bool) or not isinstance(version, int):
+            raise MapFileError(f"{path}: the map format version must be a whole number, got {version!r}")
+        if not 1 <= version <= VERSION:
+            raise MapFileError(f"{path}: map format version {version} is not one this twin reads (1 to {VERSION})")
         if arena is not None and data.get("arena") not in (None, arena):
             raise MapFileError(f"{path}: the map is of arena {data.get('arena')!r}, not {arena!r}")
         try:
-            m = cls(float(data["delta_m"]), float(data["epsilon"]), data.get("arena"))
-            m.refer_to_node = bool(data.get("refer_to_node", False))
-            for n in data["nodes"]:
-                m.nodes[int(n["id"])] = Node(int(n["id"]), float(n["x_m"]), float(n["y_m"]),
-                                             [float(r) for r in n["ranges_m"]], n.get("field"), int(n.get("visits", 0)))
-                if len(m.nodes[int(n["id"])].ranges_m) != SENSORS:
-                    raise ValueError(f"node {n['id']} has {len(n['ranges_m'])} ranges")
-            m.links = {_edge(int(a), int(b)) for a, b in data["links"]}
-            m.triangles = {tuple(sorted(int(v) for v in t)) for t in data["triangles"]}
-            m.check(every_node_in_a_triangle=False)
+            return cls._from_dict(data)
         except (KeyError, TypeError, ValueError) as error:
             raise MapFileError(f"{path}: corrupted map ({error})") from None
+
+    @classmethod
+    def _from_dict(cls, data: dict) -> "TopoMap":
+        delta, epsilon = _number(data["delta_m"], "delta_m"), _number(data["epsilon"], "epsilon")
+        if delta <= 0 or not 0 <= epsilon <= 1:
+            raise ValueError(f"delta_m must be positive and epsilon within 0..1, got {delta}, {epsilon}")
+        m = cls(delta, epsilon, data.get("arena"))
+        refer = data.get("refer_to_node", False)
+        if not isinstance(refer, bool):
+            raise ValueError(f"refer_to_node must be true or false, got {refer!r}")
+        m.refer_to_node = refer
+        if not isinstance(data["nodes"], list):
+            raise ValueError("nodes must be a list")
+        for n in data["nodes"]:
+            node_id = _whole(n["id"], "a node id")
+            if node_id in m.nodes:
+                raise ValueError(f"node id {node_id} appears twice")
+            ranges = n["ranges_m"]
+            if not isinstance(ranges, list) or len(ranges) != SENSORS:
+                raise ValueError(f"node {node_id} must have {SENSORS} ranges")
+            ranges = [_number(r, f"a range of node {node_id}") for r in ranges]
+            if any(r < 0 for r in ranges):
+                raise ValueError(f"node {node_id} has a negative range")
+            field = n.get("field")
+            if field is not None:
+                if not isinstance(field, list) or len(field) != 2:
+                    raise ValueError(f"node {node_id}'s field must be null or [h_x, h_y]")
+                field = [_number(h, f"node {node_id}'s field") for h in field]
+            visits = _whole(n.get("visits", 0), f"node {node_id}'s visits")
+            if visits < 0:
+                raise ValueError(f"node {node_id}'s visits must be at least 0")
+            m.nodes[node_id] = Node(node_id, _number(n["x_m"], f"node {node_id}'s x_m"),
+                                    _number(n["y_m"], f"node {node_id}'s y_m"), ranges, field, visits)
+        m.links = {_edge(*(_node_id(v, "a link") for v in _tuple(e, 2, "a link"))) for e in data["links"]}
+        m.triangles = {tuple(sorted(_node_id(v, "a triangle") for v in _tuple(t, 3, "a triangle")))
+                       for t in data["triangles"]}
+        m.check(every_node_in_a_triangle=False)
         return m
+
+
+def _refuse_constant(name: str):
+    raise ValueError(f"{name} is not a number a map may hold")
+
+
+def _number(value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{what} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _whole(value, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{what} must be a whole number, got {value!r}")
+    return value
+
+
+def _tuple(value, size: int, what: str) -> list:
+    if not isinstance(value, list) or len(value) != size:
+        raise ValueError(f"{what} must list {size} node ids, got {value!r}")
+    return value
+
+
+def _node_id(value, what: str) -> int:
+    """A node id in a link or triangle (that the node exists, TopoMap.check tells)."""
+    return _whole(value, f"{what}'s node id")
 
 
 def _check_sample(x: float, y: float, ranges, field_oe) -> None:

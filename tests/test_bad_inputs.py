@@ -134,3 +134,28 @@ def test_the_host_keeps_a_bounded_number_of_rounds():
     for k in range(KEPT_ROUNDS + 5):
         twin.host.on_round(type("Round", (), {"time_s": float(k), "ranges_m": [None] * 8, "valid": [False] * 8})())
     assert len(twin.host.rounds) == KEPT_ROUNDS and twin.host.rounds[0].time_s == 5.0
+
+
+def test_a_start_pose_outside_the_arena_is_refused():
+    from twin.runtime import TwinConfig
+
+    with pytest.raises(ValueError, match="start_pose \\(5.0, 0.0\\) is outside the arena 'rectangle'"):
+        Twin(TwinConfig(arena="rectangle", start_pose=(5.0, 0.0, 0.0)))
+    with pytest.raises(ValueError, match="start_pose must be finite numbers"):
+        Twin(TwinConfig(arena="rectangle", start_pose=(0.0, math.nan, 0.0)))
+
+
+def test_model_export_with_a_bad_floor_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "model"
+    assert main(["model", "export", "--out", str(out), "--floor", "ice"]) == 2
+    assert "unknown floor type 'ice'" in capsys.readouterr().err and not out.exists()
+
+
+def test_mujoco_warnings_go_to_stderr_and_leave_no_log_file_in_the_working_folder(tmp_path):
+    script = ("from twin.runtime import Twin, TwinConfig, TwinNumericalError\n"
+              "t = Twin(TwinConfig()); t.model.opt.timestep = 0.5\n"
+              "try:\n    t.run_for(20.0)\nexcept TwinNumericalError:\n    pass\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=os.getcwd()))
+    assert done.returncode == 0, done.stderr
+    assert "MuJoCo: Nan, Inf or huge value" in done.stderr and not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -19,16 +19,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Sequence
 
 import twin  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from model.arenas import ARENAS, FLOOR_TYPES, UnknownNameError
+from experiments.output import Interrupted, raise_interrupted
+from experiments.runner import check_seed
 from model.params import ParameterError
 from twin.render import RenderError
 
 EXIT_USAGE = 2
+EXIT_RECORDING_LOST = 3  # the run completed and its metrics are written, but a recording was lost
 
 
 class _Parser(argparse.ArgumentParser):
@@ -81,6 +86,8 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_design(args: argparse.Namespace) -> int:
     from calibration.design import design_report, format_design, root_locus_figure
 
+    if args.root_locus is not None and Path(args.root_locus).suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise ValueError(f"--root-locus must name a .png, .svg or .pdf file, got {args.root_locus!r}")
     report = design_report()
     print(json.dumps(report, indent=2) if args.json else format_design(report))
     if args.root_locus:
@@ -105,15 +112,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from experiments.runner import ExperimentFailed, run_experiment
 
     get_experiment(args.experiment)  # a clear error before any work
-    out = Path(args.out) if args.out else Path("results") / args.experiment
+    if args.out == "":
+        raise ValueError("--out must name a folder (got an empty name)")
+    out = Path(args.out) if args.out is not None else Path("results") / args.experiment
     try:
-        run_experiment(args.experiment, out, seed=args.seed, quick=args.quick, rerun=not args.no_rerun,
-                       progress=not args.quiet)
+        metrics = run_experiment(args.experiment, out, seed=args.seed, quick=args.quick, rerun=not args.no_rerun,
+                                 progress=not args.quiet, force=args.force)
     except ExperimentFailed as error:
         print(f"twin: run failed: {error}", file=sys.stderr)
         return 1
     print(out / "metrics.json")
-    return 0
+    return 0 if metrics.get("_recording") == "complete" else EXIT_RECORDING_LOST
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
@@ -167,12 +176,22 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from twin.reproduce import AVAILABLE_CHAPTERS, reproduce
 
     chapters = tuple(args.chapter) if args.chapter else AVAILABLE_CHAPTERS
+    if args.out == "":
+        raise ValueError("--out must name a folder (got an empty name)")
     if args.jobs is not None and args.jobs < 1:
         print(f"twin reproduce: error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr)
         return EXIT_USAGE
     report = reproduce(Path(args.out), progress=not args.quiet, chapters=chapters, quick=args.quick, jobs=args.jobs)
     print(report)
     return 0
+
+
+def _seed(text: str) -> int:
+    """--seed: a whole number, at least 0 (argparse's one-line error otherwise, naming --seed)."""
+    try:
+        return check_seed(int(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"the seed must be a whole number, at least 0, got {text!r}") from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -211,7 +230,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run one experiment: metrics.json, plots, recording.rrd")
     run.add_argument("experiment", metavar="EXPERIMENT", help="its name (see `twin list`)")
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/EXPERIMENT)")
-    run.add_argument("--seed", type=int, default=0, help="random seed (default 0); the same seed gives the same numbers")
+    run.add_argument("--seed", type=_seed, default=0, help="random seed (default 0); the same seed gives the same numbers")
+    run.add_argument("--force", action="store_true", help="replace an output folder that holds other results")
     run.add_argument("--no-rerun", action="store_true", help="do not write the Rerun recording")
     run.add_argument("--quick", action="store_true", help="a shortened variant (for tests)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -248,8 +268,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, raise_interrupted) if threading.current_thread() is threading.main_thread() \
+        else None
     try:
         return args.func(args)
+    except (KeyboardInterrupt, Interrupted) as stop:
+        number = stop.signal_number if isinstance(stop, Interrupted) else signal.SIGINT
+        where = ""
+        if isinstance(stop, Interrupted) and stop.folder is not None:
+            where = f" at t = {stop.sim_time_s} s simulated; {stop.folder} is marked interrupted (run.json)"
+        print(f"twin: stopped by {signal.Signals(number).name}{where}", file=sys.stderr)
+        return 128 + number
     except (UnknownNameError, ParameterError, ValueError) as error:
         print(f"twin: error: {error}", file=sys.stderr)
         return EXIT_USAGE
@@ -261,3 +290,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as error:
         print(f"twin: error: {error}", file=sys.stderr)
         return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)

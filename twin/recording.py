@@ -248,5 +248,8 @@ class Recorder:
         self._log_poses()
         self._send_poses()
         self._log_paths()
-        self.rec.flush()
-        self.rec.disconnect()
+        try:
+            self.rec.flush()
+            self.rec.disconnect()
+        except RuntimeError as error:
+            raise RuntimeError(f"{self.path}: {error}") from error

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -48,6 +49,15 @@ def chip_sample_steps(timestep_s: float) -> int:
     return steps
 
 
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings, one line on stderr (its default also writes MUJOCO_LOG.TXT into the
+    working folder); the twin itself stops on them through the warning counters."""
+    print(f"MuJoCo: {message.strip()}", file=sys.stderr)
+
+
+mujoco.set_mju_user_warning(_mujoco_warning)
+
+
 class TwinNumericalError(RuntimeError):
     """The physics went wrong: the message names the simulated time and the cause."""
 
@@ -63,6 +73,21 @@ class TwinConfig:
     eeruf: EERUFParams = field(default_factory=EERUFParams)
     sonar: SonarParams = field(default_factory=SonarParams)
     magnetometer: MagnetometerParams = field(default_factory=MagnetometerParams)
+
+
+def _checked_start(pose, arena) -> tuple[float, float, float]:
+    """A start pose (x, y, yaw) of finite numbers with (x, y) inside the arena's extent."""
+    try:
+        x, y, yaw = (float(v) for v in pose)
+    except (TypeError, ValueError):
+        raise ValueError(f"start_pose must be three numbers (x, y, yaw), got {pose!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise ValueError(f"start_pose must be finite numbers, got {pose!r}")
+    half_x, half_y = arena.extent_m[0] / 2, arena.extent_m[1] / 2
+    if abs(x) > half_x or abs(y) > half_y:
+        raise ValueError(f"start_pose ({x}, {y}) is outside the arena {arena.name!r} "
+                         f"(x within +/-{half_x:g} m, y within +/-{half_y:g} m)")
+    return x, y, yaw
 
 
 class GroundTruth:
@@ -95,12 +120,14 @@ class GroundTruth:
 class Twin:
     def __init__(self, config: TwinConfig = TwinConfig(), params: RobotParams = DEFAULT_PARAMS,
                  scene: Scene | None = None):
+        if isinstance(config.seed, bool) or not isinstance(config.seed, (int, np.integer)) or config.seed < 0:
+            raise ValueError(f"the seed must be a whole number, at least 0, got {config.seed!r}")
         self.config = config
         self.params = params
         if scene is None:
             arena = get_arena(config.arena)
             if config.start_pose is not None:
-                arena = dataclasses.replace(arena, start_pose=tuple(config.start_pose))
+                arena = dataclasses.replace(arena, start_pose=_checked_start(config.start_pose, arena))
             scene = load_scene(arena, config.floor, params)
         self.scene = scene
         self.model = self.scene.model
