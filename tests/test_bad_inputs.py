@@ -159,3 +159,16 @@ def test_mujoco_warnings_go_to_stderr_and_leave_no_log_file_in_the_working_folde
                           env=dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=os.getcwd()))
     assert done.returncode == 0, done.stderr
     assert "MuJoCo: Nan, Inf or huge value" in done.stderr and not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+@pytest.mark.parametrize("backend", ["osmesa", "glfw"])
+def test_a_rendering_backend_that_cannot_start_here_is_one_line(tmp_path, backend):
+    env = dict(os.environ, MUJOCO_GL=backend, DISPLAY="")
+    done = subprocess.run([sys.executable, "-m", "twin", "render", "--out", str(tmp_path / "x.png")], env=env,
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    if done.returncode == 0:  # the backend works on this machine
+        assert (tmp_path / "x.png").stat().st_size > 1000
+    else:
+        assert done.returncode == 1 and "Traceback" not in done.stderr
+        assert done.stderr.strip().splitlines() == [done.stderr.strip()]
+        assert f"off-screen rendering failed with MUJOCO_GL='{backend}'" in done.stderr

@@ -67,24 +67,6 @@ def test_a_recording_that_cannot_be_written_costs_only_the_recording(tmp_path, c
     assert run["status"] == "complete" and run["recording"].startswith("failed: File too large")
 
 
-def test_a_failed_run_leaves_a_marked_folder_that_does_not_look_finished(tmp_path, monkeypatch):
-    import experiments.drive_square as module
-    from experiments.runner import ExperimentFailed, run_experiment
-    from twin.runtime import TwinConfig
-
-    def explode(context):
-        twin = context.make_twin(TwinConfig(), "boom")
-        twin.model.opt.timestep = 0.5
-        twin.run_for(20.0)
-
-    monkeypatch.setattr(module, "run", explode)
-    with pytest.raises(ExperimentFailed):
-        run_experiment("drive-square", tmp_path / "out", rerun=True, progress=False)
-    run = json.loads((tmp_path / "out" / "run.json").read_text())
-    assert run["status"] == "failed" and "MuJoCo warning" in run["error"] and run["sim_time_s"] > 0
-    assert not (tmp_path / "out" / "metrics.json").exists()
-
-
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_stops_a_run_cleanly(tmp_path, sig, code):
     out = tmp_path / "out"

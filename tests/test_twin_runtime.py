@@ -107,6 +107,9 @@ def test_a_failed_experiment_keeps_its_partial_outputs(tmp_path, monkeypatch):
     error = json.loads((tmp_path / "error.json").read_text())
     assert "MuJoCo warning" in error["error"]
     assert (tmp_path / "recording.rrd").exists()
+    run = json.loads((tmp_path / "run.json").read_text())  # marked: it does not look finished
+    assert run["status"] == "failed" and "MuJoCo warning" in run["error"] and run["sim_time_s"] > 0
+    assert not (tmp_path / "metrics.json").exists()
 
 
 def moving_rejection(compensate: bool, seconds: float = 4.0) -> float:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import mujoco
@@ -46,9 +47,11 @@ def render_frame(scene: Scene, data: mujoco.MjData | None = None, width: int = 9
     option = mujoco.MjvOption()
     option.geomgroup[:] = [1, 1, 1, 0, 0, 0]  # world, arena, visual geoms; no collision geoms
     try:
-        with mujoco.Renderer(model, height, width) as renderer:
-            renderer.update_scene(data, camera=camera, scene_option=option)
-            return renderer.render().copy()
+        with warnings.catch_warnings():  # a failing backend's own warnings: the error below says it
+            warnings.simplefilter("ignore")
+            with mujoco.Renderer(model, height, width) as renderer:
+                renderer.update_scene(data, camera=camera, scene_option=option)
+                return renderer.render().copy()
     except Exception as error:  # no OpenGL: a missing EGL/OSMesa library or display
         raise RenderError(f"off-screen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
                           f"{str(error).strip().splitlines()[-1] if str(error).strip() else type(error).__name__}") \
