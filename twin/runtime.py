@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import sys
 from dataclasses import dataclass, field
 from typing import Callable
@@ -281,7 +282,7 @@ class Twin:
         # non-finite or huge state, so the warning counters cover it.
 
     def _steps_in(self, seconds: float, what: str) -> int:
-        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not math.isfinite(seconds) \
+        if isinstance(seconds, bool) or not isinstance(seconds, numbers.Real) or not math.isfinite(seconds) \
                 or seconds < 0:
             raise ValueError(f"{what} must be a finite, non-negative number of seconds, got {seconds!r}")
         return int(round(seconds / self.model.opt.timestep))
@@ -309,7 +310,7 @@ class Twin:
         if done():
             return True
         if poll_s is not None:
-            if not (isinstance(poll_s, (int, float)) and math.isfinite(poll_s) and poll_s > 0):
+            if isinstance(poll_s, bool) or not (isinstance(poll_s, numbers.Real) and math.isfinite(poll_s) and poll_s > 0):
                 raise ValueError(f"run_until's poll_s must be a positive number of seconds, got {poll_s!r}")
             poll = self.scheduler.every(poll_s, lambda t: None, "run_until.poll", phase_s=self.time_s + poll_s)
         try:
