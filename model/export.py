@@ -8,7 +8,7 @@ from model.arenas import ARENAS, get_floor
 from model.mjcf import robot_spec
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.robot import describe_robot
-from model.scene import load_scene
+from model.scene import load_scene, set_options
 from model.urdf import robot_urdf
 
 
@@ -18,7 +18,9 @@ def export_model(out_dir: Path, params: RobotParams = DEFAULT_PARAMS, floor: str
     is written through a temporary file, removed if its replacement fails."""
     get_floor(floor)
     description = describe_robot(params)
-    files = {"robot.xml": robot_spec(description, params).to_xml()}
+    robot = robot_spec(description, params)
+    set_options(robot, params)  # robot.xml loads and steps on its own at the twin's step (Menagerie's habit)
+    files = {"robot.xml": robot.to_xml()}
     for name in ARENAS:
         files["scene.xml" if name == "open" else f"scene_{name.replace('-', '_')}.xml"] = \
             load_scene(name, floor, params).to_xml()

@@ -46,8 +46,9 @@ class Scene:
         return data
 
 
-def _set_options(spec: mujoco.MjSpec, params: RobotParams) -> None:
-    """Feasibility study: implicitfast, Newton, elliptic cones, 1.024 ms (issue 2)."""
+def set_options(spec: mujoco.MjSpec, params: RobotParams) -> None:
+    """The physics options, one place for the scenes and the exported robot file: the
+    feasibility study's implicitfast, Newton, elliptic cones, 1.024 ms (issue 2)."""
     opt = spec.option
     opt.timestep = params.simulation.timestep_s
     opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -124,7 +125,7 @@ def build_scene_spec(params: RobotParams, arena: Arena, floor: FloorType,
     """The uncompiled scene: the arena with the robot attached at the arena's start pose."""
     description = description or describe_robot(params)
     scene = arena_spec(arena, floor, wheel_contact_solref(params), list(params.simulation.wheel_contact_solimp))
-    _set_options(scene, params)
+    set_options(scene, params)
     robot = robot_spec(description, params)
     x, y, _ = arena.start_pose
     frame = scene.worldbody.add_frame(name="robot_mount", pos=[x, y, 0.0])

@@ -1,6 +1,7 @@
 """The `twin` command line: model info, export, render and user errors."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -64,6 +65,27 @@ def test_export_writes_loadable_mjcf_scenes_and_urdf(tmp_path, capsys):
     assert "chassis" in urdf.link_map
 
 
+def test_every_exported_file_loads_and_steps_a_second_under_random_controls_without_warnings(tmp_path):
+    assert main(["model", "export", "--out", str(tmp_path)]) == 0
+    rng = np.random.default_rng(0)
+    files = sorted(tmp_path.glob("*.xml"))
+    assert len(files) >= 5
+    for path in files:
+        model = mujoco.MjModel.from_xml_path(str(path))
+        assert model.opt.timestep == pytest.approx(0.001024), path.name  # options inside each file
+        data = mujoco.MjData(model)
+        if model.nkey:
+            mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+        low, high = model.actuator_ctrlrange.T
+        for step in range(round(1.0 / model.opt.timestep)):
+            if step % 50 == 0:
+                data.ctrl[:] = rng.uniform(low, high)
+            mujoco.mj_step(model, data)
+        warnings = {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(data.warning) if w.number}
+        assert not warnings, (path.name, warnings)
+        assert np.all(np.isfinite(data.qpos)), path.name
+
+
 def test_render_writes_a_png_that_shows_the_robot(tmp_path):
     from PIL import Image
 
@@ -90,3 +112,47 @@ def test_design_table_and_root_locus(tmp_path, capsys):
     assert main(["design", "--root-locus", str(path), "--case", "1"]) == 0
     assert "closed-loop poles" in capsys.readouterr().out
     assert path.exists()
+
+
+def test_version_is_the_package_metadata(capsys):
+    import importlib.metadata
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0
+    assert capsys.readouterr().out.strip() == f"twin {importlib.metadata.version('durham-synchro-twin')}"
+
+
+def test_view_serves_a_recording_in_the_web_viewer_on_loopback_until_interrupted(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import urllib.request
+
+    from experiments.runner import run_experiment
+    from twin.viewer import free_port
+
+    run_experiment("drive-square", tmp_path / "square", quick=True, progress=False)
+    port = free_port()
+    env = dict(os.environ, DISPLAY="", WAYLAND_DISPLAY="", PYTHONUNBUFFERED="1")
+    server = subprocess.Popen([sys.executable, "-m", "twin", "view", str(tmp_path / "square" / "recording.rrd"),
+                               "--port", str(port)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+    try:
+        line = server.stdout.readline()
+        assert line.startswith(f"open http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A"), line
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as page:
+            assert page.status == 200 and b"Rerun" in page.read()
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/re_viewer_bg.wasm", timeout=10) as wasm:
+            assert wasm.status == 200 and wasm.read(4) == b"\x00asm"  # the viewer itself is served
+    finally:
+        server.send_signal(signal.SIGINT)
+        _, err = server.communicate(timeout=30)
+    assert server.returncode == 130 and "no display here" in err and "Traceback" not in err
+
+
+def test_view_refuses_what_is_not_a_recording(tmp_path, capsys):
+    assert main(["view", str(tmp_path / "nothing.rrd")]) == 2
+    assert "no recording at" in capsys.readouterr().err
+    assert main(["view", str(tmp_path / "notes.txt")]) == 2
+    assert "ends in .rrd" in capsys.readouterr().err

@@ -146,11 +146,16 @@ def test_cli_lists_runs_and_refuses_an_unknown_experiment(tmp_path, capsys):
 
 
 def test_bench_reports_the_promised_keys(capsys):
-    assert main(["bench", "--json", "--seconds", "0.3"]) == 0
+    assert main(["bench", "--json", "--seconds", "0.3", "--rounds", "1"]) == 0
     result = json.loads(capsys.readouterr().out)
-    for key in ("real_time_factor", "overhead_ratio", "mj_step_us", "twin_step_us"):
+    for key in ("real_time_factor", "overhead_ratio", "recording_ratio", "mj_step_us", "twin_step_us",
+                "recorded_step_us"):
         assert result[key] > 0
-    assert result["overhead_ratio"] > 1.0  # the twin does more than the bare physics
+    # the ratios are those of the costs measured (a timing's size is the benchmark's business, not a test's)
+    assert result["overhead_ratio"] == pytest.approx(result["twin_step_us"] / result["mj_step_us"], rel=1e-9)
+    assert result["recording_ratio"] == pytest.approx(result["recorded_step_us"] / result["twin_step_us"], rel=1e-9)
+    assert result["real_time_factor"] == pytest.approx(result["timestep_s"] * 1e6 / result["twin_step_us"], rel=1e-3)
+    assert result["rounds"] == 1 and result["timestep_s"] == pytest.approx(0.001024) and result["sonar_firings"] > 0
 
 
 def test_host_never_reads_ground_truth():

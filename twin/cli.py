@@ -7,7 +7,7 @@
     twin calibrate [--json] [--check-only]
     twin list
     twin run EXPERIMENT [--out DIR] [--seed N] [--no-rerun] [--quick]
-    twin view FILE.rrd
+    twin view FILE.rrd [--web] [--port N]
     twin bench [--json]
     twin reproduce [--out DIR] [--chapter N] [--jobs N]
 
@@ -18,6 +18,7 @@ code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import signal
 import sys
@@ -31,6 +32,7 @@ from experiments.output import Interrupted, raise_interrupted
 from experiments.runner import check_seed
 from model.params import ParameterError
 from twin.render import RenderError
+from twin.viewer import DEFAULT_WEB_PORT, ViewerError, view
 
 EXIT_USAGE = 2
 EXIT_RECORDING_LOST = 3  # the run completed and its metrics are written, but a recording was lost
@@ -126,19 +128,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    import os
-    import shutil
-    import subprocess
-
-    path = Path(args.file)
-    if not path.is_file():
-        raise UnknownNameError(f"no recording at {path}")
-    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) and sys.platform.startswith("linux"):
-        print(f"twin: error: no display here; copy {path} to a machine with one and run `rerun {path}`",
-              file=sys.stderr)
-        return EXIT_USAGE
-    viewer = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
-    return subprocess.call([viewer, str(path)])
+    if not 1 <= args.port <= 65535:
+        raise ValueError(f"--port must be a TCP port (1..65535), got {args.port}")
+    return view(Path(args.file), web=args.web, web_port=args.port)
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -194,8 +186,17 @@ def _seed(text: str) -> int:
         raise argparse.ArgumentTypeError(f"the seed must be a whole number, at least 0, got {text!r}") from None
 
 
+def package_version() -> str:
+    """The installed package's version (from its metadata; pyproject.toml is the one source)."""
+    try:
+        return importlib.metadata.version("durham-synchro-twin")
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree that was not installed
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="twin", description="Digital twin of Robinson's 1996 Durham synchro-drive robot.")
+    parser.add_argument("--version", action="version", version=f"twin {package_version()}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     model = commands.add_parser("model", help="the robot's model: summary and export")
@@ -237,8 +238,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
 
-    view = commands.add_parser("view", help="open a recording in the Rerun viewer (needs a display)")
+    view = commands.add_parser("view", help="open a recording in the Rerun viewer (the web viewer without a display)")
     view.add_argument("file", metavar="FILE.rrd")
+    view.add_argument("--web", action="store_true", help="serve it in Rerun's web viewer on 127.0.0.1 and print the address")
+    view.add_argument("--port", type=int, default=DEFAULT_WEB_PORT, help=f"the web viewer's port (default {DEFAULT_WEB_PORT})")
     view.set_defaults(func=_cmd_view)
 
     bench = commands.add_parser("bench", help="bare mj_step against the full twin")
@@ -284,7 +287,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except BrokenPipeError:  # output piped into `head` and the like
         return 0
-    except RenderError as error:
+    except (RenderError, ViewerError) as error:
         print(f"twin: error: {error}", file=sys.stderr)
         return 1
     except OSError as error:
