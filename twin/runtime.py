@@ -302,10 +302,10 @@ class Twin:
     def run_until(self, done: Callable[[], bool], timeout_s: float, poll_s: float | None = None) -> bool:
         """Run until ``done()`` or ``timeout_s`` of simulated time; return whether done.
 
-        ``done()`` is asked whenever Python has run (an event, an interrupt, a bump; not a
-        recorder's event, so that recording never changes a run) and, with ``poll_s``, at least
-        every ``poll_s`` seconds (for a condition on the chips alone, such as a profile's end,
-        poll at the chips' period)."""
+        ``done()`` is asked whenever Python has run (a scheduler event, a bump; not a recorder's
+        event, so that recording never changes a run) and, with ``poll_s``, at least every
+        ``poll_s`` seconds: a condition on what the compiled loop alone changes (a profile's end,
+        the odometry) needs ``poll_s`` (the chips' period, say)."""
         end = self.scheduler.steps + self._steps_in(timeout_s, "run_until's timeout")
         if done():
             return True
