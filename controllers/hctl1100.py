@@ -45,6 +45,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from model.checks import whole_number
 from controllers.compiled import njit
 
 CLOCK_HZ = 2_000_000  # the robot's 2 MHz clock (§7.2: 2.048 ms at T = 255)
@@ -218,9 +219,9 @@ class HCTL1100:
 
     def write(self, register: int, value: int) -> None:
         """Write one 8-bit register, as the host does; refuses what the chip does not allow."""
-        if not _is_int(register) or register not in _KNOWN:
+        if not whole_number(register) or register not in _KNOWN:
             raise ChipError(f"{self.name}: no register {_register_name(register)}")
-        if not _is_int(value):
+        if not whole_number(value):
             raise ChipError(f"{self.name}: R{register:02X}H takes an integer byte (0..255), got {value!r}")
         value = int(value)
         if not 0 <= value <= 0xFF:
@@ -300,9 +301,9 @@ class HCTL1100:
 
     def read(self, register: int) -> int:
         """Read one 8-bit register (R14H first latches the 24-bit actual position)."""
-        reader = _READERS.get(register) if _is_int(register) else None
+        reader = _READERS.get(register) if whole_number(register) else None
         if reader is None:
-            if not _is_int(register) or register not in _KNOWN:
+            if not whole_number(register) or register not in _KNOWN:
                 raise ChipError(f"{self.name}: no register {_register_name(register)}")
             reg = Reg(register)
             raise ChipError(f"{self.name}: {reg.name} (R{register:02X}H) is write-only")
@@ -411,7 +412,7 @@ class HCTL1100:
     def sample(self, encoder_count: int) -> int:
         """Run one sample period with the encoder's running quadrature count; return the motor
         command (-128..127). The chip decodes the count into its 24-bit wrapping counter."""
-        if isinstance(encoder_count, bool) or not isinstance(encoder_count, (int, np.integer)):
+        if not whole_number(encoder_count):
             raise ChipError(f"{self.name}: the encoder count is an integer, got {encoder_count!r}")
         return int(sample_chip(self.state_array, int(encoder_count) & MASK24))
 
@@ -655,9 +656,5 @@ def _round_shift8(value: int) -> int:
 
 
 def _register_name(register) -> str:
-    return f"R{register:02X}H" if _is_int(register) and register >= 0 else repr(register)
+    return f"R{register:02X}H" if whole_number(register) and register >= 0 else repr(register)
 
-
-def _is_int(value) -> bool:
-    """An integer, as the chip's registers hold (a bool or a float is refused)."""
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)

@@ -8,11 +8,10 @@ call is a sequence of register accesses, as the 29K made them.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import numpy as np
 
+from model.checks import finite_number, whole_number
 from controllers.hctl1100 import HCTL1100, ChipError, Flag, Reg, State, to_signed
 
 # §7.2, controllers.md: the drive controller's three lead-compensator cases and the steering's.
@@ -50,7 +49,7 @@ class ChipStatus:
 
 def _whole(name: str, value) -> int:
     """A register-unit argument: a whole number (the chip has no fractions), else ChipError."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+    if not whole_number(value):
         raise ChipError(f"{name} must be a whole number of register units, got {value!r}")
     return int(value)
 
@@ -143,8 +142,7 @@ class MotionController:
 
     def set_proportional_velocity(self, counts_per_sample: float) -> None:
         """Proportional Velocity Control at a velocity in counts/sample (12.4 fixed point)."""
-        if isinstance(counts_per_sample, bool) or not isinstance(counts_per_sample, (int, float, np.number)) \
-                or not math.isfinite(counts_per_sample):
+        if not finite_number(counts_per_sample):
             raise ChipError(f"command velocity must be a finite number of counts/sample, got {counts_per_sample!r}")
         value = round(counts_per_sample * 16)
         if not -(1 << 15) <= value < (1 << 15):

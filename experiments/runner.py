@@ -10,6 +10,7 @@ import traceback
 from functools import partial
 from pathlib import Path
 
+from model.checks import whole_number
 from experiments.context import ExperimentContext
 from experiments.output import Interrupted, Staging, check_output_folder, write_json_atomic
 from experiments.parallel import run_parallel
@@ -22,7 +23,7 @@ class ExperimentFailed(RuntimeError):
 
 
 def check_seed(seed) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    if not whole_number(seed) or seed < 0:
         raise ValueError(f"the seed must be a whole number, at least 0, got {seed!r}")
     return seed
 

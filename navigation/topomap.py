@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import json
 import math
-import numbers
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from model.checks import finite_number, whole_number
 
 FORMAT = "durham-topomap"
 VERSION = 2
@@ -328,13 +328,13 @@ def _refuse_constant(name: str):
 
 
 def _number(value, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not finite_number(value):
         raise ValueError(f"{what} must be a finite number, got {value!r}")
     return float(value)
 
 
 def _whole(value, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
+    if not whole_number(value):
         raise ValueError(f"{what} must be a whole number, got {value!r}")
     return value
 
@@ -352,11 +352,11 @@ def _node_id(value, what: str) -> int:
 
 def _check_sample(x: float, y: float, ranges, field_oe) -> None:
     for name, value in (("x", x), ("y", y)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        if not finite_number(value):
             raise ValueError(f"TopoMap.update: {name} must be a finite number, got {value!r}")
     for k, r in enumerate(ranges):
-        if isinstance(r, bool) or not isinstance(r, numbers.Real) or not math.isfinite(r) or r < 0:
+        if not finite_number(r) or r < 0:
             raise ValueError(f"TopoMap.update: range {k} must be a finite number of metres, at least 0, got {r!r}")
     for k, h in enumerate(field_oe or ()):
-        if isinstance(h, bool) or not isinstance(h, numbers.Real) or not math.isfinite(h):
+        if not finite_number(h):
             raise ValueError(f"TopoMap.update: field component {k} must be a finite number, got {h!r}")

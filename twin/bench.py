@@ -26,6 +26,7 @@ from pathlib import Path
 
 import mujoco
 
+from model.checks import finite_number, whole_number
 from controllers.compiled import njit
 from twin.mujoco_c import mj_step
 from twin.recording import Recorder
@@ -58,9 +59,9 @@ def _timed(fn) -> float:
 
 def check_arguments(seconds: float, rounds: int) -> None:
     """A clear error for a benchmark that cannot be run (names the option)."""
-    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not (0 < seconds <= MAX_SECONDS):
+    if not finite_number(seconds) or not 0 < seconds <= MAX_SECONDS:
         raise ValueError(f"--seconds must be a number of simulated seconds in (0, {MAX_SECONDS:g}], got {seconds!r}")
-    if isinstance(rounds, bool) or not isinstance(rounds, int) or not (1 <= rounds <= MAX_ROUNDS):
+    if not whole_number(rounds) or not 1 <= rounds <= MAX_ROUNDS:
         raise ValueError(f"--rounds must be a whole number from 1 to {MAX_ROUNDS}, got {rounds!r}")
 
 

@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from model.checks import finite_number
 from controllers.compiled import njit
 from controllers.head_stepper import HeadStepperDriver
 from controllers.hctl1100 import I_COUNTER, I_LATCHED_ACTUAL, MASK24, State, to_signed
@@ -178,7 +179,7 @@ class Host:
     def reset_odometry(self, x_m: float = 0.0, y_m: float = 0.0, theta_rad: float | None = None) -> None:
         """Set the pose estimate (a correction, or a new start); the chassis angle kept unless given."""
         for name, value in (("x_m", x_m), ("y_m", y_m), ("theta_rad", 0.0 if theta_rad is None else theta_rad)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if not finite_number(value):
                 raise ValueError(f"reset_odometry's {name} must be a finite number, got {value!r}")
         self.odometry.x_m, self.odometry.y_m = x_m, y_m
         if theta_rad is not None:

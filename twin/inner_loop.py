@@ -33,7 +33,6 @@ on the processor.
 
 from __future__ import annotations
 
-import math
 
 from controllers.compiled import njit
 from controllers.hctl1100 import I_COMMAND, I_COUNTER, I_MOTOR_COMMAND, I_PHASES, MASK24, pwm_duty, sample_chip, to_signed

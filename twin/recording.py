@@ -34,7 +34,7 @@ POSE_BATCH = 250  # poses (10 s) buffered likewise
 PATH_PIECE_S = 10.0  # the paths are logged in pieces of this much simulated time
 PATH_RATE_HZ = 2.0  # the present piece re-logged this often (its points kept at POSE_RATE_HZ)
 SONAR_BATCH = 512  # readings buffered before they are sent as columns (each send has a fixed cost)
-NO_ECHO_BEAM_M = 0.3  # a reading with no echo is drawn as a short grey stub
+NO_ECHO_BEAM_M = 0.3  # a reading with no echo is drawn as a grey line this long from the transducer
 SIGNALS = ("command", "position", "error", "motor_command", "pwm")
 _GREY, _GREEN, _RED = (160, 160, 160), (0, 180, 0), (220, 0, 0)
 

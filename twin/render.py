@@ -11,6 +11,7 @@ import numpy as np
 from PIL import Image
 
 import twin
+from model.checks import whole_number
 from model.scene import Scene
 
 VIEWS = ("robot", "arena")
@@ -28,7 +29,7 @@ def render_frame(scene: Scene, data: mujoco.MjData | None = None, width: int = 9
     if twin.GL_PROBLEM is not None:
         raise RenderError(twin.GL_PROBLEM)
     for name, size in (("width", width), ("height", height)):
-        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        if not whole_number(size) or size < 1:
             raise ValueError(f"image {name} must be a whole number of pixels, at least 1, got {size!r}")
     model = scene.model
     if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:

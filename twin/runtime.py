@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 import sys
 from dataclasses import dataclass, field
 from typing import Callable
@@ -21,6 +20,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
+from model.checks import finite_number, whole_number
 from controllers.head_stepper import HeadStepperDriver
 from controllers.hctl1100 import HCTL1100, sample_period_s
 from controllers.host_api import SAMPLE_TIMER_2048_US, MotionController
@@ -121,7 +121,7 @@ class GroundTruth:
 class Twin:
     def __init__(self, config: TwinConfig = TwinConfig(), params: RobotParams = DEFAULT_PARAMS,
                  scene: Scene | None = None):
-        if isinstance(config.seed, bool) or not isinstance(config.seed, (int, np.integer)) or config.seed < 0:
+        if not whole_number(config.seed) or config.seed < 0:
             raise ValueError(f"the seed must be a whole number, at least 0, got {config.seed!r}")
         self.config = config
         self.params = params
@@ -282,8 +282,7 @@ class Twin:
         # non-finite or huge state, so the warning counters cover it.
 
     def _steps_in(self, seconds: float, what: str) -> int:
-        if isinstance(seconds, bool) or not isinstance(seconds, numbers.Real) or not math.isfinite(seconds) \
-                or seconds < 0:
+        if not finite_number(seconds) or seconds < 0:
             raise ValueError(f"{what} must be a finite, non-negative number of seconds, got {seconds!r}")
         return int(round(seconds / self.model.opt.timestep))
 
@@ -310,7 +309,7 @@ class Twin:
         if done():
             return True
         if poll_s is not None:
-            if isinstance(poll_s, bool) or not (isinstance(poll_s, numbers.Real) and math.isfinite(poll_s) and poll_s > 0):
+            if not finite_number(poll_s) or poll_s <= 0:
                 raise ValueError(f"run_until's poll_s must be a positive number of seconds, got {poll_s!r}")
             poll = self.scheduler.every(poll_s, lambda t: None, "run_until.poll", phase_s=self.time_s + poll_s)
         try:
@@ -350,7 +349,7 @@ class Twin:
 
     def step_head(self, steps: int, rate_steps_per_s: float = 100.0) -> None:
         """Queue ``steps`` full head steps (signed) at a rate, as the host's stepping routine."""
-        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
+        if not whole_number(steps):
             raise ValueError(f"step_head takes a whole number of steps, got {steps!r}")
         if not (isinstance(rate_steps_per_s, (int, float)) and math.isfinite(rate_steps_per_s)
                 and rate_steps_per_s > 0):

@@ -16,9 +16,9 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
-import numbers
 from dataclasses import dataclass
 from typing import Callable
+from model.checks import finite_number
 
 Callback = Callable[[float], None]
 
@@ -126,5 +126,5 @@ class Scheduler:
 
 
 def _check_time(name: str, what: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+    if not finite_number(value):
         raise ValueError(f"{name}: the {what} must be a finite number of seconds, got {value!r}")

@@ -22,6 +22,7 @@ from typing import Callable
 
 import numpy as np
 
+from model.checks import finite_number
 from twin.scheduler import Scheduler
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarReading
 from twin.sensors.sonar_kernels import H_SIZE, Q_HEAD, Q_LOGGED, Q_SIZE, Q_TAIL
@@ -55,7 +56,7 @@ class EERUFParams:
     def __post_init__(self) -> None:
         for name in ("period_s", "rejection_threshold_m"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            if not finite_number(value) or value <= 0:
                 raise ValueError(f"EERUFParams.{name} must be a positive number, got {value!r}")
         if self.period_s < 0.05:
             raise ValueError(f"EERUF period {self.period_s} s is too short for the 61 ms range timer")
@@ -207,11 +208,17 @@ class EERUF:
         return np.flatnonzero((np.abs(self._fire_times - t) < self.sonar.params.max_time_s).any(axis=1))
 
     def _fire(self, t: float, sensor: int, round_index: int) -> None:
-        data = self.data()
+        pose = None
         if self.position is not None:
             x, y = self.position()
-            self._poses[(sensor, t)] = (x, y, self.axis_angle(sensor))
-        self.sonar.burst_into(self._arrivals, data, sensor, t, self._listening(t))
+            pose = (x, y, self.axis_angle(sensor))
+        self.sonar.burst_into(self._arrivals, self.data(), sensor, t, self._listening(t))
+        self._fired(t, sensor, round_index, pose)
+
+    def _fired(self, t: float, sensor: int, round_index: int, pose: tuple[float, float, float] | None) -> None:
+        """A firing made (here or by the compiled loop): its host pose kept, its window opened."""
+        if pose is not None:
+            self._poses[(sensor, t)] = pose
         self.fired += 1
         self._open_windows.setdefault(round_index, []).append((sensor, t))
 
@@ -231,12 +238,8 @@ class EERUF:
     def take_fired(self) -> None:
         """Take back the firings the compiled loop made: their host poses, their windows."""
         for row in self.queue.take_log():
-            t, sensor, round_index, x, y, axis = float(row[0]), int(row[1]), int(row[2]), float(row[3]), \
-                float(row[4]), float(row[5])
-            if self.position is not None:
-                self._poses[(sensor, t)] = (x, y, axis)
-            self.fired += 1
-            self._open_windows.setdefault(round_index, []).append((sensor, t))
+            pose = (float(row[3]), float(row[4]), float(row[5])) if self.position is not None else None
+            self._fired(float(row[0]), int(row[1]), int(row[2]), pose)
 
     def _close_windows(self, round_index: int) -> None:
         """Each range timer of the round, in the order they ran out. They are read together when

@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from model.checks import finite_number
 
 
 @dataclass(frozen=True)
@@ -81,11 +82,11 @@ class MagnetometerParams:
     def __post_init__(self) -> None:
         for name in ("window_s", "distortion_wavelength_m"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            if not finite_number(value) or value <= 0:
                 raise ValueError(f"MagnetometerParams.{name} must be a positive number, got {value!r}")
         for name in ("stepper_field_oe", "distortion_oe"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if not finite_number(value):
                 raise ValueError(f"MagnetometerParams.{name} must be a finite number, got {value!r}")
 
 

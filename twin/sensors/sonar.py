@@ -268,11 +268,15 @@ class SonarArray:
         self.burst_into(store, data, transmitter, fire_time_s, receivers)
         return store.arrivals()
 
-    def fan_loop_arguments(self, data: mujoco.MjData) -> tuple:
-        """The fixed arguments of a compiled burst (``sonar_kernels.fire_due``) on ``data``."""
+    def _site_views(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """``data``'s site positions and orientations: the bindings' views, made once per data."""
         if self._views is None or self._views[0] is not data:
             self._views = (data, data.site_xpos, data.site_xmat)
-        _, site_xpos, site_xmat = self._views
+        return self._views[1], self._views[2]
+
+    def fan_loop_arguments(self, data: mujoco.MjData) -> tuple:
+        """The fixed arguments of a compiled burst (``sonar_kernels.fire_due``) on ``data``."""
+        site_xpos, site_xmat = self._site_views(data)
         return (self.model._address, data._address, site_xpos, site_xmat, self._site_ids_array, *self._fan_arguments,
                 *self._scratch)
 
@@ -283,9 +287,7 @@ class SonarArray:
         if not 0 <= transmitter < len(self.site_ids):
             raise ValueError(f"no sonar {transmitter} (0..{len(self.site_ids) - 1})")
         store.reserve(len(self.rays.theta) * len(rx_index))
-        if self._views is None or self._views[0] is not data:
-            self._views = (data, data.site_xpos, data.site_xmat)
-        _, site_xpos, site_xmat = self._views
+        site_xpos, site_xmat = self._site_views(data)
         count = burst_into_store(self.model._address, data._address, site_xpos, site_xmat, self._site_ids_array,
                                  transmitter, rx_index, *self._fan_arguments, fire_time_s, *self._scratch,
                                  store.receiver, store.time_s, store.intensity, store.transmitter, store.path_m,
