@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from model.checks import finite_number, whole_number
 
 FORMAT = "durham-topomap"
 VERSION = 2
@@ -360,3 +360,14 @@ def _check_sample(x: float, y: float, ranges, field_oe) -> None:
     for k, h in enumerate(field_oe or ()):
         if not finite_number(h):
             raise ValueError(f"TopoMap.update: field component {k} must be a finite number, got {h!r}")
+
+
+def finite_number(value) -> bool:
+    """A real number, not a bool, neither NaN nor infinite (model/checks.py's test: the robot's
+    software imports nothing of the model, so it keeps its own copy of these two lines)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def whole_number(value) -> bool:
+    """An integer, not a bool."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
