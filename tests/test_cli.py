@@ -127,6 +127,7 @@ def test_view_serves_a_recording_in_the_web_viewer_on_loopback_until_interrupted
     import signal
     import subprocess
     import sys
+    import time
     import urllib.request
 
     from experiments.runner import run_experiment
@@ -149,6 +150,9 @@ def test_view_serves_a_recording_in_the_web_viewer_on_loopback_until_interrupted
         server.send_signal(signal.SIGINT)
         _, err = server.communicate(timeout=30)
     assert server.returncode == 130 and "no display here" in err and "Traceback" not in err
+    time.sleep(1.0)
+    with pytest.raises(OSError):  # the viewer stopped with it: nothing answers on the port
+        urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2)
 
 
 def test_view_refuses_what_is_not_a_recording(tmp_path, capsys):

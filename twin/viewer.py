@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -53,9 +54,11 @@ def serve_web(path: Path, web_port: int = DEFAULT_WEB_PORT) -> tuple[subprocess.
     """Start Rerun's web viewer for ``path`` on loopback; return the server and the address,
     once the page answers."""
     grpc_port = free_port()
+    # its own process group: the `rerun` command is a launcher that starts the viewer's binary, and
+    # stopping the viewer must stop both (stop_server)
     server = subprocess.Popen([rerun_executable(), "--serve-web", "--bind", LOOPBACK, "--web-viewer-port",
                                str(web_port), "--port", str(grpc_port), str(path)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + START_TIMEOUT_S
     while time.monotonic() < deadline:
         if server.poll() is not None:
@@ -68,7 +71,7 @@ def serve_web(path: Path, web_port: int = DEFAULT_WEB_PORT) -> tuple[subprocess.
                     return server, web_address(web_port, grpc_port)
         except OSError:
             time.sleep(0.2)
-    server.terminate()
+    stop_server(server)
     raise ViewerError(f"Rerun's web viewer did not answer on port {web_port} within {START_TIMEOUT_S:.0f} s")
 
 
@@ -84,6 +87,21 @@ def view(path: Path, web: bool = False, web_port: int = DEFAULT_WEB_PORT) -> int
     try:
         return server.wait()
     finally:
-        if server.poll() is None:
-            server.terminate()
-            server.wait(timeout=10)
+        stop_server(server)
+
+
+def stop_server(server: subprocess.Popen) -> None:
+    """Stop the viewer's whole process group (the launcher and the binary it started)."""
+    for sig, wait_s in ((signal.SIGTERM, 10.0), (signal.SIGKILL, 10.0)):
+        try:
+            os.killpg(server.pid, sig)
+        except ProcessLookupError:  # the group is gone
+            break
+        try:
+            server.wait(timeout=wait_s)
+        except subprocess.TimeoutExpired:
+            continue
+        try:  # the launcher has gone; its binary too?
+            os.killpg(server.pid, 0)
+        except ProcessLookupError:
+            break
