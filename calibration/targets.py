@@ -18,21 +18,31 @@ magnetometer's counts and +/-2 degrees.
 
 from __future__ import annotations
 
+import tempfile
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from controllers.hctl1100 import Reg
+from experiments.context import ExperimentContext
+from experiments.suite.magnetometer import run as magnetometer_sweep
+from experiments.suite.sonar_accuracy import read as sonar_reading
+from experiments.suite.step_response import StepFigures, step_figures, step_on_twin
+from experiments.registry import SUITE
+from model import thesis
 from model.arenas import FLOOR_TYPES, FloorType
 from model.drive_motor import drive_motor_constants
 from model.params import DEFAULT_PARAMS, RobotParams
+from model.scene import load_scene
 from twin.runtime import Twin, TwinConfig
+from twin.sensors.sonar import SonarArray
 
-TARGET_SPEED_M_S = 0.30  # §7.2: about 30 cm/s at 12 V (K_MV = 0.025 m/(V s))
-TARGET_T_M_S = 0.15  # §7.2
-TARGET_STEERING_TORQUE_NM = 0.057  # §6.3: on office floor tile, at the motor
-TARGET_CASE1_OVERSHOOT_PCT = 24.0  # §7.2a, over the robot's final value
+TARGET_SPEED_M_S = thesis.DRIVE_SPEED_AT_12_V_M_S  # §7.2: about 30 cm/s at 12 V (K_MV = 0.025 m/(V s))
+TARGET_T_M_S = thesis.DRIVE_TIME_CONSTANT_S  # §7.2
+TARGET_STEERING_TORQUE_NM = thesis.STEERING_TORQUE_ON_TILE_NM  # §6.3: on office floor tile, at the motor
+TARGET_CASE1_OVERSHOOT_PCT = thesis.STEP_CASE_1["overshoot_pct"]  # §7.2a, over the robot's final value
 # The gearbox friction's search: a scan (N m) for the smallest friction whose overshoot falls to
 # the target (friction damps; the overshoot is not monotonic in it once the robot sticks past
 # the command), then bisection inside that bracket.
@@ -101,32 +111,49 @@ def fit_plant(params: RobotParams, iterations: int = 3) -> tuple[RobotParams, tu
     return fitted, measure_plant(fitted)
 
 
-def measure_case1_step(params: RobotParams) -> dict:
-    """The case-1 0.1 m step (§7.2a) on the twin: its metrics, the rise to the first crossing of
-    the final value (the thesis's own definition, RESULTS.md)."""
-    from experiments.context import ExperimentContext
-    from experiments.step_response import RECORD_S, step_figures, step_on_twin
-
+def measure_case1_step(params: RobotParams) -> StepFigures:
+    """The case-1 0.1 m step (§7.2a) on the twin, as long as the experiment records it: its
+    figures, the rise to the first crossing of the final value (the thesis's own, RESULTS.md)."""
     context = ExperimentContext(out_dir=Path("."), rerun=False, progress=False, params=params)
-    t, y, _, _ = step_on_twin(context, "1", RECORD_S)
+    t, y, _, _ = step_on_twin(context, "1", SUITE["step-response"].full["record_s"])
     return step_figures(t, y)
 
 
-def fit_gearbox_friction(params: RobotParams) -> tuple[RobotParams, dict]:
+def friction_trial(params: RobotParams, friction: float) -> tuple[RobotParams, StepFigures]:
+    """One trial of the friction fit: K and R refitted to the plant at ``friction``, then the step."""
+    fitted, _ = fit_plant(params.with_changes(drive={"gearbox_friction_nm": friction}), iterations=2)
+    return fitted, measure_case1_step(fitted)
+
+
+def run_tasks(tasks: dict, engine=None) -> dict:
+    """Independent measurements, on ``engine`` (experiments/engine.py) or here in turn (None)."""
+    if engine is None:
+        return {key: task() for key, task in tasks.items()}
+    return {outcome.key: outcome.result for outcome in engine.run(tasks)}
+
+
+def fit_gearbox_friction(params: RobotParams, engine=None) -> tuple[RobotParams, StepFigures]:
     """The gearbox friction (with K and R refitted to the plant at each trial) whose case-1
     overshoot is the robot's 24%: the smallest such friction on FRICTION_SCAN_NM, refined by
-    bisection. Returns the fitted parameters and their step metrics."""
+    bisection. The scan's trials are independent: on an ``engine`` they all run at once; here
+    (None) they run in turn and stop at the first below the target. The same friction either
+    way. Returns the fitted parameters and their step metrics."""
 
-    def trial(friction: float) -> tuple[RobotParams, dict]:
-        fitted, _ = fit_plant(params.with_changes(drive={"gearbox_friction_nm": friction}), iterations=2)
-        return fitted, measure_case1_step(fitted)
+    def trial(friction: float) -> tuple[RobotParams, StepFigures]:
+        return friction_trial(params, friction)
 
-    below = trial(FRICTION_SCAN_NM[0]) + (FRICTION_SCAN_NM[0],)
-    if below[1]["overshoot_pct"] <= TARGET_CASE1_OVERSHOOT_PCT:
+    if engine is None:
+        scan = ((f, trial(f)) for f in FRICTION_SCAN_NM)
+    else:
+        done = run_tasks({f"{f:g}": partial(friction_trial, params, f) for f in FRICTION_SCAN_NM}, engine)
+        scan = iter([(f, done[f"{f:g}"]) for f in FRICTION_SCAN_NM])
+    first, first_trial = next(scan)
+    below = first_trial + (first,)
+    if below[1].overshoot_pct <= TARGET_CASE1_OVERSHOOT_PCT:
         return below[0], below[1]  # no friction needed (or none can raise the overshoot)
-    for friction in FRICTION_SCAN_NM[1:]:
-        above = trial(friction) + (friction,)
-        if above[1]["overshoot_pct"] <= TARGET_CASE1_OVERSHOOT_PCT:
+    for friction, result in scan:
+        above = result + (friction,)
+        if above[1].overshoot_pct <= TARGET_CASE1_OVERSHOOT_PCT:
             break
         below = above
     else:
@@ -134,11 +161,11 @@ def fit_gearbox_friction(params: RobotParams) -> tuple[RobotParams, dict]:
     for _ in range(FRICTION_BISECTIONS):
         middle = 0.5 * (below[2] + above[2])
         result = trial(middle) + (middle,)
-        if result[1]["overshoot_pct"] > TARGET_CASE1_OVERSHOOT_PCT:
+        if result[1].overshoot_pct > TARGET_CASE1_OVERSHOOT_PCT:
             below = result
         else:
             above = result
-    closest = min((below, above), key=lambda r: abs(r[1]["overshoot_pct"] - TARGET_CASE1_OVERSHOOT_PCT))
+    closest = min((below, above), key=lambda r: abs(r[1].overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT))
     return closest[0], closest[1]
 
 
@@ -146,7 +173,7 @@ def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
     """The stepper's torque (N m) through the steady middle half of a 90-degree turn."""
     twin = _twin_on(floor, params)
     twin.run_for(0.2)
-    twin.steering.move_to(twin.steer_chip.command + round(STEER_TURN_DEG * 30))
+    twin.steering.move_to(twin.steer_chip.command + round(STEER_TURN_DEG * params.steering.counts_per_wheel_degree))
     _, ctrl, _ = twin.run_traced(0.8)
     torques = np.abs(ctrl[:, twin._a_steer])
     moving = np.nonzero(torques > 0.005)[0]
@@ -157,8 +184,6 @@ def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
 
 
 def _twin_on(floor: FloorType, params: RobotParams) -> Twin:
-    from model.scene import load_scene
-
     return Twin(TwinConfig(floor=floor.name), params, scene=load_scene("open", floor, params))
 
 
@@ -179,15 +204,17 @@ def fit_tile_spin(params: RobotParams, iterations: int = 3) -> tuple[float, floa
     return spin, measure_steering_torque(params, floor)
 
 
-def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True) -> tuple[list[TargetResult], dict]:
-    """Run the fits (or only measure, ``fit=False``) and compare every target."""
-    from experiments.context import ExperimentContext
-    from twin.sensors.sonar import SonarArray
-    from experiments.sonar_accuracy import read
+def _magnetometer_figures():
+    with tempfile.TemporaryDirectory() as tmp:
+        return magnetometer_sweep(ExperimentContext(out_dir=Path(tmp), rerun=False, progress=False))
 
+
+def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=None) -> tuple[list[TargetResult], dict]:
+    """Run the fits (or only measure, ``fit=False``) and compare every target; the independent
+    trials and measurements run on ``engine`` when one is given (the same figures either way)."""
     fitted_values: dict = {}
     if fit:
-        params, step = fit_gearbox_friction(params)
+        params, step = fit_gearbox_friction(params, engine)
         speed, t_m = measure_plant(params)
         c = drive_motor_constants(params)
         fitted_values["drive.gearbox_friction_nm"] = params.drive.gearbox_friction_nm
@@ -196,47 +223,49 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True) -> tuple[l
         spin, torque = fit_tile_spin(params)
         fitted_values["floor.tile.spin_m"] = spin
     else:
-        speed, t_m = measure_plant(params)
-        torque = measure_steering_torque(params, FLOOR_TYPES["tile"])
-        step = measure_case1_step(params)
+        measured = run_tasks({"plant": partial(measure_plant, params),
+                              "torque": partial(measure_steering_torque, params, FLOOR_TYPES["tile"]),
+                              "step": partial(measure_case1_step, params),
+                              "magnetometer": _magnetometer_figures}, engine)
+        (speed, t_m), torque, step = measured["plant"], measured["torque"], measured["step"]
     results = [
         TargetResult("drive speed at 12 V (§7.2)", TARGET_SPEED_M_S, speed, "m/s", 0.01, True),
         TargetResult("drive mechanical time constant T_M (§7.2)", TARGET_T_M_S, t_m, "s", 0.02, True),
         TargetResult("steering torque on tile (§6.3)", TARGET_STEERING_TORQUE_NM, torque, "N m", 0.05, True),
     ]
-    rise = step["rise_time_0_100_s"]
+    rise, case1 = step.rise_time_0_100_s, thesis.STEP_CASE_1
+    command = case1["step_m"]
     results += [
-        TargetResult("case-1 step: overshoot (§7.2a)", TARGET_CASE1_OVERSHOOT_PCT, step["overshoot_pct"], "%", 0.10,
-                     True),
-        TargetResult("case-1 step: rise 0-100% (§7.2a)", 0.48, rise, "s", 0.10, False),
-        TargetResult("case-1 step: first peak (§7.2a)", 0.64, step["peak_time_s"], "s", 0.10, False),
-        TargetResult("case-1 step: t_p - t_r (§7.2a)", 0.16, step["peak_time_s"] - rise, "s", 0.10, False),
-        TargetResult("case-1 step: final value short of the 0.1 m command (§7.2a)", 0.1, step["final_value_m"], "m",
-                     0.0, False, "the twin sticks past the command (RESULTS.md)"
-                     if step["final_value_m"] > 0.1 else "", band=(0.0, 0.1)),
+        TargetResult("case-1 step: overshoot (§7.2a)", TARGET_CASE1_OVERSHOOT_PCT, step.overshoot_pct, "%", 0.10, True),
+        TargetResult("case-1 step: rise 0-100% (§7.2a)", case1["rise_time_0_100_s"], rise, "s", 0.10, False),
+        TargetResult("case-1 step: first peak (§7.2a)", case1["peak_time_s"], step.peak_time_s, "s", 0.10, False),
+        TargetResult("case-1 step: t_p - t_r (§7.2a)", case1["peak_minus_rise_s"], step.peak_time_s - rise, "s", 0.10,
+                     False),
+        TargetResult(f"case-1 step: final value short of the {command:g} m command (§7.2a)", command,
+                     step.final_value_m, "m", 0.0, False, "the twin sticks past the command (RESULTS.md)"
+                     if step.final_value_m > command else "", band=(0.0, command)),
     ]
     sonar = SonarArray(Twin(TwinConfig()).model)
     results += [
-        TargetResult("sonar long-mode minimum range (§7.3)", 0.40, sonar.minimum_range_m("long"), "m", 0.10, False),
-        TargetResult("sonar short-mode minimum range (§7.3: 10 cm, 7 at best)", 0.10, sonar.minimum_range_m("short"),
-                     "m", 0.0, False, band=(0.07, 0.10)),
+        TargetResult("sonar long-mode minimum range (§7.3)", thesis.SONAR_MIN_RANGE_LONG_M,
+                     sonar.minimum_range_m("long"), "m", 0.10, False),
+        TargetResult("sonar short-mode minimum range (§7.3: 10 cm, 7 at best)", thesis.SONAR_MIN_RANGE_SHORT_M,
+                     sonar.minimum_range_m("short"), "m", 0.0, False,
+                     band=(thesis.SONAR_MIN_RANGE_SHORT_BEST_M, thesis.SONAR_MIN_RANGE_SHORT_M)),
     ]
-    import tempfile
-
-    from experiments.magnetometer import THESIS, run as magnetometer_sweep
-
-    with tempfile.TemporaryDirectory() as tmp:
-        sweep = magnetometer_sweep(ExperimentContext(out_dir=Path(tmp), rerun=False, progress=False))
+    sweep = measured["magnetometer"] if not fit else _magnetometer_figures()
     for sensor in ("A", "B"):
         for key in ("T0", "Tmax", "Tmin"):
-            results.append(TargetResult(f"magnetometer {sensor} {key} counts (§7.4)", THESIS[sensor][key],
-                                        sweep["counts"][sensor][key], "counts", 0.01, False))
-    results.append(TargetResult("magnetometer angle error after calibration (§7.4: +/-2 degrees)", 2.0,
-                                sweep["max_abs_angle_error_deg"], "deg", 0.0, False, upper_bound=True))
-    short_error = read(0.10, "short", 0)
-    results.append(TargetResult("sonar short-mode error at 10 cm (Fig 7.6: at most -1.55 cm)", -0.0155,
-                                None if short_error is None else short_error - 0.10, "m", 0.0, False,
-                                band=(-0.0155, 0.0)))
+            results.append(TargetResult(f"magnetometer {sensor} {key} counts (§7.4)", thesis.MAGNETOMETER_COUNTS[sensor][key],
+                                        getattr(sweep.counts[sensor], key), "counts", 0.01, False))
+    bound = thesis.MAGNETOMETER_ANGLE_ERROR_DEG
+    results.append(TargetResult(f"magnetometer angle error after calibration (§7.4: +/-{bound:g} degrees)", bound,
+                                sweep.max_abs_angle_error_deg, "deg", 0.0, False, upper_bound=True))
+    worst = thesis.SONAR_SHORT_ERROR_AT_10_CM_M
+    short_error = sonar_reading(thesis.SONAR_MIN_RANGE_SHORT_M, "short", 0)
+    results.append(TargetResult(f"sonar short-mode error at 10 cm (Fig 7.6: at most {100 * worst:.2f} cm)", worst,
+                                None if short_error is None else short_error - thesis.SONAR_MIN_RANGE_SHORT_M, "m",
+                                0.0, False, band=(worst, 0.0)))
     return results, fitted_values
 
 
@@ -254,7 +283,7 @@ def format_results(results: list[TargetResult], fitted: dict) -> str:
                      + (f"  [{r.note}]" if r.note else ""))
     if fitted:
         lines.append("")
-        lines.append("fitted values (put into model/params.py and model/arenas.py):")
+        lines.append("fitted values (`twin calibrate --write` puts them into model/fitted.json):")
         for key, value in fitted.items():
             lines.append(f"  {key} = {value:.6g}")
     return "\n".join(lines)

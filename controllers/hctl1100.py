@@ -46,9 +46,10 @@ from enum import IntEnum
 import numpy as np
 
 from model.checks import whole_number
+from model.params import DEFAULT_PARAMS
 from controllers.compiled import njit
 
-CLOCK_HZ = 2_000_000  # the robot's 2 MHz clock (§7.2: 2.048 ms at T = 255)
+CLOCK_HZ = DEFAULT_PARAMS.controller.clock_hz  # the robot's 2 MHz clock (§7.2: 2.048 ms at T = 255)
 ALIGN_SAMPLES = 2048  # data sheet: each alignment phase held for 2048 sample periods
 PWM_FULL_SCALE = 100  # data sheet / eq 7.3: 100% duty at |MC| = 100
 # ASSUMED (the data sheet's PWM frequency was not found in the stored copies): one clock per duty

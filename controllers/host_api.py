@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 
 from model.checks import finite_number, whole_number
+from model.params import DEFAULT_PARAMS
 from controllers.hctl1100 import HCTL1100, ChipError, Flag, Reg, State, to_signed
 
 # §7.2, controllers.md: the drive controller's three lead-compensator cases and the steering's.
@@ -21,7 +22,7 @@ COMPENSATOR_CASES: dict[str, tuple[int, int, int]] = {
     "3": (23, 251, 88),  # case 2's zero and pole, gain for critical damping
     "steering": (40, 0, 0),  # Position Control, below the oscillation threshold (§7.2)
 }
-SAMPLE_TIMER_2048_US = 255  # 16 (255 + 1) / 2 MHz = 2.048 ms (§7.2)
+SAMPLE_TIMER_2048_US = DEFAULT_PARAMS.controller.sample_timer  # 16 (255 + 1) / 2 MHz = 2.048 ms (§7.2)
 
 # Commutator set-up for the steering stepper (§6.4.4, Fig 6.20): 1440 counts per revolution,
 # 12 torque cycles, so 120 counts a cycle; each phase 15 counts alone, 15 overlapping.
@@ -78,11 +79,12 @@ class MotionController:
         self.set_case(case)
         chip.write(Reg.PROGRAM_COUNTER, State.CONTROL)
 
-    def initialise_stepper(self, case: str = "steering", offset: int = 0, align: bool = True) -> None:
+    def initialise_stepper(self, case: str = "steering", offset: int = 0, align: bool = True,
+                           sample_timer: int = SAMPLE_TIMER_2048_US) -> None:
         """Set up the commutator for the 4-phase stepper and align it (or enter control directly)."""
         chip = self.chip
         chip.write(Reg.PROGRAM_COUNTER, State.RESET)
-        chip.write(Reg.SAMPLE_TIMER, SAMPLE_TIMER_2048_US)
+        chip.write(Reg.SAMPLE_TIMER, sample_timer)
         chip.write(Reg.STATUS, STATUS_REG_FOUR_PHASE_QUADRATURE)
         chip.write(Reg.COMMUTATOR_RING, STEPPER_RING_COUNTS)
         chip.write(Reg.COMMUTATOR_X, STEPPER_X_COUNTS)

@@ -8,7 +8,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from experiments.spec import Overrides
 from model.params import DEFAULT_PARAMS, RobotParams
+from twin.recording import APP_ID, Recorder
 from twin.runtime import Twin, TwinConfig
 
 
@@ -62,16 +64,20 @@ class ExperimentContext:
     rerun: bool = True
     progress: bool = True
     params: RobotParams = DEFAULT_PARAMS
+    overrides: Overrides = field(default_factory=Overrides)  # the run spec's (experiments/spec.py)
     recorders: list = field(default_factory=list)
     twins: list = field(default_factory=list)  # every twin made, for where an interrupted run stopped
 
+    def configure(self, config: TwinConfig) -> TwinConfig:
+        """The experiment's configuration with the run's overrides of it applied."""
+        return self.overrides.configure(config)
+
     def make_twin(self, config: TwinConfig, label: str = "twin") -> Twin:
-        """A twin with this run's seed; recorded to ``recording.rrd`` (one per label) if asked."""
-        twin = Twin(config, self.params)
+        """A twin with this run's parameters and configuration overrides; recorded to
+        ``recording.rrd`` (one per label) if asked."""
+        twin = Twin(self.configure(config), self.params)
         self.twins.append(twin)
         if self.rerun:
-            from twin.recording import Recorder
-
             name = "recording.rrd" if not self.recorders else f"recording_{label}.rrd"
             self.recorders.append(Recorder(twin, self.out_dir / name, recording_id=f"{label}-seed{self.seed}"))
         return twin
@@ -85,8 +91,6 @@ class ExperimentContext:
         if name is None:
             name = "recording.rrd" if not self.recorders else "recording_data.rrd"
         import rerun as rr
-
-        from twin.recording import APP_ID
 
         rec = rr.RecordingStream(APP_ID, recording_id=f"{self.out_dir.name}-seed{self.seed}")
         rec.save(str(self.out_dir / name))

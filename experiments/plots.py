@@ -31,13 +31,13 @@ def draw_topomap(ax, topomap, origin_xy: tuple[float, float], lw: float = 0.8, m
             color="tab:blue", ms=ms, label=label)
 
 
-def plot_paths(path: Path, twin, corners: list[dict], rounds, title: str) -> Path:
+def plot_paths(path: Path, twin, corners: list, rounds, title: str) -> Path:
     """Ground truth against odometry, and the accepted sonar echoes placed by the host's estimate."""
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
     draw_arena(ax, twin.scene.arena)
     sx, sy, _ = twin.scene.arena.start_pose
-    truth = [[sx, sy]] + [[sx + c["truth_m"][0], sy + c["truth_m"][1]] for c in corners]
-    odo = [[sx, sy]] + [[sx + c["odometry_m"][0], sy + c["odometry_m"][1]] for c in corners]
+    truth = [[sx, sy]] + [[sx + c.truth_m[0], sy + c.truth_m[1]] for c in corners]
+    odo = [[sx, sy]] + [[sx + c.odometry_m[0], sy + c.odometry_m[1]] for c in corners]
     ax.plot(*zip(*truth), "k-o", label="ground truth (corners)")
     ax.plot(*zip(*odo), "b--s", label="host odometry (corners)")
     xs, ys = [], []
@@ -64,12 +64,6 @@ def plot_paths(path: Path, twin, corners: list[dict], rounds, title: str) -> Pat
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
-
-
-def map_snapshot(time_s: float, topomap) -> tuple[float, list, list]:
-    """The map at a moment, for :func:`log_map_growth`: node positions and links as position pairs."""
-    nodes = {n.id: (n.x_m, n.y_m) for n in topomap.nodes.values()}
-    return time_s, list(nodes.values()), [(nodes[a], nodes[b]) for a, b in topomap.links]
 
 
 def log_map_growth(rec, entity: str, snapshots: list[tuple[float, list, list]], origin_xy: tuple[float, float]) -> None:

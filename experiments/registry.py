@@ -1,83 +1,241 @@
-"""The experiments `twin run` knows: name -> what it reproduces and how to run it."""
+"""The experiments `twin run` knows, each registered by its own module (experiments/suite/).
+
+An experiment module declares, beside its ``run``, everything the rest of the project needs
+about it, with :meth:`Suite.add` (as dm_control's ``@SUITE.add`` registers a task)::
+
+    @SUITE.add("step-response", chapter=7, place="7.2a", title="§7.2a Step response of the drive (Fig 7.2)",
+               summary="a 0.1 m position step, cases 1, 2, 3", full={"record_s": 3.0},
+               quick={"record_s": 1.5}, report=section)
+    def run(context, record_s: float) -> StepResponseResult: ...
+
+``run``'s return annotation is the experiment's typed result (a dataclass, units in the field
+names): ``metrics.json`` is that dataclass as JSON and is read back into it
+(:func:`result_from_json`), so a renamed field fails when the metrics are read, with the
+field's name, not as a missing key somewhere in a report. ``report(result)`` gives the lines of
+the experiment's section in its chapter's report. One module may register several variants of
+one protocol (decorators stacked, each with its own ``variant`` options).
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
-from dataclasses import dataclass
+import pkgutil
+import types
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
 
 from model.arenas import UnknownNameError
+
+CHAPTERS = {4: "Chapter 4: the growing cell structure (2-D simulator)",
+            5: "Chapter 5: the thesis's simulations (2-D simulator; the twin too where the room fits)",
+            7: "Chapter 7: the hardware tests on the twin",
+            8: "Chapter 8: mapping and navigation on the twin",
+            None: "Demonstrations"}
+
+
+class ResultError(ValueError):
+    """A metrics file does not hold the experiment's result (a field missing, unknown or mistyped)."""
 
 
 @dataclass(frozen=True)
 class Experiment:
+    """One registered experiment: what it reproduces, how to run it, what it returns, its report."""
+
     name: str
-    summary: str
-    module: str  # experiments.<module> with run(context, **options) -> metrics dict
-    options: tuple[tuple[str, object], ...] = ()
+    chapter: int | None  # the thesis's chapter it reproduces (None: a demonstration)
+    title: str  # its report section's heading, with the section and figure numbers
+    summary: str  # one line for `twin list`
+    run_function: Callable[..., Any]
+    result_type: type
+    report: Callable[[Any], list[str]]
+    variant: Mapping[str, Any] = field(default_factory=dict)  # options fixed for this variant
+    full: Mapping[str, Any] = field(default_factory=dict)  # the thesis's protocol
+    quick: Mapping[str, Any] = field(default_factory=dict)  # a short run for tests and previews
+    place: str = ""  # where its section stands in its chapter: the thesis's section number, as a sort key
 
-    def load(self):
-        return importlib.import_module(self.module)
+    def options(self, quick: bool) -> dict[str, Any]:
+        """The keyword arguments ``run`` is called with."""
+        return {**self.variant, **(self.quick if quick else self.full)}
 
-    def run(self, context):
-        return self.load().run(context, **dict(self.options))
+    def run(self, context) -> Any:
+        """Run it in ``context`` (experiments/context.py) with the options its quickness asks for."""
+        result = self.run_function(context, **{**self.options(context.quick), **context.overrides.options})
+        if not isinstance(result, self.result_type):
+            raise TypeError(f"{self.name}: run returned {type(result).__name__}, not {self.result_type.__name__}")
+        return result
+
+    def section(self, result: Any) -> list[str]:
+        return self.report(result)
 
 
-EXPERIMENTS: dict[str, Experiment] = {
-    e.name: e for e in (
-        Experiment("drive-square", "demo: a 1 m square in trapezoidal moves while the sonar fires (all of the twin)",
-                   "experiments.drive_square"),
-        Experiment("step-response", "§7.2a Fig 7.2: a 0.1 m position step, cases 1, 2, 3, beside the linear model",
-                   "experiments.step_response"),
-        Experiment("trapezoidal", "§7.2c Fig 7.4: trapezoidal profile, acceleration 1, maximum velocity 7, 1.5 m",
-                   "experiments.trapezoidal"),
-        Experiment("turn-test", "§7.2b Fig 7.3: wheels turned 180 degrees while the drive holds, cases 1, 2, 3",
-                   "experiments.turn_test"),
-        Experiment("curvature", "§7.2d Fig 7.5: path curvature against wheel direction, 16 directions, 1 m",
-                   "experiments.curvature"),
-        Experiment("sonar-accuracy", "§7.3a Fig 7.6: range error against distance and minimum range, both modes",
-                   "experiments.sonar_accuracy"),
-        Experiment("eeruf-crosstalk", "§7.3b Fig 7.8: crosstalk tests a, b, c; rejection of a moving robot",
-                   "experiments.eeruf_crosstalk"),
-        Experiment("magnetometer", "§7.4 Fig 7.9-7.11: head sweep, counts, the robot's calibration, angle error",
-                   "experiments.magnetometer"),
-        Experiment("ch4-gcs", "Ch 4: growing cell structure, random against robot samples, with the remedies (2-D sim)",
-                   "experiments.ch4_gcs"),
-        Experiment("ch5-basic-map", "§5.5.1: map growth under wander and avoid among three circular objects, no active linking (2-D sim and the twin)",
-                   "experiments.ch5_objects", (("part", "basic-map"),)),
-        Experiment("ch5-active-linking", "§5.5.2: the same path with active linking every 50 s; links crossing objects counted (2-D sim and the twin)",
-                   "experiments.ch5_objects", (("part", "active-linking"),)),
-        Experiment("ch5-navigation", "§5.5.3: A* between two goals on that map, links removed when stuck, re-planning (2-D sim)",
-                   "experiments.ch5_objects", (("part", "navigation"),)),
-        Experiment("compare-2d-twin", "the §8.3 rectangle mapped by the same code on the 2-D simulator and on the twin, side by side",
-                   "experiments.compare_2d"),
-        Experiment("ch5-maze", "§5.5.4: coverage-directed search of an 8 m maze (delta 40 cm), then A* to the bottom left (2-D sim)",
-                   "experiments.ch5_maze"),
-        Experiment("behaviour-mapping-rect", "§8.3: avoid + coverage mapping of the cardboard rectangle (8.5 cm/s)",
-                   "experiments.behaviour_mapping", (("variant", "rect"),)),
-        Experiment("behaviour-navigation-rect", "§8.3: the rectangle mapped, then least-visited navigation, without then with correction",
-                   "experiments.behaviour_navigation", (("variant", "rect"),)),
-        Experiment("behaviour-navigation-circle", "§8.3: the circle's saved map loaded, its nodes visited in order, without and with correction",
-                   "experiments.behaviour_navigation", (("variant", "circle"),)),
-        Experiment("active-linking", "§8.3: the circle's behaviour-made map, its branches linked by active linking; illegal links scored",
-                   "experiments.active_linking", (("variant", "circle"),)),
-        Experiment("mesh-search-rect", "§8.4: exhaustive mesh search of the rectangle (50 cm, clearance 10 cm), then retracing without/with correction",
-                   "experiments.mesh_search", (("variant", "rect"),)),
-        Experiment("mesh-search-circle", "§8.4: the same round the circular object (25 cm, clearance 5 cm), from the bottom right",
-                   "experiments.mesh_search", (("variant", "circle"),)),
-        Experiment("resync-translation", "§8.2 Fig 8.2-8.4: a triangle map, then the robot moved 50 cm up and right unseen; corrections per visit",
-                   "experiments.resync", (("disturbance", "translation"),)),
-        Experiment("resync-rotation", "§8.2 Fig 8.5-8.6: the same, the robot turned 45 degrees anticlockwise unseen",
-                   "experiments.resync", (("disturbance", "rotation"),)),
-        Experiment("resync-both", "§8.2 Fig 8.7-8.8: the same, moved 50 cm up and right and turned 45 degrees",
-                   "experiments.resync", (("disturbance", "both"),)),
-        Experiment("behaviour-mapping-circle", "§8.3: the same round the 60 cm circular object, from the bottom right",
-                   "experiments.behaviour_mapping", (("variant", "circle"),)),
-    )
-}
+class Suite:
+    """The registry (one instance, :data:`SUITE`); experiments add themselves at import."""
+
+    def __init__(self, package: str):
+        self._package = package
+        self._experiments: dict[str, Experiment] = {}
+        self._loaded = False
+
+    def add(self, name: str, *, chapter: int | None, place: str, title: str, summary: str,
+            report: Callable[[Any], list[str]],
+            variant: Mapping[str, Any] | None = None, full: Mapping[str, Any] | None = None,
+            quick: Mapping[str, Any] | None = None):
+        """Register the decorated ``run(context, **options) -> Result`` under ``name``; ``place``
+        orders the sections of a chapter (the thesis's section number, "8.3.2" after "8.3.1")."""
+        if chapter not in CHAPTERS:
+            raise ValueError(f"{name}: chapter {chapter!r} is not one of {sorted(CHAPTERS, key=str)}")
+
+        def register(run_function: Callable[..., Any]) -> Callable[..., Any]:
+            if name in self._experiments:
+                raise ValueError(f"experiment {name!r} is registered twice")
+            result_type = typing.get_type_hints(run_function).get("return")
+            if not (isinstance(result_type, type) and dataclasses.is_dataclass(result_type)):
+                raise TypeError(f"{name}: run must be annotated to return a dataclass, got {result_type!r}")
+            if "run" in {f.name for f in dataclasses.fields(result_type)}:
+                raise TypeError(f"{name}: a result may not have a field named 'run' (metrics.json's provenance)")
+            self._experiments[name] = Experiment(name, chapter, title, summary, run_function, result_type, report,
+                                                 dict(variant or {}), dict(full or {}), dict(quick or {}), place)
+            return run_function
+
+        return register
+
+    def _load(self) -> None:
+        """Import every module of the suite package once (each registers itself)."""
+        if not self._loaded:
+            package = importlib.import_module(self._package)
+            for module in sorted(pkgutil.iter_modules(package.__path__), key=lambda m: m.name):
+                importlib.import_module(f"{self._package}.{module.name}")
+            self._loaded = True
+
+    def __getitem__(self, name: str) -> Experiment:
+        self._load()
+        try:
+            return self._experiments[name]
+        except KeyError:
+            raise UnknownNameError(f"unknown experiment {name!r}; known experiments: "
+                                   f"{', '.join(self.names())}") from None
+
+    def names(self, chapter: int | None | str = "any") -> list[str]:
+        """The experiments' names (of one chapter if asked), by chapter, then by place."""
+        self._load()
+        chosen = [e for e in self._experiments.values() if chapter == "any" or e.chapter == chapter]
+        return [e.name for e in sorted(chosen, key=lambda e: (e.chapter is None, e.chapter or 0, e.place, e.name))]
+
+    def __iter__(self):
+        return (self[name] for name in self.names())
+
+    def __len__(self) -> int:
+        return len(self.names())
+
+
+SUITE = Suite("experiments.suite")
 
 
 def get_experiment(name: str) -> Experiment:
-    try:
-        return EXPERIMENTS[name]
-    except KeyError:
-        raise UnknownNameError(f"unknown experiment {name!r}; known experiments: {', '.join(EXPERIMENTS)}") from None
+    return SUITE[name]
+
+
+# ------------------------------------------------------------------ results as JSON
+
+def result_to_json(result: Any) -> dict:
+    """A result dataclass as plain JSON types (nested dataclasses become objects)."""
+    return _plain(dataclasses.asdict(result))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):  # numpy scalars
+        return value.item()
+    return value
+
+
+def result_from_json(result_type: type, data: Any, where: str = "metrics") -> Any:
+    """Rebuild ``result_type`` from its JSON, checking every field against its annotation."""
+    return _build(result_type, data, where)
+
+
+def _build(kind: Any, value: Any, where: str) -> Any:
+    origin = typing.get_origin(kind)
+    if kind is Any:
+        return value
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(kind)
+        if value is None and type(None) in options:
+            return None
+        errors = []
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return _build(option, value, where)
+            except ResultError as error:
+                errors.append(str(error))
+        raise ResultError(errors[0] if errors else f"{where}: got {value!r}")
+    if dataclasses.is_dataclass(kind):
+        if not isinstance(value, dict):
+            raise ResultError(f"{where}: expected an object for {kind.__name__}, got {type(value).__name__}")
+        hints = typing.get_type_hints(kind)
+        names = {f.name for f in dataclasses.fields(kind)}
+        unknown, missing = set(value) - names, names - set(value)
+        if unknown or missing:
+            raise ResultError(f"{where}: {kind.__name__} " + "; ".join(
+                part for part in (f"has no field(s) {sorted(unknown)}" if unknown else "",
+                                  f"lacks {sorted(missing)}" if missing else "") if part))
+        return kind(**{name: _build(hints[name], value[name], f"{where}.{name}") for name in names})
+    if origin in (dict, Mapping) or kind is dict:
+        if not isinstance(value, dict):
+            raise ResultError(f"{where}: expected an object, got {type(value).__name__}")
+        args = typing.get_args(kind) or (str, Any)
+        return {k: _build(args[1], v, f"{where}.{k}") for k, v in value.items()}
+    if origin in (list, tuple) or kind in (list, tuple):
+        if not isinstance(value, list):
+            raise ResultError(f"{where}: expected a list, got {type(value).__name__}")
+        args = typing.get_args(kind)
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(args) != len(value):
+                raise ResultError(f"{where}: expected {len(args)} items, got {len(value)}")
+            return tuple(_build(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+        item = args[0] if args else Any
+        built = [_build(item, v, f"{where}[{i}]") for i, v in enumerate(value)]
+        return tuple(built) if origin is tuple else built
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ResultError(f"{where}: expected a number, got {value!r}")
+        return float(value)
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ResultError(f"{where}: expected a whole number, got {value!r}")
+        return value
+    if kind in (bool, str):
+        if not isinstance(value, kind):
+            raise ResultError(f"{where}: expected {kind.__name__}, got {value!r}")
+        return value
+    raise ResultError(f"{where}: cannot read a value of type {kind!r}")
+
+
+def _scalar(value: Any) -> bool:
+    return value is None or isinstance(value, (int, float, str, bool))
+
+
+def flat_figures(result: Any) -> dict[str, Any]:
+    """A result's scalars, and its lists of scalars or of scalar pairs, by dotted path (series of
+    records are left to its metrics.json)."""
+    flat: dict[str, Any] = {}
+
+    def walk(value: Any, path: str) -> None:
+        if isinstance(value, dict):
+            for key, item in value.items():
+                walk(item, f"{path}.{key}" if path else str(key))
+        elif isinstance(value, list):
+            if all(_scalar(v) or (isinstance(v, list) and all(_scalar(x) for x in v)) for v in value):
+                flat[path] = value
+        else:
+            flat[path] = value
+
+    walk(result_to_json(result) if dataclasses.is_dataclass(result) else result, "")
+    return flat

@@ -1,4 +1,4 @@
-"""Runs one experiment into a folder: metrics.json, plots, recording.rrd."""
+"""Runs one experiment into a folder (metrics.json, plots, recording.rrd), and many at once for a report."""
 
 from __future__ import annotations
 
@@ -12,9 +12,11 @@ from pathlib import Path
 
 from model.checks import whole_number
 from experiments.context import ExperimentContext
-from experiments.output import Interrupted, Staging, check_output_folder, write_json_atomic
-from experiments.parallel import run_parallel
-from experiments.registry import get_experiment
+from experiments.output import Interrupted, Staging, check_output_folder, now_utc, write_json_atomic
+from experiments.provenance import provenance
+from experiments.spec import Overrides, RunSpec, check_overrides, params_hash
+from experiments.engine import LocalEngine, Outcome
+from experiments.registry import get_experiment, result_from_json, result_to_json
 from twin.runtime import TwinNumericalError
 
 
@@ -28,22 +30,47 @@ def check_seed(seed) -> int:
     return seed
 
 
+CLOCK_FIELDS = ("started_utc", "ended_utc", "wall_s")  # the run block's clocks: left out when runs are compared
+
+
+def run_block(spec: RunSpec, overrides: Overrides, started_utc: str, wall_s: float) -> dict:
+    """The provenance of one run, as metrics.json's ``run`` block: the spec, a hash of the full
+    parameter set, the code and library versions, the machine, and (CLOCK_FIELDS) when and how long."""
+    return {"spec": spec.as_json(), "experiment": spec.experiment, "seed": spec.seed, "quick": spec.quick,
+            "overrides": dict(overrides.given), "params_sha256": params_hash(overrides.params, overrides.config),
+            **provenance(), "started_utc": started_utc, "ended_utc": now_utc(), "wall_s": round(wall_s, 3)}
+
+
+def comparable_metrics(folder: Path) -> dict:
+    """A run's ``metrics.json`` without the run block's clocks: what two runs of one spec share,
+    bit for bit, whatever machine, engine or moment ran them."""
+    metrics = json.loads((Path(folder) / "metrics.json").read_text())
+    for name in CLOCK_FIELDS:
+        metrics.get("run", {}).pop(name, None)
+    return metrics
+
+
 def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False, rerun: bool = True,
-                   progress: bool = True, force: bool = False) -> dict:
+                   progress: bool = True, force: bool = False, overrides=()):
     """Run one experiment into ``out_dir`` as a transaction (experiments/output.py): the folder
     appears when the run ends, holding ``run.json`` (how it ended), ``metrics.json`` when it
     completed, plots and recordings. A recording that cannot be written costs that recording
     only (``run.json`` says so, the metrics are kept). ``force`` replaces a folder that holds
-    another experiment's results or unknown files."""
+    another experiment's results or unknown files. ``overrides`` (``PATH=VALUE`` texts or
+    (path, value) pairs, experiments/spec.py) are checked before anything is written. Returns
+    the experiment's typed result; ``metrics.json`` holds it with its ``run`` block."""
     experiment = get_experiment(name)
     check_seed(seed)
+    checked = check_overrides(experiment, overrides)
     out_dir = Path(out_dir)
     check_output_folder(out_dir, name, force)
     staging = Staging(out_dir, name, seed, quick)
-    context = ExperimentContext(staging.path, seed=seed, quick=quick, rerun=rerun, progress=progress)
-    start = time.perf_counter()
+    context = ExperimentContext(staging.path, seed=seed, quick=quick, rerun=rerun, progress=progress,
+                                params=checked.params, overrides=checked)
+    spec = RunSpec(name, seed, quick, checked.given)
+    started_utc, start = now_utc(), time.perf_counter()
     try:
-        metrics = experiment.run(context)
+        result = experiment.run(context)
     except TwinNumericalError as error:
         recording = _close(context)
         write_json_atomic(staging.path / "error.json", {"experiment": name, "seed": seed, "error": str(error),
@@ -56,15 +83,22 @@ def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False,
         staging.finish("interrupted", signal=signal.Signals(number).name, sim_time_s=context.sim_time_s(),
                        recording=recording)
         raise Interrupted(number, out_dir, context.sim_time_s()) from None
+    except Exception as error:  # the experiment's own failure: marked, partial outputs kept
+        recording = _close(context)
+        write_json_atomic(staging.path / "error.json", {"experiment": name, "seed": seed, "error": str(error),
+                                                        "traceback": traceback.format_exc()})
+        staging.finish("failed", error=f"{type(error).__name__}: {error}", sim_time_s=context.sim_time_s(),
+                       recording=recording)
+        raise ExperimentFailed(f"{name}: {type(error).__name__}: {error} (partial outputs kept in {out_dir})") \
+            from error
+    metrics = {**result_to_json(result), "run": run_block(spec, checked, started_utc, time.perf_counter() - start)}
     write_json_atomic(staging.path / "metrics.json", metrics)  # before the recorders close
     recording = _close(context)
     staging.finish("complete", wall_s=round(time.perf_counter() - start, 3), recording=recording)
     if recording != "complete":
         print(f"twin: warning: {name}: the recording could not be written ({recording}); the metrics are kept",
               file=sys.stderr)
-    metrics.setdefault("_wall_s", time.perf_counter() - start)
-    metrics.setdefault("_recording", recording)
-    return metrics
+    return result
 
 
 def _close(context: ExperimentContext) -> str:
@@ -76,32 +110,39 @@ def _close(context: ExperimentContext) -> str:
     return "complete"
 
 
+def read_result(name: str, folder: Path):
+    """An experiment's typed result from the ``metrics.json`` in ``folder`` (its run block aside)."""
+    metrics = json.loads((Path(folder) / "metrics.json").read_text())
+    metrics.pop("run", None)
+    return result_from_json(get_experiment(name).result_type, metrics, f"{name}/metrics.json")
+
+
 class Results:
-    """The experiments of one report, each run into ``out_dir/<name>/``; their metrics as written
-    (plain JSON types). :meth:`run_all` runs many at once in separate processes; :meth:`metrics`
-    runs one here if it has not been run. Either way each run is the same pure function of its
-    name, seed and variant, so the report does not depend on how many ran at once."""
+    """The experiments of one report, each run into ``out_dir/<name>/``; their typed results as
+    read back from ``metrics.json``. :meth:`run_all` runs many at once in separate processes;
+    :meth:`metrics` runs one here if it has not been run. Either way each run is the same pure
+    function of its name, seed and options, so the report does not depend on how many ran at once."""
 
     def __init__(self, out_dir: Path, seed: int = 0, quick: bool = False, progress: bool = True):
         self.out_dir, self.seed, self.quick, self.progress = Path(out_dir), seed, quick, progress
-        self._metrics: dict[str, dict] = {}
+        self._metrics: dict[str, object] = {}
 
-    def _read(self, name: str) -> dict:
-        metrics = json.loads((self.out_dir / name / "metrics.json").read_text())
-        self._metrics[name] = metrics
-        return metrics
+    def _read(self, name: str):
+        self._metrics[name] = read_result(name, self.out_dir / name)
+        return self._metrics[name]
 
-    def metrics(self, name: str) -> dict:
+    def metrics(self, name: str):
         if name not in self._metrics:
             run_experiment(name, self.out_dir / name, seed=self.seed, quick=self.quick, progress=self.progress,
                            force=True)
             self._read(name)
         return self._metrics[name]
 
-    def run_all(self, names: list[str], jobs: int, extra: dict | None = None) -> dict:
-        """Run the experiments not yet run, ``jobs`` at a time in worker processes, with the
-        ``extra`` picklable tasks (key -> callable) beside them; one line on stderr as each
-        finishes; the first failure stops the rest. Returns the extra tasks' results."""
+    def run_all(self, names: list[str], jobs: int, extra: dict | None = None, engine=None) -> dict:
+        """Run the experiments not yet run, ``jobs`` at a time on ``engine`` (default: the local
+        process pool, experiments/engine.py), with the ``extra`` picklable tasks (key -> callable)
+        beside them; one line on stderr as each finishes; the first failure stops the rest.
+        Returns the extra tasks' results."""
         todo = [name for name in dict.fromkeys(names) if name not in self._metrics]
         extra = extra or {}
         if jobs <= 1:
@@ -112,11 +153,12 @@ class Results:
                                progress=False, force=True) for name in todo}
         tasks.update(extra)
         out = {}
-        for key, result in run_parallel(tasks, jobs, self._announce(len(tasks), jobs)):
-            if key in extra:
-                out[key] = result
+        engine = engine or LocalEngine(jobs)
+        for outcome in engine.run(tasks, self._announce(len(tasks), engine.jobs)):
+            if outcome.key in extra:
+                out[outcome.key] = outcome.result
             else:
-                self._read(key)
+                self._read(outcome.key)
         return out
 
     def _announce(self, total: int, jobs: int):
@@ -125,22 +167,10 @@ class Results:
             print(f"running {total} tasks, {jobs} at a time", file=sys.stderr, flush=True)
         finished = [0]
 
-        def done(name: str, seconds: float) -> None:
+        def done(outcome: Outcome) -> None:
             finished[0] += 1
             if self.progress:
-                print(f"[{finished[0]}/{total}] {name}: done in {seconds:.1f} s "
+                print(f"[{finished[0]}/{total}] {outcome.key}: done in {outcome.seconds:.1f} s "
                       f"(wall {time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
 
         return done
-
-
-def report_sections(results: Results, names, section_of) -> list[str]:
-    """Each experiment's report section, from its metrics: ``section_of(name)`` gives (title,
-    function of the metrics giving the section's lines)."""
-    lines: list[str] = []
-    for name in names:
-        title, section = section_of(name)
-        m = results.metrics(name)
-        lines += [f"### {title}", "", f"`twin run {name}`; metrics in `{name}/metrics.json`.", ""]
-        lines += section(m) + [""]
-    return lines

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 
+from model.fitted import FITTED
 from model.geometry import yaw_quat, z_to_horizontal_quat
 from model.mjcf import ARENA_CONAFFINITY, N_USER_GEOM
 
@@ -73,7 +74,7 @@ FLOOR_TYPES: dict[str, FloorType] = {
     "smooth": FloorType("smooth", (0.35, 0.002, 0.0), 0.0001, (0.55, 0.55, 0.6, 1.0),
                         "smooth lino or varnished wood: low grip, little steering resistance"),
     # the tile's spin coefficient is fitted by `twin calibrate` to the 57 mNm of §6.3 (first guess 0.0095)
-    "tile": FloorType("tile", (0.6, 0.00899, 0.0), 0.0003, (0.75, 0.72, 0.65, 1.0),
+    "tile": FloorType("tile", (0.6, FITTED["floor.tile.spin_m"], 0.0), 0.0003, (0.75, 0.72, 0.65, 1.0),
                       "office floor tile: the §6.3 steering-torque reference floor"),
     "carpet": FloorType("carpet", (0.8, 0.012, 0.0004), 0.004, (0.35, 0.3, 0.45, 1.0),
                         "short-pile carpet: high grip and rolling resistance"),

@@ -14,6 +14,9 @@ import math
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from typing import Any
 
+from model.fitted import FITTED
+from model.thesis import SONAR_COUNT, SONAR_REACH_M
+
 ALUMINIUM_DENSITY_KG_M3 = 2700.0
 STEEL_DENSITY_KG_M3 = 7850.0
 
@@ -184,17 +187,19 @@ class DriveParams:
     # motor's output shaft, fitted to the case-1 step's overshoot (§7.2a) with K and R.
     backlash_deg: float = 0.0
     transmission_stiffness_nm_per_rad: float = 20.0
-    gearbox_friction_nm: float = 0.100  # fitted (first guess 0)
-    back_emf_v_s_per_rad: float | None = 2.1813  # fitted (derived without friction: 2.400)
-    armature_resistance_ohm: float | None = 23.768  # fitted (derived without friction: 28.49)
+    gearbox_friction_nm: float = FITTED["drive.gearbox_friction_nm"]  # fitted (first guess 0)
+    back_emf_v_s_per_rad: float | None = FITTED["drive.back_emf_v_s_per_rad"]  # fitted (derived without friction: 2.400)
+    armature_resistance_ohm: float | None = FITTED["drive.armature_resistance_ohm"]  # fitted (derived: 28.49)
 
     def validate(self) -> None:
         _positive(self, "rated_output_speed_rpm", "rated_output_torque_nm", "mechanical_time_constant_s",
                   "velocity_per_volt_m_per_v_s", "supply_voltage_v", "gearbox_ratio", "rotor_inertia_kg_m2",
                   "motor_mass_kg", "motor_length_m", "motor_radius_m", "motor_pitch_radius_m",
                   "output_pulley_mass_kg")
-        _require(math.isfinite(self.armature_inductance_h) and self.armature_inductance_h >= 0.0,
-                 "DriveParams.armature_inductance_h", f"must be zero or positive, got {self.armature_inductance_h!r}")
+        for name in ("armature_inductance_h", "gearbox_friction_nm", "backlash_deg"):
+            value = getattr(self, name)
+            _require(math.isfinite(value) and value >= 0.0, f"DriveParams.{name}", f"must be zero or positive, got {value!r}")
+        _positive(self, "transmission_stiffness_nm_per_rad")
         for name in ("back_emf_v_s_per_rad", "armature_resistance_ohm"):
             value = getattr(self, name)
             _require(value is None or (math.isfinite(value) and value > 0), f"DriveParams.{name}",
@@ -279,6 +284,11 @@ class SteeringParams:
     # anticlockwise).
     misalignment_deg: tuple[float, float, float] = (0.0, 0.24, 0.48)
 
+    @property
+    def counts_per_wheel_degree(self) -> float:
+        """The steering encoder's counts per degree of the wheels: 1440 x 7.5 / 360 = 30 (§6.3)."""
+        return self.encoder_counts_per_rev * self.gear_ratio / 360.0
+
     def validate(self) -> None:
         _positive(self, "gear_ratio", "pulley_radius_m", "belt_axial_stiffness_n", "belt_damping_ratio")
         _require(self.encoder_counts_per_rev > 0, "SteeringParams.encoder_counts_per_rev", "must be positive")
@@ -333,7 +343,8 @@ class HeadParams:
     disk_thickness_m: float = 0.0012  # CHOSEN: 1.2 mm aluminium sheet, kept light to keep the mass low
     guide_gap_m: float = 0.006  # CHOSEN: guide-wheel posts between the upper plate and the head
     guide_post_mass_kg: float = 0.012
-    sonar_count: int = 8  # §6.3
+    sonar_count: int = SONAR_COUNT  # §6.3
+    sonar_reach_m: float = SONAR_REACH_M  # §7.3: the range timer's reach, the reading with no echo
     sonar_housing_mass_kg: float = 0.020  # CHOSEN: Polaroid 600-series transducer (8.5 g), housing, 6500 board
     sonar_housing_depth_m: float = 0.03
     sonar_housing_width_m: float = 0.045
@@ -352,7 +363,25 @@ class HeadParams:
         _positive(self, "range_deg", "gear_ratio", "disk_radius_m", "disk_thickness_m", "guide_gap_m", "sonar_housing_mass_kg", "bumper_mass_kg",
                   "control_board_mass_kg", "bridge_height_m", "magnetometer_mass_kg")
         _require(self.range_deg < 360.0, "HeadParams.range_deg", "the head's range is less than a full turn")
-        _require(self.sonar_count == 8, "HeadParams.sonar_count", "the head carries eight sonars (§6.3)")
+        _require(self.sonar_count == 8, "HeadParams.sonar_count", f"the head carries {SONAR_COUNT} sonars (§6.3)")
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """The HCTL-1100s' clock and sample timer (§7.2): every chip samples every
+    16 (timer + 1) / clock = 2.048 ms; the one source of the chips' period."""
+
+    clock_hz: int = 2_000_000  # §7.2: the robot's 2 MHz clock
+    sample_timer: int = 255  # §7.2: 2.048 ms
+
+    @property
+    def chip_period_s(self) -> float:
+        return 16 * (self.sample_timer + 1) / self.clock_hz
+
+    def validate(self) -> None:
+        _positive(self, "clock_hz")
+        _require(isinstance(self.sample_timer, int) and 0x0F <= self.sample_timer <= 0xFF,
+                 "ControllerParams.sample_timer", "the chip's sample timer register takes 15..255")
 
 
 @dataclass(frozen=True)
@@ -388,6 +417,7 @@ class RobotParams:
     steering: SteeringParams = field(default_factory=SteeringParams)
     odometry: OdometryParams = field(default_factory=OdometryParams)
     head: HeadParams = field(default_factory=HeadParams)
+    controller: ControllerParams = field(default_factory=ControllerParams)
     simulation: SimulationParams = field(default_factory=SimulationParams)
 
     def __post_init__(self) -> None:

@@ -43,7 +43,7 @@ from model.description import (
 )
 from model.drive_motor import drive_motor_constants
 from model.geometry import Z_TO_Y, yaw_quat, z_to_horizontal_quat
-from model.params import ALUMINIUM_DENSITY_KG_M3, STEEL_DENSITY_KG_M3, RobotParams
+from model.params import ALUMINIUM_DENSITY_KG_M3, STEEL_DENSITY_KG_M3, ParameterError, RobotParams
 
 ACTUATOR_LIMIT_FACTOR = 2.0
 ALUMINIUM = (0.78, 0.79, 0.81, 1.0)
@@ -305,8 +305,6 @@ def _wiring_residual(p: RobotParams, bodies_mass: float) -> Geom:
     spread under the lower plate, where the harness runs between batteries, motors and boards."""
     residual = p.chassis.total_mass_kg - bodies_mass
     if residual < 0:
-        from model.params import ParameterError
-
         raise ParameterError(
             f"ChassisParams.total_mass_kg: the itemised parts weigh {bodies_mass:.3f} kg, more than the "
             f"{p.chassis.total_mass_kg:.3f} kg total (§6.3)"

@@ -371,3 +371,9 @@ def finite_number(value) -> bool:
 def whole_number(value) -> bool:
     """An integer, not a bool."""
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def snapshot(time_s: float, topomap) -> tuple[float, list, list]:
+    """The map at a moment, for :func:`log_map_growth`: node positions and links as position pairs."""
+    nodes = {n.id: (n.x_m, n.y_m) for n in topomap.nodes.values()}
+    return time_s, list(nodes.values()), [(nodes[a], nodes[b]) for a, b in topomap.links]

@@ -8,4 +8,4 @@ cd "$root"
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 out="${1:-results}"
 shift || true
-exec "$py" -m twin reproduce --out "$out" "$@"
+exec "$py" -m cli reproduce --out "$out" "$@"

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Create the project's virtual environment in .venv when it is missing (or stale), then
 # print its python. Used by scripts/reproduce.sh and scripts/test.sh; needs only Python 3.11.
+# It installs the test tools and Ray (the `cluster` extra), so the Ray backend is tested too.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$root/.venv"
@@ -11,7 +12,7 @@ if [ ! -x "$venv/bin/python" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; 
     echo "setting up $venv with $py ..." >&2
     "$py" -m venv "$venv"
     "$venv/bin/python" -m pip install --quiet --upgrade pip >&2
-    "$venv/bin/python" -m pip install --quiet -e "$root[test]" >&2
+    "$venv/bin/python" -m pip install --quiet -e "$root[test,cluster]" >&2
     echo "$want" > "$stamp"
 fi
 echo "$venv/bin/python"

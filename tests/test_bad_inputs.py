@@ -15,7 +15,7 @@ from controllers.motors import HBridge
 from controllers.stepper import StepperMotor
 from model.params import DEFAULT_PARAMS
 from navigation.topomap import TopoMap
-from twin.cli import main
+from cli.main import main
 from twin.runtime import Twin
 from twin.sensors.eeruf import EERUFParams
 from twin.sensors.magnetometer import MagnetometerParams
@@ -116,7 +116,7 @@ def test_the_command_line_refuses_bad_input_with_one_line(argv, code, message, c
 
 def test_an_unknown_rendering_backend_stops_only_rendering(tmp_path):
     env = dict(os.environ, MUJOCO_GL="bogus")
-    run = lambda *argv: subprocess.run([sys.executable, "-m", "twin", *argv], env=env, cwd=tmp_path,  # noqa: E731
+    run = lambda *argv: subprocess.run([sys.executable, "-m", "cli", *argv], env=env, cwd=tmp_path,  # noqa: E731
                                        capture_output=True, text=True, timeout=120)
     assert run("--help").returncode == 0
     listing = run("list")
@@ -164,7 +164,7 @@ def test_mujoco_warnings_go_to_stderr_and_leave_no_log_file_in_the_working_folde
 @pytest.mark.parametrize("backend", ["osmesa", "glfw"])
 def test_a_rendering_backend_that_cannot_start_here_is_one_line(tmp_path, backend):
     env = dict(os.environ, MUJOCO_GL=backend, DISPLAY="")
-    done = subprocess.run([sys.executable, "-m", "twin", "render", "--out", str(tmp_path / "x.png")], env=env,
+    done = subprocess.run([sys.executable, "-m", "cli", "render", "--out", str(tmp_path / "x.png")], env=env,
                           cwd=tmp_path, capture_output=True, text=True, timeout=120)
     if done.returncode == 0:  # the backend works on this machine
         assert (tmp_path / "x.png").stat().st_size > 1000

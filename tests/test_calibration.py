@@ -37,9 +37,9 @@ def test_plant_fit_recovers_the_targets_from_a_wrong_start():
 
 def test_committed_parameters_meet_the_case_1_overshoot_and_predict_its_rise_and_peak():
     step = measure_case1_step(DEFAULT_PARAMS)
-    assert step["overshoot_pct"] == pytest.approx(TARGET_CASE1_OVERSHOOT_PCT, rel=0.10)
-    assert step["rise_time_0_100_s"] == pytest.approx(0.48, rel=0.10)  # §7.2a, not fitted
-    assert step["peak_time_s"] == pytest.approx(0.64, rel=0.10)
+    assert step.overshoot_pct == pytest.approx(TARGET_CASE1_OVERSHOOT_PCT, rel=0.10)
+    assert step.rise_time_0_100_s == pytest.approx(0.48, rel=0.10)  # §7.2a, not fitted
+    assert step.peak_time_s == pytest.approx(0.64, rel=0.10)
 
 
 def test_gearbox_friction_damps_the_coasting_bridge_and_the_averaging_bridge_damps_more():
@@ -47,7 +47,7 @@ def test_gearbox_friction_damps_the_coasting_bridge_and_the_averaging_bridge_dam
     while the bridge is on); friction damps it; the averaging bridge damps it more at any friction."""
     def overshoot(**drive):
         fitted, _ = fit_plant(DEFAULT_PARAMS.with_changes(drive=drive), iterations=2)
-        return measure_case1_step(fitted)["overshoot_pct"]
+        return measure_case1_step(fitted).overshoot_pct
 
     free, committed = overshoot(gearbox_friction_nm=0.0), overshoot(gearbox_friction_nm=0.1)
     assert free > committed + 10
@@ -57,7 +57,7 @@ def test_gearbox_friction_damps_the_coasting_bridge_and_the_averaging_bridge_dam
 def test_friction_fit_recovers_the_overshoot_from_a_frictionless_start():
     start = DEFAULT_PARAMS.with_changes(drive={"gearbox_friction_nm": 0.0})
     fitted, step = fit_gearbox_friction(start)
-    assert step["overshoot_pct"] == pytest.approx(TARGET_CASE1_OVERSHOOT_PCT, rel=0.05)
+    assert step.overshoot_pct == pytest.approx(TARGET_CASE1_OVERSHOOT_PCT, rel=0.05)
     assert fitted.drive.gearbox_friction_nm == pytest.approx(DEFAULT_PARAMS.drive.gearbox_friction_nm, abs=0.01)
     speed, t_m = measure_plant(fitted)  # K and R refitted with it
     assert speed == pytest.approx(TARGET_SPEED_M_S, rel=0.01)

@@ -3,9 +3,9 @@ then A* takes the robot from the right side to the bottom left."""
 
 import json
 
-from experiments.ch5_maze import DELTA_M, free_points, maze
+from experiments.suite.ch5_maze import DELTA_M, free_points, maze
 from experiments.context import ExperimentContext
-from experiments.registry import get_experiment
+from experiments.registry import get_experiment, result_to_json
 
 
 def test_the_maze_map_is_the_thesis_size():
@@ -18,22 +18,22 @@ def test_the_maze_map_is_the_thesis_size():
 def test_the_maze_is_searched_and_navigated(tmp_path):
     context = ExperimentContext(out_dir=tmp_path, seed=0, quick=True, rerun=False, progress=False)
     metrics = get_experiment("ch5-maze").run(context)
-    assert metrics["map_complete"]
+    assert metrics.map_complete
     # the search reached the far end: the nodes span all four corridors of the serpentine
-    assert metrics["free_space_within_2_delta"] > 0.8
-    assert metrics["nodes"] > 8.0 * 6.0 / (4 * DELTA_M)  # more than a single corridor's worth
-    nav = metrics["navigation"]
-    assert nav["returned_to_the_right_side"] and nav["start_xy_m"][0] > 6.0
-    assert nav["reached_goal"] and nav["final_distance_to_goal_m"] < DELTA_M
-    assert nav["goal_xy_m"][0] < 2.0 and nav["goal_xy_m"][1] < 2.0
-    assert nav["collisions"] == 0
-    assert nav["path_length_m"] > 10.0  # it followed the corridors: the straight line is about 6 m
+    assert metrics.free_space_within_2_delta > 0.8
+    assert metrics.nodes > 8.0 * 6.0 / (4 * DELTA_M)  # more than a single corridor's worth
+    nav = metrics.navigation
+    assert nav.returned_to_the_right_side and nav.start_xy_m[0] > 6.0
+    assert nav.reached_goal and nav.final_distance_to_goal_m < DELTA_M
+    assert nav.goal_xy_m[0] < 2.0 and nav.goal_xy_m[1] < 2.0
+    assert nav.collisions == 0
+    assert nav.path_length_m > 10.0  # it followed the corridors: the straight line is about 6 m
     assert (tmp_path / "maze.png").stat().st_size > 10_000
-    json.dumps(metrics)
+    json.dumps(result_to_json(metrics))
 
 
 def test_the_report_has_the_simulation_chapters(tmp_path):
-    from twin.cli import main
+    from cli.main import main
 
     assert main(["reproduce", "--out", str(tmp_path), "--chapter", "4", "--chapter", "5", "--quick", "--quiet"]) == 0
     report = (tmp_path / "report.md").read_text()

@@ -7,11 +7,12 @@ import json
 
 import pytest
 
-from calibration.design import friction_dead_band_m
+from controllers.design import friction_dead_band_m
 from experiments.context import ExperimentContext
-from experiments.curvature import drive_once
+from experiments.suite.curvature import drive_once
 from model.params import DEFAULT_PARAMS
-from twin.cli import main
+from experiments.runner import comparable_metrics
+from cli.main import main
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +29,7 @@ def test_the_report_is_the_same_byte_for_byte_whatever_the_number_of_jobs(report
     assert main(["reproduce", "--out", str(tmp_path), "--chapter", "7", "--quick", "--quiet", "--jobs", "1"]) == 0
     assert (tmp_path / "report.md").read_bytes() == (report / "report.md").read_bytes()
     for name in ("step-response", "trapezoidal", "magnetometer"):
-        assert (tmp_path / name / "metrics.json").read_bytes() == (report / name / "metrics.json").read_bytes()
+        assert comparable_metrics(tmp_path / name) == comparable_metrics(report / name)  # the clocks aside
 
 
 def test_parallel_runs_report_one_line_each_and_the_speed_apart(report):
@@ -137,7 +138,7 @@ def test_the_three_calibration_conditions_give_the_thesis_coefficients():
     3340 by mistake, sensors.md). Sensor B: c2 agrees, but the printed c0 = 0.05360 and
     c1 = 4.6829 do not satisfy the thesis's own conditions (H(T0) comes out -0.002 Oe); the
     conditions give c0 = 0.05564, c1 = 4.6996 (reported in the README)."""
-    from calibration.magnetometer import solve_coefficients
+    from navigation.onboard.magnetometer import solve_coefficients
 
     a = solve_coefficients(2654, 3073, 2340)
     for ours, printed in zip(a, (0.05367, 4.6798, -3.8345)):

@@ -8,7 +8,7 @@ import pytest
 
 from controllers.hctl1100 import ALIGN_SAMPLES, HCTL1100, State
 from controllers.host_api import MotionController
-from calibration.design import friction_dead_band_m
+from controllers.design import friction_dead_band_m
 from controllers.motors import DCMotor, HBridge
 from controllers.stepper import StepperMotor
 from model.scene import load_scene, chassis_yaw

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import yourdfpy
 
-from twin.cli import main
+from cli.main import main
 
 
 def run_twin(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "twin", *args], capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, "-m", "cli", *args], capture_output=True, text=True, timeout=300)
 
 
 def test_model_info_json_has_the_promised_keys(capsys):
@@ -136,7 +136,7 @@ def test_view_serves_a_recording_in_the_web_viewer_on_loopback_until_interrupted
     run_experiment("drive-square", tmp_path / "square", quick=True, progress=False)
     port = free_port()
     env = dict(os.environ, DISPLAY="", WAYLAND_DISPLAY="", PYTHONUNBUFFERED="1")
-    server = subprocess.Popen([sys.executable, "-m", "twin", "view", str(tmp_path / "square" / "recording.rrd"),
+    server = subprocess.Popen([sys.executable, "-m", "cli", "view", str(tmp_path / "square" / "recording.rrd"),
                                "--port", str(port)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True)
     try:

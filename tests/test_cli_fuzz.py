@@ -10,7 +10,7 @@ import tempfile
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twin.cli import main
+from cli.main import main
 
 BAD_VALUES = ["-1", "0", "nan", "inf", "1e9", "", "x", "-", "1.5", "/nonexistent/dir/x", "true", "7", "é"]
 OPTIONS = {

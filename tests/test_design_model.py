@@ -4,7 +4,7 @@ import control
 import numpy as np
 import pytest
 
-from calibration.design import (
+from controllers.design import (
     DESIGN_COMPENSATORS, SAMPLE_PERIOD_S, THESIS_PREDICTIONS, ContinuousCompensator, continuous_to_registers,
     design_case, discrete_closed_loop, plant_tf, registers_to_continuous, root_locus_figure,
 )

@@ -90,11 +90,11 @@ def test_ch4_experiment_shows_the_robots_samples_correlated_and_the_memory_bank_
     from experiments.runner import run_experiment
 
     m = run_experiment("ch4-gcs", tmp_path, quick=True, rerun=False, progress=False)
-    robot, random_ = m["correlation"]["robot"], m["correlation"]["random"]
+    robot, random_ = m.correlation["robot"], m.correlation["random"]
     for axis in ("x", "y", "d"):
-        assert robot[axis]["correlation_coefficient_lag1"] > 0.9  # a moving robot's samples follow each other
-        assert abs(random_[axis]["correlation_coefficient_lag1"]) < 0.1
-    d = m["distortion"]
+        assert robot[axis].correlation_coefficient_lag1 > 0.9  # a moving robot's samples follow each other
+        assert abs(random_[axis].correlation_coefficient_lag1) < 0.1
+    d = m.distortion
     assert set(d) == {"random", "robot", "robot_shift_2", "robot_shift_10", "robot_memory_400"}
-    assert d["robot_memory_400"]["500"]["crossing_fraction"] <= d["robot"]["500"]["crossing_fraction"]
+    assert d["robot_memory_400"]["500"].crossing_fraction <= d["robot"]["500"].crossing_fraction
     assert (tmp_path / "gcs.png").stat().st_size > 10_000

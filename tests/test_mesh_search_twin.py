@@ -7,7 +7,7 @@ import json
 import pytest
 
 from experiments.context import ExperimentContext
-from experiments.registry import get_experiment
+from experiments.registry import get_experiment, result_to_json
 from navigation.topomap import TopoMap
 
 
@@ -20,38 +20,38 @@ def rect(tmp_path_factory):
 
 def test_the_search_of_the_rectangle_completes_without_collision(rect):
     out, m = rect
-    assert m["complete"] and m["potential_left"] == 0
-    assert m["mapping_collisions"] == 0  # the clearance keeps the robot off the walls
+    assert m.complete and m.potential_left == 0
+    assert m.mapping_collisions == 0  # the clearance keeps the robot off the walls
     # a 2.46 x 2.71 m rectangle at 50 cm spacing: a lattice of some 4 x 5 nodes, every edge
     # vertex beyond the clearance marked as an object in the way
-    assert 12 <= m["nodes"] <= 30 and m["object_in_the_way"] >= 8
+    assert 12 <= m.nodes <= 30 and m.object_in_the_way >= 8
     saved = TopoMap.load(out / "map_rect.json", arena="rectangle")  # a valid mesh
-    assert len(saved.nodes) == m["nodes"]
+    assert len(saved.nodes) == m.nodes
     # every node holds the magnetic field read there: about the Earth's 0.5 Oe
     assert all(n.field is not None and 0.4 < (n.field[0] ** 2 + n.field[1] ** 2) ** 0.5 < 0.6 for n in saved.nodes.values())
-    json.dumps(m)
+    json.dumps(result_to_json(m))
 
 
 @pytest.mark.parametrize("key", ["without_correction", "with_correction"])
 def test_navigation_on_the_searched_map_reports_every_visit(rect, key):
     out, m = rect
-    n = m[key]
-    assert set(n) == {"visits", "max_estimated_error_m", "max_estimated_angle_error_deg", "max_true_error_m",
-                      "max_true_angle_error_deg", "collision_visit"}
-    assert n["visits"] == 3 and n["collision_visit"] is None
-    assert n["max_true_error_m"] < 0.05  # three visits of the first nodes: the odometry is still good
+    n = getattr(m, key)
+    assert set(vars(n)) == {"visits", "max_estimated_error_m", "max_estimated_angle_error_deg", "max_true_error_m",
+                            "max_true_angle_error_deg", "collision_visit"}
+    assert n.visits == 3 and n.collision_visit is None
+    assert n.max_true_error_m < 0.05  # three visits of the first nodes: the odometry is still good
     # the nodes hold the field read while mapping, so the magnetometer sees the chassis's angle:
     # a few degrees at most here (the stepper's magnets, the lab's distortion between positions)
-    assert 0.0 < n["max_estimated_angle_error_deg"] < 5.0 and n["max_true_angle_error_deg"] < 3.0
+    assert 0.0 < n.max_estimated_angle_error_deg < 5.0 and n.max_true_angle_error_deg < 3.0
     rows = list(csv.DictReader(open(out / f"visits_{key}.csv")))
     assert [int(r["visit"]) for r in rows] == [1, 2, 3]
     assert [int(r["node"]) for r in rows] == [0, 1, 2]  # the order of creation
-    assert max(float(r["true_error_m"]) for r in rows) == pytest.approx(n["max_true_error_m"])
+    assert max(float(r["true_error_m"]) for r in rows) == pytest.approx(n.max_true_error_m)
     assert (out / "errors.png").stat().st_size > 10_000 and (out / "map_rect.png").stat().st_size > 10_000
 
 
 def test_the_report_has_chapter_8(tmp_path):
-    from twin.cli import main
+    from cli.main import main
 
     assert main(["reproduce", "--out", str(tmp_path), "--chapter", "8", "--quick", "--quiet"]) == 0
     report = (tmp_path / "report.md").read_text()

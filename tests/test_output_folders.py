@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from twin.cli import main
+from cli.main import main
 
 
 def _run(argv, capsys):
@@ -71,7 +71,7 @@ def test_a_recording_that_cannot_be_written_costs_only_the_recording(tmp_path, c
 def test_a_signal_stops_a_run_cleanly(tmp_path, sig, code):
     out = tmp_path / "out"
     env = dict(os.environ, MUJOCO_GL="egl", PYTHONUNBUFFERED="1")
-    process = subprocess.Popen([sys.executable, "-m", "twin", "run", "behaviour-mapping-rect", "--out", str(out)],
+    process = subprocess.Popen([sys.executable, "-m", "cli", "run", "behaviour-mapping-rect", "--out", str(out)],
                                cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while not any(p.name.startswith(".out.staging") and (p / "recording.rrd").exists() for p in tmp_path.iterdir()):

@@ -60,3 +60,32 @@ def test_drive_motor_constants_reproduce_the_identified_plant():
     assert c.no_load_robot_speed_m_s == pytest.approx(0.30)
     # A rated load of 300 mNm is well inside the stall torque (§6.3).
     assert c.stall_torque_nm > 2 * DEFAULT_PARAMS.drive.rated_output_torque_nm
+
+
+def test_the_fitted_values_live_in_one_file_that_the_parameter_set_reads(tmp_path):
+    """`twin calibrate --write` writes model/fitted.json; the drive's parameters and the tile's
+    spin are read from it, not copied by hand."""
+    from model.arenas import FLOOR_TYPES
+    from model.fitted import FITTED, FITTED_FILE, load_fitted, write_fitted
+    from model.params import DEFAULT_PARAMS
+
+    assert load_fitted(FITTED_FILE) == FITTED
+    assert DEFAULT_PARAMS.drive.gearbox_friction_nm == FITTED["drive.gearbox_friction_nm"]
+    assert DEFAULT_PARAMS.drive.back_emf_v_s_per_rad == FITTED["drive.back_emf_v_s_per_rad"]
+    assert DEFAULT_PARAMS.drive.armature_resistance_ohm == FITTED["drive.armature_resistance_ohm"]
+    assert FLOOR_TYPES["tile"].friction[1] == FITTED["floor.tile.spin_m"]
+    copy = tmp_path / "fitted.json"
+    write_fitted({**FITTED, "drive.gearbox_friction_nm": 0.1234567}, copy)
+    assert load_fitted(copy)["drive.gearbox_friction_nm"] == 0.123457
+    with pytest.raises(ValueError, match="gave no value"):
+        write_fitted({"drive.gearbox_friction_nm": 0.1}, copy)
+    copy.write_text('{"drive.gearbox_friction_nm": 0.1}')
+    with pytest.raises(ValueError, match="twin calibrate --write"):
+        load_fitted(copy)
+
+
+def test_calibrate_refuses_write_with_check_only(capsys):
+    from cli.main import main
+
+    assert main(["calibrate", "--write", "--check-only", "--quiet"]) == 2
+    assert "--write" in capsys.readouterr().err

@@ -20,33 +20,33 @@ def runs(tmp_path_factory):
 
 def test_before_the_disturbance_the_map_and_the_odometry_agree(runs):
     for _, m in runs.values():
-        before = m["visits"][:m["disturbed_after_visit"]]
-        assert all(abs(v["correction_x_m"]) < 0.01 and abs(v["correction_y_m"]) < 0.01 for v in before)
-        assert all(v["true_error_m"] < 0.02 for v in before)
+        before = m.visits[:m.disturbed_after_visit]
+        assert all(abs(v.correction_x_m) < 0.01 and abs(v.correction_y_m) < 0.01 for v in before)
+        assert all(v.true_error_m < 0.02 for v in before)
 
 
 def test_a_translation_is_corrected_by_half_at_each_visit(runs):
     path, m = runs["translation"]
-    assert m["disturbance"] == {"x_m": 0.5, "y_m": 0.5, "theta_deg": 0.0}
-    first = m["visits"][m["disturbed_after_visit"]]
+    assert (m.disturbance.x_m, m.disturbance.y_m, m.disturbance.theta_deg) == (0.5, 0.5, 0.0)
+    first = m.visits[m.disturbed_after_visit]
     # K_xy = 0.5 of a 50 cm error in x and in y (to first order: the node's ranges see it)
-    assert first["correction_x_m"] == pytest.approx(0.25, abs=0.06)
-    assert first["correction_y_m"] == pytest.approx(0.25, abs=0.06)
-    errors = [v["true_error_m"] for v in m["visits"][m["disturbed_after_visit"]:]]
-    assert errors[0] > 0.25 and m["final_true_error_m"] < 0.05 and m["final_true_error_m"] < errors[0] / 5
-    assert m["collisions"] == 0
+    assert first.correction_x_m == pytest.approx(0.25, abs=0.06)
+    assert first.correction_y_m == pytest.approx(0.25, abs=0.06)
+    errors = [v.true_error_m for v in m.visits[m.disturbed_after_visit:]]
+    assert errors[0] > 0.25 and m.final_true_error_m < 0.05 and m.final_true_error_m < errors[0] / 5
+    assert m.collisions == 0
     rows = list(csv.DictReader(open(path / "visits.csv")))
-    assert len(rows) == len(m["visits"]) == 9
+    assert len(rows) == len(m.visits) == 9
     assert (path / "corrections.png").stat().st_size > 10_000
 
 
 def test_a_turn_is_found_by_the_magnetometer_and_cancelled(runs):
     _, m = runs["rotation"]
-    first = m["visits"][m["disturbed_after_visit"]]
-    assert first["correction_theta_deg"] == pytest.approx(22.5, abs=3.0)  # K_theta = 0.5 of 45 degrees
-    accumulated = [v["accumulated_correction_theta_deg"] for v in m["visits"]]
+    first = m.visits[m.disturbed_after_visit]
+    assert first.correction_theta_deg == pytest.approx(22.5, abs=3.0)  # K_theta = 0.5 of 45 degrees
+    accumulated = [v.accumulated_correction_theta_deg for v in m.visits]
     assert accumulated[-1] == pytest.approx(45.0, abs=4.0)
-    assert m["final_true_error_deg"] < 4.0 and m["final_true_error_m"] < 0.06
+    assert m.final_true_error_deg < 4.0 and m.final_true_error_m < 0.06
 
 
 def test_the_robot_is_displaced_without_the_encoders_seeing_it():

@@ -75,7 +75,7 @@ def test_sonar_beam_is_the_piston_pattern():
 
 
 def run_rig(test: str, rounds: int = 10):
-    from experiments.eeruf_crosstalk import run_rig as rig
+    from experiments.suite.eeruf_crosstalk import run_rig as rig
 
     return rig(test, rounds, period_s=0.2)
 

@@ -1,5 +1,6 @@
 """The twin runtime: one clock, determinism, numerical safety, odometry, recording, the CLI."""
 
+import dataclasses
 import json
 import shutil
 import subprocess
@@ -9,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments.runner import ExperimentFailed, run_experiment
-from twin.cli import main
+from experiments.registry import SUITE
+from experiments.runner import ExperimentFailed, comparable_metrics, run_experiment
+from cli.main import main
 from twin.runtime import Twin, TwinConfig, TwinNumericalError
 from twin.scheduler import Scheduler
 from twin.sensors.eeruf import EERUFParams
@@ -43,11 +45,10 @@ def square_runs(tmp_path_factory):
 
 
 def test_same_seed_gives_identical_metrics_and_another_seed_differs(square_runs):
-    a = (square_runs["a"] / "metrics.json").read_text()
-    b = (square_runs["b"] / "metrics.json").read_text()
-    c = (square_runs["c"] / "metrics.json").read_text()
-    assert a == b
+    a, b, c = (comparable_metrics(square_runs[k]) for k in "abc")
+    assert a == b  # every figure and the provenance, the clocks left out
     assert a != c
+    assert {k: v for k, v in a.items() if k != "run"} != {k: v for k, v in c.items() if k != "run"}
 
 
 def test_odometry_tracks_ground_truth_and_its_error_is_not_random(square_runs):
@@ -81,8 +82,8 @@ def test_recording_holds_the_robot_the_sonar_and_the_chip_signals(square_runs):
 
 
 def test_recording_never_changes_the_results(square_runs):
-    a = json.loads((square_runs["a"] / "metrics.json").read_text())  # recorded
-    b = json.loads((square_runs["b"] / "metrics.json").read_text())  # not recorded, same seed
+    a = comparable_metrics(square_runs["a"])  # recorded
+    b = comparable_metrics(square_runs["b"])  # not recorded, same seed
     assert a == b
 
 
@@ -94,14 +95,13 @@ def test_a_numerical_failure_stops_with_the_time_and_the_cause():
 
 
 def test_a_failed_experiment_keeps_its_partial_outputs(tmp_path, monkeypatch):
-    import experiments.drive_square as module
-
-    def explode(context):
+    def explode(context, **options):
         twin = context.make_twin(TwinConfig(), "boom")
         twin.model.opt.timestep = 0.5
         twin.run_for(20.0)
 
-    monkeypatch.setattr(module, "run", explode)
+    square = SUITE["drive-square"]
+    monkeypatch.setitem(SUITE._experiments, "drive-square", dataclasses.replace(square, run_function=explode))
     with pytest.raises(ExperimentFailed, match="partial outputs kept"):
         run_experiment("drive-square", tmp_path, rerun=True, progress=False)
     error = json.loads((tmp_path / "error.json").read_text())
@@ -139,7 +139,8 @@ def test_cli_lists_runs_and_refuses_an_unknown_experiment(tmp_path, capsys):
     assert main(["list"]) == 0
     assert "drive-square" in capsys.readouterr().out
     assert main(["run", "no-such-thing"]) == 2
-    assert "known experiments: drive-square" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "known experiments:" in err and "drive-square" in err and "step-response" in err
     assert main(["run", "drive-square", "--quick", "--no-rerun", "--quiet", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "metrics.json").exists() and (tmp_path / "paths.png").exists()
     assert not (tmp_path / "recording.rrd").exists()

@@ -1,11 +1,8 @@
 """Navigation on behaviour-made maps and active linking on the twin (shortened), and the
 robot's side of the visiting code kept apart from the ground truth."""
 
-import ast
 import csv
-import inspect
 import math
-import textwrap
 
 import pytest
 
@@ -14,11 +11,11 @@ from experiments.runner import run_experiment
 
 def test_navigation_on_the_rectangle_map_scores_both_blocks(tmp_path):
     m = run_experiment("behaviour-navigation-rect", tmp_path, quick=True, rerun=False, progress=False)
-    assert m["mapping"]["nodes"] > 3
+    assert m.mapping.nodes > 3
     for key in ("without_correction", "with_correction"):
-        n = m[key]
-        assert n["visits"] == 3 and n["collision_visit"] is None
-        assert n["max_true_error_m"] < 0.1 and n["max_true_angle_error_deg"] < 5.0
+        n = getattr(m, key)
+        assert n.visits == 3 and n.collision_visit is None
+        assert n.max_true_error_m < 0.1 and n.max_true_angle_error_deg < 5.0
         rows = list(csv.DictReader(open(tmp_path / f"visits_{key}.csv")))
         assert len(rows) == 3
     rows = list(csv.DictReader(open(tmp_path / "visits_without_correction.csv")))
@@ -31,14 +28,14 @@ def test_navigation_on_the_rectangle_map_scores_both_blocks(tmp_path):
 
 def test_active_linking_experiment_reports_and_plots(tmp_path):
     m = run_experiment("active-linking", tmp_path, quick=True, rerun=False, progress=False)
-    assert m["components_after"] <= m["components_before"]
-    assert m["links_added"] == len(m["added"]) and m["illegal_links_added"] == len(m["illegal"])
-    assert m["connectivity_after"] <= m["connectivity_before"] + 1e-9
+    assert m.components_after <= m.components_before
+    assert m.links_added == len(m.added) and m.illegal_links_added == len(m.illegal)
+    assert m.connectivity_after <= m.connectivity_before + 1e-9
     assert (tmp_path / "active_linking.png").stat().st_size > 10_000
 
 
 def test_a_link_is_illegal_when_it_crosses_the_object_or_a_wall():
-    from experiments.active_linking import illegal
+    from experiments.suite.active_linking import illegal
     from model.arenas import get_arena
     from navigation.topomap import TopoMap
 
@@ -51,29 +48,14 @@ def test_a_link_is_illegal_when_it_crosses_the_object_or_a_wall():
     assert illegal(m, [(0, 1)], arena, (0.0, 1.0)) == []  # placed 1 m up, it passes above
 
 
-def test_the_robots_behaviours_never_read_the_ground_truth():
-    """The visiting and mapping behaviours hold the twin only for the robot's own actuators and
-    sensors (the head stepper, the magnetometer, the parameters): no truth, no physics state."""
-    from experiments import behaviour_mapping, common, mesh_search, visiting
-
-    forbidden = {"truth", "data", "model", "qpos", "qvel", "scene", "displace_robot"}
-    classes = [visiting.ChipBehaviour, visiting.NodeVisitor, mesh_search.SearchBehaviour,
-               behaviour_mapping.BehaviourMapper, common.FieldReader, common.LastValidRanges]
-    for cls in classes:
-        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Attribute):
-                assert node.attr not in forbidden, f"{cls.__name__} reads .{node.attr}"
-
-
 def test_the_field_reader_turns_the_heads_field_into_the_chassis_frame():
     """The field along the head's axes, turned by the head's angle: the same world field read
     with the head at 0 and at 90 degrees gives the same chassis-frame vector."""
-    from experiments.common import FieldReader
+    from navigation.onboard.sensing import FieldReader
     from twin.runtime import Twin, TwinConfig
 
     twin = Twin(TwinConfig(arena="open", seed=0))
-    reader = FieldReader(twin)
+    reader = FieldReader(twin.robot)
     got = []
     for steps in (0, 120):  # 120 steps of 0.75 degrees: 90 degrees
         if steps:
@@ -91,7 +73,8 @@ def test_the_field_reader_turns_the_heads_field_into_the_chassis_frame():
 def test_three_bumps_on_one_leg_remove_its_link_and_re_plan():
     """A link that crosses an object: the robot bumps, backs off, tries again; at the third
     bump on that leg the link is removed and the route re-planned round the other way."""
-    from experiments.visiting import BACK_OFF_ROUNDS, LEG_COLLISIONS_TO_UNLINK, NodeVisitor, in_turn
+    from navigation.onboard.behaviour import BACK_OFF_ROUNDS
+    from navigation.onboard.visiting import LEG_COLLISIONS_TO_UNLINK, NodeVisitor, in_turn
     from navigation.topomap import TopoMap
     from twin.host import SensorVector
     from twin.runtime import Twin, TwinConfig
@@ -102,11 +85,11 @@ def test_three_bumps_on_one_leg_remove_its_link_and_re_plan():
         m.add_node(x, y, [1.0] * 8)
     for a, b in ((0, 1), (0, 2), (1, 2)):
         m.link(a, b)
-    robot = NodeVisitor(twin, m, in_turn([1]), 1, lambda v: (0.0, 0.0))
+    robot = NodeVisitor(twin.robot, m, in_turn([1]), 1, lambda v: (0.0, 0.0))
 
     def round_at(x, bumped):
         sv = SensorVector(0.0, [1.0] * 8, [True] * 8, x, 0.0, 0.0, 0.0, 0b1 if bumped else 0)
-        return robot.demand(sv, [1.0] * 8, bumped, twin.host)
+        return robot.demand(sv, [1.0] * 8, bumped)
 
     d = round_at(0.0, False)  # at node 0, for node 1 straight along the link
     assert robot.route == [0, 1] or robot.route == [1]

@@ -126,7 +126,7 @@ class Host:
     head: HeadStepperDriver
     bumpers: Bumpers
     odometry: OdometryEstimate = field(default_factory=OdometryEstimate)
-    behaviour: Callable[[SensorVector, "Host"], None] | None = None
+    behaviour: Callable[[SensorVector], None] | None = None
     on_collision: Callable[[int, "Host"], None] | None = None
     collision_bits: int = 0
     # the last KEPT_ROUNDS sensing rounds (bounded, so a long run's memory stays flat; a round
@@ -217,4 +217,4 @@ class Host:
             o = self.odometry
             vector = SensorVector(sensing_round.time_s, sensing_round.ranges_m, sensing_round.valid, o.x_m, o.y_m,
                                   o.wheel_angle_rad, self.head_angle(), self.collision_bits, o.theta_rad)
-            self.behaviour(vector, self)
+            self.behaviour(vector)

@@ -22,8 +22,8 @@ import numpy as np
 
 from model.checks import finite_number, whole_number
 from controllers.head_stepper import HeadStepperDriver
-from controllers.hctl1100 import HCTL1100, sample_period_s
-from controllers.host_api import SAMPLE_TIMER_2048_US, MotionController
+from controllers.hctl1100 import HCTL1100
+from controllers.host_api import MotionController
 from controllers.motors import DCMotor, HBridge
 from controllers.stepper import StepperMotor
 from model.arenas import get_arena
@@ -31,6 +31,7 @@ from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
 from twin import inner_loop as loop
 from twin.host import O_HEAD_NOW, Host
+from twin.robot import RobotConstants, RobotInterface
 from twin.scheduler import Scheduler
 from twin.sensors.bumpers import Bumpers
 from twin.sensors.eeruf import EERUF, EERUFParams, FiringQueue
@@ -38,15 +39,15 @@ from twin.sensors.encoders import Encoders
 from twin.sensors.magnetometer import Magnetometer, MagnetometerParams
 from twin.sensors.sonar import SonarArray, SonarParams
 
-CHIP_PERIOD_S = sample_period_s(SAMPLE_TIMER_2048_US)  # 2.048 ms (§7.2)
+CHIP_PERIOD_S = DEFAULT_PARAMS.controller.chip_period_s  # 2.048 ms (§7.2), the default parameter set's
 
 
-def chip_sample_steps(timestep_s: float) -> int:
-    """Physics steps per chip sample: the timestep must divide the chips' 2.048 ms period."""
-    steps = round(CHIP_PERIOD_S / timestep_s)
-    if steps < 1 or abs(steps * timestep_s - CHIP_PERIOD_S) > 1e-12:
+def chip_sample_steps(timestep_s: float, chip_period_s: float = CHIP_PERIOD_S) -> int:
+    """Physics steps per chip sample: the timestep must divide the chips' period (2.048 ms)."""
+    steps = round(chip_period_s / timestep_s)
+    if steps < 1 or abs(steps * timestep_s - chip_period_s) > 1e-12:
         raise ValueError(f"the physics timestep {timestep_s} s does not divide the chips' sample period "
-                         f"{CHIP_PERIOD_S} s")
+                         f"{chip_period_s} s")
     return steps
 
 
@@ -134,13 +135,14 @@ class Twin:
         self.model = self.scene.model
         self.data = self.scene.make_data()
         self.scheduler = Scheduler(self.model.opt.timestep)
-        self.chip_sample_steps = chip_sample_steps(self.model.opt.timestep)
+        self.chip_period_s = params.controller.chip_period_s
+        self.chip_sample_steps = chip_sample_steps(self.model.opt.timestep, self.chip_period_s)
         seeds = np.random.SeedSequence(config.seed).generate_state(4)
 
         self.drive_chip, self.steer_chip = HCTL1100("drive"), HCTL1100("steering")
         self.drive, self.steering = MotionController(self.drive_chip), MotionController(self.steer_chip)
-        self.drive.initialise(config.drive_case)
-        self.steering.initialise_stepper(align=config.align_steering)
+        self.drive.initialise(config.drive_case, params.controller.sample_timer)
+        self.steering.initialise_stepper(align=config.align_steering, sample_timer=params.controller.sample_timer)
         self.dc_motor = DCMotor.from_params(params)
         self.bridge = HBridge.from_params(params)
         self.steer_stepper, self.head_stepper = StepperMotor(params.stepper), StepperMotor(params.stepper)
@@ -159,6 +161,8 @@ class Twin:
                            self.host.sensor_axis_angle, self._on_round, self._on_reading,
                            lambda: (self.host.odometry.x_m, self.host.odometry.y_m), queue=FiringQueue())
         self.truth = GroundTruth(self)
+        self.robot = RobotInterface(self.host, lambda: self.time_s, self.step_head, self.read_magnetometer,
+                                    RobotConstants.from_params(params, config.eeruf.mode))
         self.round_listeners: list[Callable] = []
         self.reading_listeners: list[Callable] = []
         self.magnetometer_listeners: list[Callable[[int, int], None]] = []

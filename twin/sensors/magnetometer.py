@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from model.checks import finite_number
+from model.thesis import MAGNETOMETER_COEFFICIENTS, MAGNETOMETER_COUNTS, linearised_field_oe
 
 
 @dataclass(frozen=True)
@@ -43,20 +44,14 @@ class FluxgateSensor:
         return u * self.zero_field_counts
 
 
-# §7.4 eq 7.8-7.11: the robot's own linearisation, H = c0 + c1 (T/T0 - 1) + c2 ((T - Tmin)/T0)^2
-# (with the thesis's misprints corrected, sensors.md).
-THESIS_COEFFICIENTS = {"A": (0.05367, 4.6798, -3.8345), "B": (0.05360, 4.6829, -3.9801)}
-
-
-SENSOR_A = FluxgateSensor("A", 2654.0, 3073.0, 2340.0, 0.0)  # §7.4
-SENSOR_B = FluxgateSensor("B", 2715.0, 3150.0, 2394.0, 90.0)  # §7.4, at right angles
+THESIS_COEFFICIENTS = MAGNETOMETER_COEFFICIENTS  # §7.4 eq 7.8-7.11 (model/thesis.py)
+SENSOR_A = FluxgateSensor("A", *(float(MAGNETOMETER_COUNTS["A"][k]) for k in ("T0", "Tmax", "Tmin")), 0.0)  # §7.4
+SENSOR_B = FluxgateSensor("B", *(float(MAGNETOMETER_COUNTS["B"][k]) for k in ("T0", "Tmax", "Tmin")), 90.0)  # at right angles
 
 
 def field_from_counts(counts: float, sensor: FluxgateSensor, coefficients: tuple[float, float, float]) -> float:
-    """The robot's estimate of the field along a sensor's axis (Oe) from its counts."""
-    c0, c1, c2 = coefficients
-    t0 = sensor.zero_field_counts
-    return c0 + c1 * (counts / t0 - 1.0) + c2 * ((counts - sensor.min_counts) / t0) ** 2
+    """The robot's estimate of the field along a sensor's axis (Oe) from its counts (eq 7.8)."""
+    return linearised_field_oe(counts, sensor.name, coefficients)
 
 
 def heading_from_counts(count_a: float, count_b: float,

@@ -38,6 +38,8 @@ import mujoco
 import numpy as np
 from scipy.special import j1
 
+from model.params import DEFAULT_PARAMS
+
 from model.mjcf import USER_GEOM_ROUGHNESS
 from twin.sensors.sonar_kernels import burst_into_store, detect_at, detect_kernel, forget_before
 
@@ -63,7 +65,7 @@ class SonarParams:
     fan_half_width_deg: float = 24.0  # CHOSEN: to the second null of the piston pattern
     fan_step_deg: float = 2.0  # CHOSEN: a sixth of the main lobe's width; cost grows with the ray count
     elevations_deg: tuple[float, ...] = (-4.0, 0.0, 4.0)
-    max_range_m: float = 10.5  # §7.3: both modes reached 10.5 m on good reflectors
+    max_range_m: float = DEFAULT_PARAMS.head.sonar_reach_m  # §7.3: both modes reached 10.5 m on good reflectors
     range_timer_hz: float = 250e3  # §6.4.6: 250 kHz range-timer clock
     q_cycles: float = 6.0  # CHOSEN: ring-up time constant of the transducer, in cycles
     # CHOSEN: the threshold, as a fraction of the envelope peak of the calibration echo (a

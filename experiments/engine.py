@@ -1,0 +1,203 @@
+"""Where independent runs execute: a local process pool (spawn) or a Ray cluster, one interface.
+
+Every parallel run of the project goes through an engine: `twin reproduce --jobs N`, `twin
+calibrate`'s independent trials and `twin sweep`. A task is a picklable callable of no
+arguments (a module-level function, or a ``functools.partial`` of one); its result must be
+picklable too. Each run is a pure function of its spec, so the engine that ran it changes no
+number (tests/test_sweep.py runs the same specs on both).
+
+Ray is optional (``pip install .[cluster]``): ``RayEngine(address=None)`` starts a local Ray
+instance with ``jobs`` CPUs; ``address="HOST:PORT"`` joins a running cluster (whose nodes must
+have this package installed).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import socket
+import time
+import traceback
+from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any
+
+from experiments.output import raise_interrupted
+
+BACKENDS = ("local", "ray")
+RAY_CONNECT_TIMEOUT_S = 5.0  # CHOSEN: a cluster that does not answer a TCP connection in 5 s is unreachable
+
+
+class EngineError(RuntimeError):
+    """The engine cannot run (Ray missing, a cluster unreachable); the message says what to do."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One task's end: its result, or (``keep_going``) the error that stopped it."""
+
+    key: str
+    result: Any = None
+    error: str | None = None
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def default_jobs() -> int:
+    """The machine's cores (those this process may run on)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def check_jobs(jobs) -> int:
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be a whole number of at least 1, got {jobs!r}")
+    return jobs
+
+
+def _worker_started() -> None:
+    """In each pool worker: SIGTERM stops its run cleanly (the run marks its folder); SIGINT, which
+    a terminal sends to the whole group, is left to the parent, which stops the workers itself."""
+    signal.signal(signal.SIGTERM, raise_interrupted)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def timed(task: Callable[[], Any], keep_going: bool) -> tuple[Any, str | None, float]:
+    """Run ``task``; (result, None, seconds), or with ``keep_going`` (None, the error, seconds)."""
+    start = time.perf_counter()
+    try:
+        return task(), None, time.perf_counter() - start
+    except Exception as error:  # noqa: BLE001 - a sweep records any failure of a run and goes on
+        if not keep_going:
+            raise
+        last = traceback.extract_tb(error.__traceback__)[-1]
+        where = f" ({os.path.basename(last.filename)}:{last.lineno})" if last else ""
+        return None, f"{type(error).__name__}: {error}{where}", time.perf_counter() - start
+
+
+class LocalEngine:
+    """A process pool started with ``spawn`` (each worker a fresh interpreter); tasks handed out
+    in the order given, outcomes yielded as they finish."""
+
+    name = "local"
+
+    def __init__(self, jobs: int | None = None):
+        self.jobs = check_jobs(default_jobs() if jobs is None else jobs)
+
+    def run(self, tasks: Mapping[str, Callable[[], Any]], on_done: Callable[[Outcome], None] | None = None,
+            keep_going: bool = False) -> Iterator[Outcome]:
+        """Yield each task's :class:`Outcome` as it finishes (after ``on_done``). Without
+        ``keep_going`` a task that raises, or an interruption here, cancels those not yet started,
+        stops the running ones (SIGTERM: each marks its folder) and re-raises."""
+        if not tasks:
+            return
+        order = {key: k for k, key in enumerate(tasks)}
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=max(1, min(self.jobs, len(tasks))), mp_context=context,
+                                 initializer=_worker_started) as pool:
+            pending: dict[Future, str] = {pool.submit(timed, task, keep_going): key for key, task in tasks.items()}
+            try:
+                while pending:
+                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in sorted(finished, key=lambda f: order[pending[f]]):
+                        key = pending.pop(future)
+                        result, error, seconds = future.result()
+                        outcome = Outcome(key, result, error, seconds)
+                        if on_done is not None:
+                            on_done(outcome)
+                        yield outcome
+            except BaseException:
+                for future in pending:
+                    future.cancel()
+                for process in list(getattr(pool, "_processes", {}).values()):
+                    if process.is_alive():
+                        process.terminate()
+                raise
+
+    def close(self) -> None:
+        """Nothing to release: each :meth:`run` owns its pool."""
+
+
+def _reachable(address: str) -> None:
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise EngineError(f"a Ray address is HOST:PORT (the head node's GCS port, as 10.0.0.5:6379), got {address!r}")
+    try:
+        socket.create_connection((host, int(port)), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as error:
+        raise EngineError(f"cannot reach the Ray cluster at {address}: {error.strerror or error}") from None
+
+
+class RayEngine:
+    """Tasks as Ray remote functions, at most ``jobs`` in flight; a local Ray instance with ``jobs``
+    CPUs when no ``address`` is given."""
+
+    name = "ray"
+
+    def __init__(self, jobs: int | None = None, address: str | None = None):
+        self.jobs = check_jobs(default_jobs() if jobs is None else jobs)
+        try:
+            import ray
+        except ImportError:
+            raise EngineError("the ray backend needs Ray: pip install '.[cluster]' (or pip install ray)") from None
+        if address is not None:
+            _reachable(address)
+        self._ray = ray
+        self._started = not ray.is_initialized()
+        if self._started:
+            options = dict(include_dashboard=False, log_to_driver=False, configure_logging=False)
+            try:
+                if address is None:
+                    ray.init(num_cpus=self.jobs, **options)
+                else:
+                    ray.init(address=address, **options)
+            except (ConnectionError, RuntimeError, ValueError) as error:
+                raise EngineError(f"Ray could not start{'' if address is None else ' at ' + address}: {error}") from None
+        self._remote = ray.remote(num_cpus=1, max_retries=0)(timed)
+
+    def run(self, tasks: Mapping[str, Callable[[], Any]], on_done: Callable[[Outcome], None] | None = None,
+            keep_going: bool = False) -> Iterator[Outcome]:
+        ray = self._ray
+        waiting = list(tasks.items())
+        order = {key: k for k, key in enumerate(tasks)}
+        in_flight: dict[Any, str] = {}
+        try:
+            while waiting or in_flight:
+                while waiting and len(in_flight) < self.jobs:
+                    key, task = waiting.pop(0)
+                    in_flight[self._remote.remote(task, keep_going)] = key
+                done, _ = ray.wait(list(in_flight), num_returns=1)
+                for ref in sorted(done, key=lambda r: order[in_flight[r]]):
+                    key = in_flight.pop(ref)
+                    result, error, seconds = ray.get(ref)
+                    outcome = Outcome(key, result, error, seconds)
+                    if on_done is not None:
+                        on_done(outcome)
+                    yield outcome
+        except BaseException:
+            for ref in in_flight:
+                ray.cancel(ref, force=True)
+            raise
+
+    def close(self) -> None:
+        """Shut down the Ray instance this engine started (a cluster joined is left running)."""
+        if self._started and self._ray.is_initialized():
+            self._ray.shutdown()
+
+
+def make_engine(backend: str = "local", jobs: int | None = None, address: str | None = None):
+    """The engine a user asked for by name; ``address`` only with Ray."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; known backends: {', '.join(BACKENDS)}")
+    if backend == "local":
+        if address is not None:
+            raise ValueError("--address names a Ray cluster: it goes with --backend ray")
+        return LocalEngine(jobs)
+    return RayEngine(jobs, address)

@@ -1,0 +1,134 @@
+"""§8.3, Fig 8.9-8.20 (first part): mapping by behaviour-based exploration on the twin. Avoid
+plus coverage, no wander; the coverage vectors recomputed after each new node; maximum
+velocity 8.5 cm/s. The behaviours see only the robot's own information: the EERUF ranges with
+their confidence, the host's odometry and head angle, the magnetometer (stored at each node for
+the angular correction) (navigation/).
+
+Driving: each sensing round (250 ms, as on the robot) the fused demand sets the steering chip's
+position (the wheels' direction, the shorter way round) and the drive chip's integral velocity.
+A bumper stops the drive (LIMIT); the behaviour then clears it and backs away.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+from experiments.common import MAPPING_PERIOD_S
+from experiments.context import ExperimentContext
+from experiments.registry import SUITE
+from experiments.plots import draw_arena, draw_topomap, log_map_growth
+from navigation.onboard.mapping import BehaviourMapper
+from twin.runtime import Twin, TwinConfig
+from twin.sensors.eeruf import EERUFParams
+
+VARIANTS = {
+    # arena, start (x, y) in the arena, delta (m), sonar mode
+    "rect": ("rectangle", (0.0, 0.0), 0.4, "long"),  # CHOSEN: delta 40 cm in the plain rectangle
+    # §8.3: bottom right corner, delta 30 cm. CHOSEN: the short mode: from the corner start the
+    # walls are 16 cm from the transducers, inside the long mode's 40 cm minimum range (§7.3)
+    "circle": ("rectangle-circle", None, 0.30, "short"),
+}
+MAPPING_S, QUICK_MAPPING_S = 240.0, 30.0  # CHOSEN: 240 s of exploration (§8.3 gives no length)
+
+
+@dataclass
+class GrowthPoint:
+    t: float
+    nodes: int
+    coverage: float
+
+
+@dataclass
+class MappingResult:
+    nodes: int
+    links: int
+    triangles: int
+    coverage: float
+    sim_time_s: float
+    delta_m: float
+    collisions: int
+    path_length_m: float
+    growth: list[GrowthPoint]
+
+
+def run_variant(context: ExperimentContext, variant: str, seconds: float,
+                listen: Callable[[Twin], None] | None = None) -> tuple[MappingResult, BehaviourMapper, Twin]:
+    """The mapping run; ``listen(twin)`` may attach the experimenter's listeners first."""
+    arena, start, delta, mode = VARIANTS[variant]
+    config = TwinConfig(arena=arena, floor="tile", seed=context.seed,
+                        start_pose=None if start is None else (start[0], start[1], 0.0),
+                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
+    twin = context.make_twin(config, f"mapping_{variant}")
+    if listen is not None:
+        listen(twin)
+    mapper = BehaviourMapper(twin.robot, delta, arena, seed=context.seed)
+    twin.robot.install(mapper)
+    twin.host.keep_rounds = False
+    truth = []
+    twin.scheduler.every(0.5, lambda t: truth.append(tuple(twin.truth.xy)), "truth.path", phase_s=0.0)
+    twin.eeruf.start(None)
+    progress = context.progress_bar(f"behaviour-mapping-{variant}", seconds)
+    twin.run_for(seconds, progress)
+    progress.done()
+    twin.eeruf.stop()
+    mapper.map.save(context.out_dir / f"map_{variant}.json")
+    metrics = MappingResult(len(mapper.map.nodes), len(mapper.map.links), len(mapper.map.triangles), mapper.coverage,
+                            twin.time_s, delta, mapper.collisions,
+                            float(sum(math.dist(a, b) for a, b in zip(truth, truth[1:]))),
+                            [GrowthPoint(**h) for h in mapper.history[::8]])
+    _plot(context.out_dir / f"map_{variant}.png", twin, mapper, truth)
+    rec = context.recording_of(twin)
+    if rec is not None:  # the map beside the robot in the twin's recording
+        log_map_growth(rec, "/world/map", mapper.snapshots, twin.scene.arena.start_pose[:2])
+    return metrics, mapper, twin
+
+
+def section(r: MappingResult, name: str) -> list[str]:
+    variant = name.rsplit("-", 1)[1]
+    return [
+        "| measure | twin |", "| --- | --- |",
+        f"| nodes, links, triangles | {r.nodes}, {r.links}, {r.triangles} |",
+        f"| the map's coverage after {r.sim_time_s:.0f} s | {r.coverage:.2f} |",
+        f"| collisions | {r.collisions} |",
+        "", "The thesis (§8.3): avoid plus coverage grows the map from the first triangle; coverage rises and tails off.",
+        "", f"![{name}]({name}/map_{variant}.png)",
+    ]
+
+
+@SUITE.add("behaviour-mapping-rect", chapter=8, place="8.3.1", title="§8.3 behaviour-based mapping, the rectangle",
+           summary="§8.3: avoid + coverage mapping of the cardboard rectangle (8.5 cm/s)", variant={"variant": "rect"},
+           full={"seconds": MAPPING_S}, quick={"seconds": QUICK_MAPPING_S},
+           report=lambda r: section(r, "behaviour-mapping-rect"))
+@SUITE.add("behaviour-mapping-circle", chapter=8, place="8.3.3", title="§8.3 behaviour-based mapping, round the circular object",
+           summary="§8.3: the same round the 60 cm circular object, from the bottom right", variant={"variant": "circle"},
+           full={"seconds": MAPPING_S}, quick={"seconds": QUICK_MAPPING_S},
+           report=lambda r: section(r, "behaviour-mapping-circle"))
+def run(context: ExperimentContext, variant: str, seconds: float) -> MappingResult:
+    metrics, _, _ = run_variant(context, variant, seconds)
+    return metrics
+
+
+def _plot(path, twin, mapper: BehaviourMapper, truth) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    draw_arena(ax, twin.scene.arena)
+    sx, sy, _ = twin.scene.arena.start_pose
+    m = mapper.map
+    draw_topomap(ax, m, (sx, sy), label=f"map: {len(m.nodes)} nodes (odometric positions)")
+    for node_id, (vx, vy) in mapper.vectors.items():
+        n = m.nodes[node_id]
+        ax.arrow(sx + n.x_m, sy + n.y_m, 0.12 * vx, 0.12 * vy, head_width=0.03, color="tab:orange", lw=0.6)
+    if truth:
+        ax.plot(*zip(*truth), "-", color="0.4", lw=0.6, label="ground-truth path")
+    ax.set_aspect("equal")
+    ax.set_title(f"Behaviour-based mapping, coverage {mapper.coverage:.2f} (compare Fig 8.9-8.20)")
+    ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,143 @@
+"""§8.3, Fig 8.12-8.20 (second part): navigation on the maps that behaviour-based exploration
+made, without and with odometric correction.
+
+- rect: the rectangle is mapped from the first triangle (experiments/behaviour_mapping.py), then
+  the robot goes on in navigation mode: again and again to the least visited node, by A* through
+  the map; K_xy = K_theta = 0 for the first block of visits (to watch the errors grow), then 0.5
+  for as many more, in the same run.
+- circle: the map of the rectangle with the circular object is saved; the robot is put back at
+  its start on a fresh twin, the map loaded, the odometry zero, and it visits every node in the
+  order of creation, round and round: once with no correction, once with 0.5.
+
+Between nodes the robot drives the A* route's legs (navigation/onboard/visiting.py); on arrival it
+stands, fires the sensors, reads the magnetometer and corrects. The ground truth scores each
+visit and never reaches the robot's code.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+from experiments.suite.behaviour_mapping import MAPPING_S, QUICK_MAPPING_S, VARIANTS, run_variant
+from experiments.common import MAPPING_PERIOD_S
+from experiments.context import ExperimentContext
+from experiments.registry import SUITE
+from experiments.visits import NavigationSummary, navigation_rows, plot_visit_errors, summarise, truth_scorer, write_visits_csv
+from navigation.onboard.visiting import NodeVisitor, in_turn, least_visited
+from navigation.topomap import TopoMap
+from twin.runtime import TwinConfig
+from twin.sensors.eeruf import EERUFParams
+
+K_CORRECTION = 0.5  # §8.3: K_xy = K_theta
+RECT_VISITS_PER_BLOCK, QUICK_VISITS_PER_BLOCK = 100, 3  # §8.3: 100 visits without correction, then 100 with
+CIRCLE_ROUNDS = 3  # CHOSEN: the saved map's nodes visited three times round in each run
+LIMIT_S = 3600.0  # CHOSEN: give up after this (the visits made are reported)
+
+
+@dataclass
+class MapMade:
+    nodes: int
+    links: int
+    triangles: int
+    coverage: float
+    sim_time_s: float
+
+
+@dataclass
+class BehaviourNavigationResult:
+    mapping: MapMade
+    without_correction: NavigationSummary
+    with_correction: NavigationSummary
+
+
+def section(r: BehaviourNavigationResult, name: str) -> list[str]:
+    how = ("least visited node by A*; the first block without correction, then the same number with it, in one run"
+           if name.endswith("rect") else "the saved map loaded at the start; every node in order of creation, round and round")
+    return [
+        f"Map: {r.mapping.nodes} nodes, {r.mapping.links} links after {r.mapping.sim_time_s:.0f} s of exploration. "
+        f"Navigation: {how}.", "",
+        *navigation_rows(r.without_correction, r.with_correction),
+        "", "The thesis (§8.3): without correction the errors grow with the distance driven; with it they stay bounded",
+        "by the errors frozen into the map when its nodes were made.", "",
+        f"![{name} errors]({name}/errors.png)",
+    ]
+
+
+@SUITE.add("behaviour-navigation-rect", chapter=8, place="8.3.2", title="§8.3 navigation on the behaviour-made map, the rectangle",
+           summary="§8.3: the rectangle mapped, then least-visited navigation, without then with correction",
+           variant={"variant": "rect"},
+           full={"mapping_s": MAPPING_S, "visits_per_block": RECT_VISITS_PER_BLOCK, "circle_rounds": CIRCLE_ROUNDS},
+           quick={"mapping_s": QUICK_MAPPING_S, "visits_per_block": QUICK_VISITS_PER_BLOCK, "circle_rounds": None},
+           report=lambda r: section(r, "behaviour-navigation-rect"))
+@SUITE.add("behaviour-navigation-circle", chapter=8, place="8.3.4",
+           title="§8.3 navigation on the behaviour-made map, round the circular object",
+           summary="§8.3: the circle's saved map loaded, its nodes visited in order, without and with correction",
+           variant={"variant": "circle"},
+           full={"mapping_s": MAPPING_S, "visits_per_block": RECT_VISITS_PER_BLOCK, "circle_rounds": CIRCLE_ROUNDS},
+           quick={"mapping_s": QUICK_MAPPING_S, "visits_per_block": QUICK_VISITS_PER_BLOCK, "circle_rounds": None},
+           report=lambda r: section(r, "behaviour-navigation-circle"))
+def run(context: ExperimentContext, variant: str, mapping_s: float, visits_per_block: int,
+        circle_rounds: int | None) -> BehaviourNavigationResult:
+    """``circle_rounds`` None: each node once (a quick run)."""
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown variant {variant!r}; known: {', '.join(VARIANTS)}")
+    mapping, mapper, twin = run_variant(context, variant, mapping_s)
+    saved = context.out_dir / f"map_{variant}.json"
+    topomap = TopoMap.load(saved, arena=twin.scene.arena.name)
+    made = MapMade(mapping.nodes, mapping.links, mapping.triangles, mapping.coverage, mapping.sim_time_s)
+    if variant == "rect":
+        runs = _least_visited_blocks(context, twin, topomap, visits_per_block)
+    else:
+        runs = {key: _in_order_run(context, variant, topomap, k, circle_rounds)
+                for key, k in (("without_correction", 0.0), ("with_correction", K_CORRECTION))}
+    for key, rows in runs.items():
+        write_visits_csv(context.out_dir / f"visits_{key}.csv", rows)
+    plot_visit_errors(context.out_dir / "errors.png", runs,
+                      f"Navigation on the behaviour-made map ({variant}): error per visit (compare Fig 8.12-8.20)")
+    return BehaviourNavigationResult(made, summarise(runs["without_correction"]), summarise(runs["with_correction"]))
+
+
+def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap, block: int) -> dict[str, list[dict]]:
+    """Navigation mode straight after the mapping, on the same twin: a block without correction,
+    then one with it."""
+    start = twin.scene.arena.start_pose
+    rows: list[dict] = []
+    robot = NodeVisitor(twin.robot, topomap, least_visited, 2 * block,
+                        lambda visit: (0.0, 0.0) if visit <= block else (K_CORRECTION, K_CORRECTION),
+                        on_visit=truth_scorer(twin, rows, start))
+    twin.robot.install(robot)
+    progress = context.progress_bar("behaviour-navigation-rect: least visited nodes", 2 * block, "visits")
+    twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=twin.time_s)
+    twin.eeruf.start(None)
+    twin.run_until(lambda: robot.done, LIMIT_S)
+    progress.done()
+    twin.eeruf.stop()
+    return {"without_correction": [r for r in rows if r["visit"] <= block],
+            "with_correction": [r for r in rows if r["visit"] > block]}
+
+
+def _in_order_run(context: ExperimentContext, variant: str, topomap: TopoMap, k: float,
+                  rounds: int | None) -> list[dict]:
+    """The saved map loaded on a fresh twin at the start; the nodes in order of creation."""
+    arena, start, _, mode = VARIANTS[variant]
+    config = TwinConfig(arena=arena, floor="tile", seed=context.seed,
+                        start_pose=None if start is None else (start[0], start[1], 0.0),
+                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
+    twin = context.make_twin(config, f"navigation_{variant}_k{k:g}")
+    twin.host.keep_rounds = False
+    order = sorted(topomap.nodes)
+    visits = len(order) * (rounds or 1)
+    rows: list[dict] = []
+    robot = NodeVisitor(twin.robot, copy.deepcopy(topomap), in_turn(order), visits, lambda visit: (k, k),
+                        on_visit=truth_scorer(twin, rows))
+    twin.robot.install(robot)
+    label = "with" if k > 0 else "without"
+    progress = context.progress_bar(f"behaviour-navigation-{variant}: {label} correction", visits, "visits")
+    twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
+    twin.eeruf.start(None)
+    twin.run_until(lambda: robot.done, LIMIT_S)
+    progress.done()
+    twin.eeruf.stop()
+    return rows
+

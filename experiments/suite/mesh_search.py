@@ -1,0 +1,200 @@
+"""§8.4, Fig 8.21-8.31: mapping by exhaustive mesh search on the twin, then navigation on the
+map made, retracing the nodes in the order they were made, once without correction and once
+with K_xy = K_theta = 0.5.
+
+Mapping: the search (navigation/mesh_search.py, the same code as on the 2-D simulator) takes
+full control: each sensing round (250 ms) its demand sets the steering chip's position and the
+drive chip's integral velocity; a bumper is its collision. Navigation: a fresh twin at the same
+start (the thesis put the robot back and reset its odometry), the saved map, A* between
+consecutive nodes in the order of creation, round and round (navigation/onboard/visiting.py); at
+each arrival the correction (navigation/correction.py) against the node's stored ranges and
+magnetic field (read on every round while mapping). The twin's ground truth scores the runs and
+never reaches the robot's code.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+from experiments.common import MAPPING_PERIOD_S
+from experiments.context import ExperimentContext
+from experiments.registry import SUITE
+from experiments.plots import draw_arena, draw_topomap, log_map_growth
+from experiments.visits import NavigationSummary, navigation_rows, plot_visit_errors, summarise, truth_scorer, write_visits_csv
+from navigation.onboard.mapping import SearchBehaviour
+from navigation.onboard.visiting import NodeVisitor, in_turn
+from navigation.mesh_search import OBJECT_IN_THE_WAY, MeshSearch
+from navigation.topomap import TopoMap
+from twin.runtime import TwinConfig
+from twin.sensors.eeruf import EERUFParams
+
+K_CORRECTION = 0.5  # §8.4: K_xy = K_theta
+VARIANTS = {
+    # arena, start (x, y) in the arena or None for the arena's own, spacing (m), clearance (m), sonar mode
+    "rect": ("rectangle", (0.0, 0.0), 0.50, 0.10, "long"),  # §8.4
+    # §8.4: start in the bottom right corner; the short mode as in behaviour_mapping.py (walls
+    # inside the long mode's minimum range at the start)
+    "circle": ("rectangle-circle", None, 0.25, 0.05, "short"),
+}
+MAP_LIMIT_S = {"rect": 900.0, "circle": 2400.0}  # CHOSEN: give up mapping after this (reported)
+QUICK_MAP_LIMIT_S = 240.0  # CHOSEN: enough for the rectangle (about 180 s), so the tests see a finished search
+VISIT_ROUNDS = 2  # CHOSEN: the nodes retraced twice round
+QUICK_VISITS = 3
+NAVIGATION_LIMIT_S = 1200.0
+
+
+def _config(context: ExperimentContext, variant: str) -> TwinConfig:
+    arena, start, _, _, mode = VARIANTS[variant]
+    return TwinConfig(arena=arena, floor="tile", seed=context.seed,
+                      start_pose=None if start is None else (start[0], start[1], 0.0),
+                      eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
+
+
+@dataclass
+class SearchedMap:
+    nodes: int
+    links: int
+    triangles: int
+    complete: bool
+    object_in_the_way: int
+    potential_left: int
+    sim_time_s: float
+    spacing_m: float
+    clearance_m: float
+    mapping_collisions: int
+
+
+@dataclass
+class MeshSearchResult(SearchedMap):
+    without_correction: NavigationSummary
+    with_correction: NavigationSummary
+
+
+def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tuple[SearchedMap, MeshSearch, list, object]:
+    """The mapping run: until no potential vertex remains or the limit."""
+    _, _, spacing, clearance, _ = VARIANTS[variant]
+    twin = context.make_twin(_config(context, variant), f"mesh_search_{variant}")
+    robot = SearchBehaviour(twin.robot, spacing, clearance, twin.config.arena)
+    twin.robot.install(robot)
+    twin.host.keep_rounds = False
+    truth: list[tuple[float, float]] = []
+    twin.scheduler.every(0.5, lambda t: truth.append(tuple(twin.truth.xy)), "truth.path", phase_s=0.0)
+    twin.eeruf.start(None)
+    progress = context.progress_bar(f"mesh-search-{variant}: mapping", limit)
+    twin.scheduler.every(1.0, progress, "progress", phase_s=0.0)
+    twin.run_until(lambda: robot.search.complete, limit)
+    progress.done()
+    twin.eeruf.stop()
+    search = robot.search
+    search.map.save(context.out_dir / f"map_{variant}.json")
+    metrics = SearchedMap(len(search.map.nodes), len(search.map.links), len(search.map.triangles), search.complete,
+                          sum(c.status == OBJECT_IN_THE_WAY for c in search.candidates.values()),
+                          len(search.potential()), twin.time_s, spacing, clearance, robot.collisions)
+    rec = context.recording_of(twin)
+    if rec is not None:  # the map growing beside the robot in the twin's recording
+        log_map_growth(rec, "/world/map", robot.snapshots, twin.scene.arena.start_pose[:2])
+    return metrics, search, truth, twin
+
+
+def navigate(context: ExperimentContext, variant: str, topomap: TopoMap, k: float,
+             visits: int) -> tuple[NavigationSummary, list]:
+    """A navigation run on the map from the start, correcting with K_xy = K_theta = k; per-visit
+    errors against the ground truth."""
+    twin = context.make_twin(_config(context, variant), f"mesh_navigation_{variant}_k{k:g}")
+    rows: list[dict] = []
+    robot = NodeVisitor(twin.robot, copy.deepcopy(topomap), in_turn(sorted(topomap.nodes)), visits, lambda visit: (k, k),
+                        on_visit=truth_scorer(twin, rows))
+    twin.robot.install(robot)
+    twin.host.keep_rounds = False
+    twin.eeruf.start(None)
+    label = "with" if k > 0 else "without"
+    progress = context.progress_bar(f"mesh-search-{variant}: navigation {label} correction", visits, "visits")
+    twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
+    twin.run_until(lambda: robot.done, NAVIGATION_LIMIT_S)
+    progress.done()
+    twin.eeruf.stop()
+    return summarise(rows), rows
+
+
+def section(r: MeshSearchResult, name: str) -> list[str]:
+    variant = name.rsplit("-", 1)[1]
+    return [
+        "| measure | twin |", "| --- | --- |",
+        f"| spacing, clearance | {100 * r.spacing_m:.0f} cm, {100 * r.clearance_m:.0f} cm |",
+        f"| search complete (no potential vertex left) | {'yes' if r.complete else 'no'}, after {r.sim_time_s:.0f} s |",
+        f"| nodes, triangles; vertices marked object in the way | {r.nodes}, {r.triangles}; {r.object_in_the_way} |",
+        f"| collisions while mapping | {r.mapping_collisions} |",
+        "",
+        *navigation_rows(r.without_correction, r.with_correction),
+        "", "The thesis (§8.4): the search maps until no potential vertex remains; navigation is collision free while",
+        "the positional error stays under the clearance.", "",
+        f"![{name}]({name}/map_{variant}.png)", "", f"![{name} errors]({name}/errors.png)",
+    ]
+
+
+@SUITE.add("mesh-search-rect", chapter=8, place="8.4.1", title="§8.4 exhaustive mesh search, the rectangle",
+           summary="§8.4: exhaustive mesh search of the rectangle (50 cm, clearance 10 cm), then retracing without/with correction",
+           variant={"variant": "rect"}, full={"map_limit_s": MAP_LIMIT_S["rect"], "visit_rounds": VISIT_ROUNDS},
+           quick={"map_limit_s": QUICK_MAP_LIMIT_S, "visit_rounds": None}, report=lambda r: section(r, "mesh-search-rect"))
+@SUITE.add("mesh-search-circle", chapter=8, place="8.4.2", title="§8.4 exhaustive mesh search, round the circular object",
+           summary="§8.4: the same round the circular object (25 cm, clearance 5 cm), from the bottom right",
+           variant={"variant": "circle"}, full={"map_limit_s": MAP_LIMIT_S["circle"], "visit_rounds": VISIT_ROUNDS},
+           quick={"map_limit_s": QUICK_MAP_LIMIT_S, "visit_rounds": None},
+           report=lambda r: section(r, "mesh-search-circle"))
+def run(context: ExperimentContext, variant: str, map_limit_s: float, visit_rounds: int | None) -> MeshSearchResult:
+    """``visit_rounds`` None: QUICK_VISITS visits in all (a quick run)."""
+    searched, search, truth, twin = map_by_search(context, variant, map_limit_s)
+    visits = QUICK_VISITS if visit_rounds is None else visit_rounds * len(search.map.nodes)
+    runs, summaries = {}, {}
+    for key, k in (("without_correction", 0.0), ("with_correction", K_CORRECTION)):
+        summaries[key], runs[key] = navigate(context, variant, search.map, k, visits)
+        write_visits_csv(context.out_dir / f"visits_{key}.csv", runs[key])
+    _plot_map(context.out_dir / f"map_{variant}.png", twin, search, truth)
+    plot_visit_errors(context.out_dir / "errors.png", runs,
+                      "Navigation on the searched map: error per visit (compare Fig 8.24-8.25)")
+    _log(context, search)
+    return MeshSearchResult(**vars(searched), **summaries)
+
+
+def _log(context: ExperimentContext, search: MeshSearch) -> None:
+    """The search's growth and its potential vertices over time (the map itself is in the
+    mapping twin's recording, growing beside the robot)."""
+    rec = context.recording()
+    if rec is None:
+        return
+    import rerun as rr
+
+    for t, nodes, potential in search.log.history:
+        rec.set_time("sim_time", duration=float(t))
+        rec.log("/mesh_search/growth", rr.Scalars([float(nodes)]))
+        rec.log("/mesh_search/potential_vertices", rr.Scalars([float(potential)]))
+
+
+def _plot_map(path, twin, search: MeshSearch, truth) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    draw_arena(ax, twin.scene.arena)
+    sx, sy = truth[0] if truth else (0.0, 0.0)
+    m = search.map
+    draw_topomap(ax, m, (sx, sy), ms=3, label=f"map: {len(m.nodes)} nodes (odometric positions)")
+    blocked = [c for c in search.candidates.values() if c.status == OBJECT_IN_THE_WAY]
+    ax.plot([sx + c.x_m for c in blocked], [sy + c.y_m for c in blocked], "x", color="tab:red", ms=5,
+            label=f"object in the way ({len(blocked)})")
+    left = search.potential()
+    if left:
+        ax.plot([sx + c.x_m for c in left], [sy + c.y_m for c in left], "+", color="tab:green", ms=6,
+                label=f"potential new vertex ({len(left)})")
+    if truth:
+        ax.plot(*zip(*truth), "-", color="0.5", lw=0.5, label="ground-truth path")
+    ax.set_aspect("equal")
+    ax.set_title(f"Exhaustive mesh search, spacing {search.spacing * 100:.0f} cm, clearance "
+                 f"{search.clearance * 100:.0f} cm (compare Fig 8.21-8.31)", fontsize=9)
+    ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

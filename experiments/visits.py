@@ -1,0 +1,108 @@
+"""The experimenter's side of the visiting runs (§8.2-8.4): each visit scored against the
+ground truth (never seen by the robot), the per-visit table, the summary and the plot."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+from navigation.onboard.visiting import Visit
+
+def truth_scorer(twin, rows: list[dict], origin: tuple[float, float, float] | None = None) -> Callable[[Visit], None]:
+    """A visit callback that scores each visit against the ground truth in the frame of the
+    odometry's start, ``origin`` = (x, y, yaw) in the world (default: where the robot is now),
+    never seen by the robot, and appends the row to ``rows``."""
+    sx, sy, syaw = origin if origin is not None else (*(float(v) for v in twin.truth.xy), twin.truth.yaw)
+
+    def score(v: Visit) -> None:
+        tx, ty = twin.truth.xy
+        c, s = math.cos(-syaw), math.sin(-syaw)
+        rx, ry = c * (tx - sx) - s * (ty - sy), s * (tx - sx) + c * (ty - sy)
+        true_theta = math.degrees((twin.truth.yaw - syaw + math.pi) % (2 * math.pi) - math.pi)
+        rows.append({**asdict(v), "estimated_error_m": v.estimated_error_m,
+                     "true_error_m": math.hypot(v.estimated_x_m - rx, v.estimated_y_m - ry),
+                     "true_angle_error_deg": (v.estimated_theta_deg - true_theta + 180.0) % 360.0 - 180.0})
+
+    return score
+
+
+@dataclass
+class NavigationSummary:
+    """A navigation run: visits made, the largest errors seen at the nodes and true, the first
+    visit reached after a collision (None: none)."""
+
+    visits: int
+    max_estimated_error_m: float
+    max_estimated_angle_error_deg: float
+    max_true_error_m: float
+    max_true_angle_error_deg: float
+    collision_visit: int | None
+
+
+def summarise(rows: list[dict]) -> NavigationSummary:
+    return NavigationSummary(len(rows), max((r["estimated_error_m"] for r in rows), default=0.0),
+                             max((abs(r["error_theta_deg"]) for r in rows), default=0.0),
+                             max((r["true_error_m"] for r in rows), default=0.0),
+                             max((abs(r["true_angle_error_deg"]) for r in rows), default=0.0),
+                             next((r["visit"] for r in rows if r["collided"]), None))
+
+
+def navigation_rows(without: NavigationSummary, with_correction: NavigationSummary,
+                    second: str = "with K_xy = K_theta = 0.5") -> list[str]:
+    """The report's table of the two navigation runs."""
+    def row(label: str, n: NavigationSummary) -> str:
+        collision = "none" if n.collision_visit is None else f"at visit {n.collision_visit}"
+        return (f"| {label} | {n.visits} | {100 * n.max_true_error_m:.1f} cm, {n.max_true_angle_error_deg:.1f} deg | "
+                f"{100 * n.max_estimated_error_m:.1f} cm, {n.max_estimated_angle_error_deg:.1f} deg | {collision} |")
+
+    return ["| run | visits | largest true error | largest error seen at a node | collision |",
+            "| --- | --- | --- | --- | --- |", row("without correction", without), row(second, with_correction)]
+
+
+CSV_FIELDS = ["visit", "node", "time_s", "k_xy", "k_theta", "error_x_m", "error_y_m", "error_theta_deg",
+              "correction_x_m", "correction_y_m", "correction_theta_deg", "estimated_x_m", "estimated_y_m",
+              "estimated_theta_deg", "estimated_error_m", "true_error_m", "true_angle_error_deg", "collided"]
+
+
+def write_visits_csv(path, rows: list[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({k: r[k] for k in CSV_FIELDS})
+
+
+def plot_visit_errors(path, runs: dict[str, list[dict]], title: str) -> None:
+    """Per run: the position error (true, and |S_e| as the node saw it) and the angle error per
+    visit; a red line at each visit reached after a collision."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(runs), figsize=(5 * len(runs), 6), sharex="col", squeeze=False)
+    for col, (key, rows) in enumerate(runs.items()):
+        top, bottom = axes[0][col], axes[1][col]
+        v = [r["visit"] for r in rows]
+        top.plot(v, [r["true_error_m"] * 100 for r in rows], "o-", ms=3, label="true error of the estimate")
+        top.plot(v, [r["estimated_error_m"] * 100 for r in rows], "s--", ms=3, label="|S_e| seen at the node")
+        bottom.plot(v, [r["true_angle_error_deg"] for r in rows], "o-", ms=3, label="true angle error of the estimate")
+        # e_theta is what the estimate lacks; minus it is the estimate's error as the magnetometer saw it
+        bottom.plot(v, [-r["error_theta_deg"] for r in rows], "s--", ms=3, label="the same seen by the magnetometer")
+        for r in rows:
+            if r["collided"]:
+                top.axvline(r["visit"], color="tab:red", lw=0.8)
+        top.set_title(key.replace("_", " "), fontsize=9)
+        bottom.set_xlabel("visit")
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("position error (cm)")
+    axes[1][0].set_ylabel("angle error (deg)")
+    axes[0][0].legend(fontsize=7)
+    axes[1][0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,315 @@
+"""The README's result tables, rendered from a `twin reproduce` run's ``summary.json``.
+
+Every number in these tables comes from the summary (the committed copy is
+``results/summary.json``); the thesis's column comes from model/thesis.py; the words are here.
+In the README each table stands between ``<!-- table: NAME -->`` and ``<!-- end table -->``.
+
+    python -m reports.readme            # rewrite the README's tables from results/summary.json
+    python -m reports.readme --check    # exit 1 (and say which) if a table differs
+
+tests/test_readme.py runs the check, so a README edited by hand, or a summary changed without
+its tables, fails the test suite.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Callable
+
+from model import thesis
+from model.params import DEFAULT_PARAMS
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+SUMMARY = ROOT / "results" / "summary.json"
+BLOCK = re.compile(r"(<!-- table: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- end table -->)", re.S)
+
+
+class Figures:
+    """Reads a summary: ``e(name, path)`` an experiment's figure, ``target(name)`` a calibration row."""
+
+    def __init__(self, summary: dict):
+        self.summary = summary
+
+    def e(self, experiment: str, path: str):
+        try:
+            return self.summary["experiments"][experiment][path]
+        except KeyError:
+            raise KeyError(f"summary.json has no figure {path!r} of {experiment!r}: run `twin reproduce` "
+                           "(every chapter) and copy its summary.json to results/") from None
+
+    def target(self, name: str) -> dict:
+        rows = self.summary.get("calibration") or {}
+        found = [row for key, row in rows.items() if key.startswith(name)]
+        if not found:
+            raise KeyError(f"summary.json has no calibration target starting {name!r}")
+        return found[0]
+
+
+def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |",
+            *("| " + " | ".join(row) + " |" for row in rows)]
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.0f}%"
+
+
+def _cm(x: float | None, digits: int = 1) -> str:
+    return "-" if x is None else f"{100 * x:.{digits}f} cm"
+
+
+def provenance_line(summary: dict) -> list[str]:
+    p = summary["provenance"]
+    commit = (p.get("git_commit") or "no git")[:10] + (" (with local changes)" if p.get("git_dirty") else "")
+    machine = p["machine"]
+    return [f"From `twin reproduce` at commit {commit}, {summary['written_utc'][:10]}, on {machine['system']} "
+            f"{machine['machine']}, Python {p['python']}, MuJoCo {p['versions'].get('mujoco')}; seed "
+            f"{summary['run']['seed']}{', quick' if summary['run']['quick'] else ''}; the experiments and the report "
+            f"took {summary['run']['wall_s']:.0f} s with {summary['run']['jobs']} at a time (`results/summary.json`)."]
+
+
+def model_table(f: Figures) -> list[str]:
+    m, p = f.summary["model"], DEFAULT_PARAMS
+    rows = [
+        ("body mass", f"{thesis.BODY_MASS_KG:g} kg (§6.3)", f"{m['total_mass_kg']:.3f} kg"),
+        ("wheel radius, triangle", f"{100 * thesis.WHEEL_RADIUS_M:g} cm; triangle not given",
+         f"{100 * p.wheel.radius_m:g} cm; {100 * p.wheel.triangle_radius_m:g} cm (chosen)"),
+        ("odometry encoder", f"E = {thesis.ODOMETRY_COUNTS_PER_M:.0f} counts/m (§6.3)",
+         f"{p.odometry.counts_per_m:.0f} counts/m"),
+        ("top speed at 12 V", f"about {100 * thesis.DRIVE_SPEED_AT_12_V_M_S:.0f} cm/s (§7.2)",
+         f"{100 * m['drive_motor']['top_robot_speed_m_s']:.1f} cm/s against the gearbox friction "
+         f"({100 * m['drive_motor']['no_load_robot_speed_m_s']:.1f} without it)"),
+        ("centre of gravity", "low, batteries beneath the lower plate (§6.2)",
+         f"{1000 * m['com_height_m']:.1f} mm up, the lower plate's top at {1000 * m['lower_plate_top_m']:.1f} mm"),
+    ]
+    return _table(("figure", "thesis", "twin"), rows)
+
+
+def design_table(f: Figures) -> list[str]:
+    rows = []
+    for case, c in f.summary["design"]["cases"].items():
+        t = thesis.DESIGN_PREDICTIONS[case]
+        poles = ", ".join(f"{re:.3f}{im:+.3f}j" if im else f"{re:.3f}" for re, im in c["poles"]
+                          if abs(re) < 1000 and im >= 0)
+        printed = ", ".join(f"{re:g}{im:+g}j" if im else f"{re:g}" for re, im in t["poles"] if im >= 0)
+        figures = [f"{k} {t[k]:g}" for k in ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_time_s")
+                   if k in t]
+        twin = [f"overshoot_pct {c['overshoot_pct']:.2f}"] + [f"{k} {c[k]:.3g}" for k in
+                                                              ("settling_time_s", "rise_time_s", "peak_time_s")
+                                                              if k in t and c.get(k) is not None]
+        rows.append((f"{case} ({c['K']}, {c['A']}, {c['B']})",
+                     f"K_c {t['K_c']:g}; poles {printed}; " + "; ".join(figures),
+                     f"K_c {c['K_c']:.4f}; poles {poles}; " + "; ".join(twin)))
+    return _table(("case (K, A, B)", "thesis (printed)", "twin (exact step of the same loop)"), rows)
+
+
+def calibration_table(f: Figures) -> list[str]:
+    rows = []
+    for name, r in (f.summary.get("calibration") or {}).items():
+        achieved = "-" if r["achieved"] is None else f"{r['achieved']:.4g}"
+        rows.append((name, f"{r['target']:.4g} {r['unit']}", f"{achieved} {r['unit']}",
+                     ("met" if r["met"] else "**not met**") + ("" if r["fitted"] else " (predicted)")))
+    return _table(("target", "thesis", "twin", ""), rows)
+
+
+def chapter_7_table(f: Figures) -> list[str]:
+    e = f.e
+    c1 = "step-response"
+    dead = e(c1, "cases.1.friction_dead_band_m")
+    final1 = e(c1, "cases.1.final_value_m") - thesis.STEP_CASE_1["step_m"]
+    t = thesis.STEP_CASE_1
+    curvature = e("curvature", "curvature_deg_per_m")
+    errors = [(d, x) for d, x in e("sonar-accuracy", "long.errors") + e("sonar-accuracy", "short.errors")
+              if x is not None and 0.45 <= d <= 2.5]
+    counts = [abs(e("magnetometer", f"counts.{s}.{k}") / thesis.MAGNETOMETER_COUNTS[s][k] - 1)
+              for s in ("A", "B") for k in ("T0", "Tmax", "Tmin")]
+    rows = [
+        ("7.2a case-1 step (target)",
+         f"overshoot {t['overshoot_pct']:g}%, rise {t['rise_time_0_100_s']:g} s (to the final value), peak "
+         f"{t['peak_time_s']:g} s, short of the command",
+         f"overshoot {e(c1, 'cases.1.overshoot_pct'):.1f}% (fitted: gearbox friction "
+         f"{DEFAULT_PARAMS.drive.gearbox_friction_nm:g} N m); rise {e(c1, 'cases.1.rise_time_0_100_s'):.2f} s, peak "
+         f"{e(c1, 'cases.1.peak_time_s'):.2f} s; at rest {1000 * abs(final1):.1f} mm "
+         f"{'**past**' if final1 > 0 else 'short of'} the command (dead band +/- {1000 * dead:.1f} mm)"),
+        ("7.2a cases 2, 3", "- (the linear model: lead compensation, critically damped)",
+         f"rise 10-90% {e(c1, 'cases.2.rise_time_s'):.2f} / {e(c1, 'cases.3.rise_time_s'):.2f} s, overshoot "
+         f"{e(c1, 'cases.2.overshoot_pct'):.1f} / {e(c1, 'cases.3.overshoot_pct'):.1f}%"),
+        ("7.2b turn test, smooth floor", "the loop holds if fast enough",
+         "at most " + " / ".join(str(e("turn-test", f"cases.{c}.max_abs_error_counts")) for c in "123")
+         + " counts of drive error (cases 1 / 2 / 3)"),
+        ("7.2c trapezoid, acceleration 1, velocity 7, 1.5 m", "velocity 7 the drive's top",
+         f"peak {e('trapezoidal', 'cases.2.peak_velocity_m_s'):.3f} m/s against the profile's "
+         f"{e('trapezoidal', 'cases.2.profile_peak_velocity_m_s'):.3f}; lag at 0.75 m "
+         f"{e('trapezoidal', 'cases.2.lag_s'):.2f} s (case 2), {e('trapezoidal', 'cases.3.lag_s'):.2f} s (case 3)"),
+        ("7.2d curvature", "varies with wheel direction (Fig 7.5)",
+         f"{min(curvature):+.1f} to {max(curvature):+.1f} degrees per metre round the circle"),
+        ("7.3a accuracy", f"short mode down to {100 * thesis.SONAR_SHORT_ERROR_AT_10_CM_M:.2f} cm close in",
+         f"{_cm(e('sonar-accuracy', 'short.errors')[1][1])} at 10 cm; within "
+         f"{1000 * max(abs(x) for _, x in errors):.1f} mm from 45 cm to 2.5 m, both modes"),
+        ("7.3b crosstalk tests a, b, c", "crosstalk rejected",
+         "sensor 2 rejected " + ", ".join(f"{k}: {_pct(e('eeruf-crosstalk', f'{k}.2.rejected_fraction'))}"
+                                          for k in "abc")),
+        ("7.3b moving, without / with compensation", "compensation cuts rejections",
+         f"{_pct(e('eeruf-crosstalk', 'moving.rejection_uncompensated'))} to "
+         f"{_pct(e('eeruf-crosstalk', 'moving.rejection_compensated'))} at "
+         f"{100 * e('eeruf-crosstalk', 'moving.speed_m_s'):.0f} cm/s; no rise at shorter periods (**gap**: one bounce)"),
+        ("7.4 magnetometer (target)",
+         f"T0, Tmax, Tmin of A and B (§7.4); +/-{thesis.MAGNETOMETER_ANGLE_ERROR_DEG:g} degrees",
+         f"within {100 * max(counts):.1f}% each; {e('magnetometer', 'max_abs_angle_error_deg'):.2f} degrees"),
+    ]
+    return _table(("test", "thesis", "twin"), rows)
+
+
+def chapters_4_5_table(f: Figures) -> list[str]:
+    e = f.e
+    times = e("ch4-gcs", "times_s")
+    last = str(max(times))
+    snaps = [e("ch5-basic-map", f"snapshots.{t}.nodes") for t in ("0", "60", "350")]
+    twin_snaps = [e("ch5-basic-map", f"twin.snapshots.{t}.nodes") for t in ("0", "60", "350")]
+    rows = [
+        ("Ch 4 sequential correlation", "a robot's samples strongly correlated, random ones not",
+         f"correlation coefficient of x at lag 1: {e('ch4-gcs', 'correlation.robot.x.correlation_coefficient_lag1'):.3f}"
+         f" (robot) against {e('ch4-gcs', 'correlation.random.x.correlation_coefficient_lag1'):.3f} (random)"),
+        ("Ch 4 remedies", "a shift register and random sampling from a memory bank reduce the distortion",
+         f"links crossing the object after {last} s: "
+         + ", ".join(f"{name.replace('_', ' ')} {_pct(e('ch4-gcs', f'distortion.{name}.{last}.crossing_fraction'))}"
+                     for name in ("random", "robot", "robot_shift_2", "robot_shift_10", "robot_memory_400"))),
+        ("§5.5.1 wander and avoid, no active linking", "the map grows round the objects; branches stay unlinked",
+         f"{snaps[0]}, {snaps[1]}, {snaps[2]} nodes at 0, 60, 350 s; connectivity "
+         f"{e('ch5-basic-map', 'connectivity'):.2f}. On the twin: {', '.join(map(str, twin_snaps))} nodes, "
+         f"{e('ch5-basic-map', 'twin.path_length_m'):.1f} m driven, {e('ch5-basic-map', 'twin.collisions')} bumps"),
+        ("§5.5.2 active linking every 50 s, the same path", "joins the branches; may add an illegal link",
+         f"{e('ch5-active-linking', 'links_added')} links added ({e('ch5-active-linking', 'illegal_links_added')} "
+         f"illegal), connectivity {e('ch5-active-linking', 'without_linking.connectivity'):.2f} to "
+         f"{e('ch5-active-linking', 'connectivity'):.2f}. On the twin: {e('ch5-active-linking', 'twin.links_added')} "
+         "added"),
+        ("§5.5.3 A* between two goals, links removed when stuck", "the robot removes the illegal link and re-plans",
+         f"{e('ch5-navigation', 'navigation.reached_goals')} of {e('ch5-navigation', 'navigation.goals')} legs "
+         f"reached; {len(e('ch5-navigation', 'navigation.removed_links'))} links removed"),
+        ("§5.5.4 maze, delta 40 cm", "coverage-directed search maps the maze, then A* to the bottom left",
+         f"{'complete' if e('ch5-maze', 'map_complete') else 'not complete'} in "
+         f"{e('ch5-maze', 'exploration_time_s'):.0f} s ({e('ch5-maze', 'nodes')} nodes; "
+         f"{_pct(e('ch5-maze', 'free_space_within_2_delta'))} of the free space within 2 delta of a node), then A* "
+         f"{e('ch5-maze', 'navigation.path_length_m'):.1f} m, "
+         f"{'reached' if e('ch5-maze', 'navigation.reached_goal') else 'NOT reached'}, "
+         f"{e('ch5-maze', 'navigation.collisions')} collisions"),
+    ]
+    return _table(("simulation", "thesis", "2-D simulator"), rows)
+
+
+def compare_table(f: Figures) -> list[str]:
+    def cells(side: str) -> tuple[str, ...]:
+        g = lambda key: f.e("compare-2d-twin", f"{side}.{key}")  # noqa: E731
+        return (f"{g('nodes')}, {g('links')}, {g('coverage'):.2f}", f"{g('path_length_m'):.1f} m",
+                _cm(g("final_odometric_error_m")), _pct(g("valid_reading_fraction")))
+
+    a, b = cells("sim2d"), cells("twin")
+    labels = ("nodes, links, coverage", "path driven", "odometric error at the end", "readings valid (EERUF)")
+    seconds = f.e("compare-2d-twin", "sim2d.sim_time_s")
+    return _table((f"after {seconds:.0f} s", "2-D simulator", "3-D twin"),
+                  [(label, x, y) for label, x, y in zip(labels, a, b)])
+
+
+def _navigation(f: Figures, name: str) -> str:
+    g = lambda key: f.e(name, key)  # noqa: E731
+    collided = [g(f"{k}.collision_visit") for k in ("without_correction", "with_correction")]
+    return (f"largest true error {_cm(g('without_correction.max_true_error_m'))} and "
+            f"{g('without_correction.max_true_angle_error_deg'):.1f} degrees without correction, "
+            f"{_cm(g('with_correction.max_true_error_m'))} and {g('with_correction.max_true_angle_error_deg'):.1f} "
+            f"with; {'no collision' if collided == [None, None] else 'a collision'}")
+
+
+def chapter_8_table(f: Figures) -> list[str]:
+    e = f.e
+    rows = []
+    for kind, thesis_says in (("translation", "corrections halve the error each visit"),
+                              ("rotation", "the accumulated angular correction climbs to the turn"),
+                              ("both", "both corrected")):
+        name = f"resync-{kind}"
+        settle = e(name, "visits_to_settle")
+        rows.append((f"8.2 resync, {kind}", thesis_says,
+                     f"first correction after the disturbance {_cm(e(name, 'first_correction.correction_x_m'))}, "
+                     f"{_cm(e(name, 'first_correction.correction_y_m'))}, "
+                     f"{e(name, 'first_correction.correction_theta_deg'):.1f} degrees; "
+                     f"{e(name, 'accumulated_theta_after_5_deg'):.1f} degrees accumulated by the 5th visit after; "
+                     + (f"back within 5 cm and 3 degrees {settle} visits after" if settle else "never back within 5 cm")
+                     + f"; final true error {_cm(e(name, 'final_true_error_m'))}, "
+                     f"{e(name, 'final_true_error_deg'):.1f} degrees"))
+    for variant in ("rect", "circle"):
+        m, n = f"behaviour-mapping-{variant}", f"behaviour-navigation-{variant}"
+        rows.append((f"8.3 behaviour mapping, {variant}", "the map grows, coverage tails off",
+                     f"{e(m, 'nodes')} nodes, {e(m, 'links')} links, coverage {e(m, 'coverage'):.2f} in "
+                     f"{e(m, 'sim_time_s'):.0f} s, {e(m, 'collisions')} collisions"))
+        rows.append((f"8.3 navigation on that map, {variant}", "errors grow without correction, stay bounded with it",
+                     _navigation(f, n)))
+    a = "active-linking"
+    rows.append(("8.3 active linking on the circle map", "unconnected branches linked",
+                 f"{e(a, 'nodes')} nodes in {e(a, 'components_before')} piece(s); {e(a, 'links_added')} links added "
+                 f"({e(a, 'illegal_links_added')} illegal)"))
+    for variant in ("rect", "circle"):
+        s = f"mesh-search-{variant}"
+        rows.append((f"8.4 mesh search, {variant} ({100 * e(s, 'spacing_m'):.0f} cm, clearance "
+                     f"{100 * e(s, 'clearance_m'):.0f} cm)",
+                     "the search maps until no potential vertex remains; navigation collision free",
+                     f"{'complete' if e(s, 'complete') else 'not complete'} in {e(s, 'sim_time_s'):.0f} s: "
+                     f"{e(s, 'nodes')} nodes, {e(s, 'triangles')} triangles, {e(s, 'object_in_the_way')} vertices "
+                     f"object-in-the-way, {e(s, 'mapping_collisions')} collisions; retracing: " + _navigation(f, s)))
+    return _table(("experiment", "thesis", "twin"), rows)
+
+
+TABLES: dict[str, Callable[[Figures], list[str]]] = {
+    "provenance": lambda f: provenance_line(f.summary),
+    "model": model_table,
+    "design": design_table,
+    "calibration": calibration_table,
+    "chapter-7": chapter_7_table,
+    "chapters-4-5": chapters_4_5_table,
+    "compare-2d-twin": compare_table,
+    "chapter-8": chapter_8_table,
+}
+
+
+def render(readme: str, summary: dict) -> str:
+    """The README with every table block rendered from ``summary``."""
+    figures = Figures(summary)
+    unknown = [m["name"] for m in BLOCK.finditer(readme) if m["name"] not in TABLES]
+    if unknown:
+        raise KeyError(f"the README names tables no renderer knows: {unknown}; known: {', '.join(TABLES)}")
+    return BLOCK.sub(lambda m: m.group(1) + "\n".join(TABLES[m["name"]](figures)) + "\n" + m.group(4), readme)
+
+
+def differing_tables(readme: str, summary: dict) -> list[str]:
+    rendered = {m["name"]: m["body"] for m in BLOCK.finditer(render(readme, summary))}
+    return [m["name"] for m in BLOCK.finditer(readme) if m["body"] != rendered[m["name"]]]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m reports.readme", description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="exit 1 if a table differs from the summary")
+    parser.add_argument("--summary", type=Path, default=SUMMARY)
+    parser.add_argument("--readme", type=Path, default=README)
+    args = parser.parse_args(argv)
+    try:
+        summary = json.loads(args.summary.read_text())
+    except (OSError, ValueError) as error:
+        print(f"reports.readme: error: cannot read {args.summary}: {error}", file=sys.stderr)
+        return 2
+    readme = args.readme.read_text()
+    if args.check:
+        differing = differing_tables(readme, summary)
+        if differing:
+            print(f"reports.readme: the README's tables {differing} differ from {args.summary}; "
+                  "run `python -m reports.readme`", file=sys.stderr)
+            return 1
+        return 0
+    args.readme.write_text(render(readme, summary))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,38 @@
+"""``summary.json``: every headline figure of a `twin reproduce` run, with where it came from
+(the commit, the date, the machine). The README's tables are rendered from a committed copy
+(reports/readme.py)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from calibration.targets import TargetResult
+from experiments.output import now_utc
+from experiments.provenance import provenance
+from experiments.registry import flat_figures
+from experiments.runner import Results
+
+SUMMARY_VERSION = 1
+
+
+def build_summary(results: Results, names: list[str], model: dict, design: dict,
+                  calibration: tuple[list[TargetResult], dict] | None, quick: bool, jobs: int, wall_s: float) -> dict:
+    """The summary; ``wall_s`` (the experiments' and the report's wall time with ``jobs`` at a
+    time) is the one clock in it, with ``written_utc``."""
+    return {
+        "summary_version": SUMMARY_VERSION,
+        "written_utc": now_utc(),
+        "provenance": provenance(),
+        "run": {"seed": results.seed, "quick": quick, "jobs": jobs, "wall_s": round(wall_s, 1), "experiments": names},
+        "model": model,
+        "design": design,
+        "calibration": None if calibration is None else {
+            r.name: {"target": r.target, "achieved": r.achieved, "unit": r.unit, "met": r.met, "fitted": r.fitted}
+            for r in calibration[0]},
+        "experiments": {name: flat_figures(results.metrics(name)) for name in names},
+    }
+
+
+def write_summary(path: Path, summary: dict) -> None:
+    path.write_text(json.dumps(summary, indent=2, sort_keys=True, default=float) + "\n")

@@ -1,0 +1,49 @@
+"""The README's result tables are rendered from the committed results/summary.json
+(reports/readme.py); a table edited by hand, or a summary committed without its tables, fails here."""
+
+import copy
+import json
+
+import pytest
+
+from reports import readme
+
+
+@pytest.fixture(scope="module")
+def summary():
+    return json.loads(readme.SUMMARY.read_text())
+
+
+def test_the_readmes_tables_are_what_the_summary_renders(summary):
+    text = readme.README.read_text()
+    names = [m["name"] for m in readme.BLOCK.finditer(text)]
+    assert set(names) == set(readme.TABLES), "every renderer has its table in the README and no other"
+    assert readme.differing_tables(text, summary) == []
+
+
+def test_the_check_sees_a_changed_figure(summary):
+    """A different run (one figure changed) renders a different table: the check would fail."""
+    changed = copy.deepcopy(summary)
+    changed["experiments"]["step-response"]["cases.1.overshoot_pct"] += 1.0
+    assert readme.differing_tables(readme.README.read_text(), changed) == ["chapter-7"]
+
+
+def test_the_summary_is_from_a_full_run_of_every_chapter(summary):
+    from experiments.registry import SUITE
+
+    assert summary["run"]["quick"] is False and summary["run"]["seed"] == 0
+    assert set(summary["experiments"]) == set(SUITE.names())
+    assert summary["provenance"]["git_commit"] and summary["calibration"]
+
+
+def test_an_unknown_table_is_an_error():
+    with pytest.raises(KeyError, match="no renderer knows"):
+        readme.render("<!-- table: nonsense -->\n<!-- end table -->", {"experiments": {}})
+
+
+def test_the_check_command_exits_1_on_a_stale_readme(tmp_path, summary):
+    stale = tmp_path / "README.md"
+    stale.write_text(readme.README.read_text().replace("<!-- end table -->", "| stale |\n<!-- end table -->", 1))
+    assert readme.main(["--check", "--readme", str(stale)]) == 1
+    assert readme.main(["--readme", str(stale)]) == 0  # rewritten from the summary
+    assert readme.main(["--check", "--readme", str(stale)]) == 0

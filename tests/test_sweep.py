@@ -1,0 +1,198 @@
+"""Run specs, overrides, provenance and sweeps (experiments/spec.py, experiments/sweep.py,
+experiments/engine.py): an override reaches the physics; the same specs give the same rows on
+the local pool, on a local Ray instance and one by one; a rerun resumes; bad input is a clear
+error that writes nothing."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pyarrow.parquet as pq
+import pytest
+
+from cli.main import main
+from experiments.engine import EngineError, LocalEngine, RayEngine, make_engine
+from experiments.registry import get_experiment
+from experiments.runner import CLOCK_FIELDS, comparable_metrics, run_experiment
+from experiments.spec import SpecError, check_overrides
+from experiments.sweep import SweepError, check_plan, parse_seeds, plan_sweep, run_spec, run_sweep
+
+FAST = "step-response"  # quick: three 1.5 s steps, about two seconds a run
+
+
+def test_an_override_reaches_the_physics(tmp_path):
+    """Half the gearbox friction: the case-1 step's overshoot moves by points (it is the fitted
+    figure), the dead band halves and the loop comes to rest elsewhere."""
+    committed = run_experiment(FAST, tmp_path / "a", quick=True, rerun=False, progress=False)
+    lighter = run_experiment(FAST, tmp_path / "b", quick=True, rerun=False, progress=False,
+                             overrides=["drive.gearbox_friction_nm=0.05"])
+    a, b = committed.cases["1"], lighter.cases["1"]
+    assert abs(a.overshoot_pct - b.overshoot_pct) > 2.0
+    assert b.friction_dead_band_m == pytest.approx(a.friction_dead_band_m / 2, rel=1e-9)
+    assert abs(a.final_value_m - b.final_value_m) > 1e-3
+    run = json.loads((tmp_path / "b" / "metrics.json").read_text())["run"]
+    assert run["overrides"] == {"drive.gearbox_friction_nm": 0.05}
+    other = json.loads((tmp_path / "a" / "metrics.json").read_text())["run"]
+    assert run["params_sha256"] != other["params_sha256"]
+
+
+def test_a_configuration_override_reaches_every_twin_the_experiment_makes(tmp_path):
+    """floor=carpet on the turn test (which chose the smooth floor): the drive chip sees the
+    carpet's grip in its error."""
+    smooth = run_experiment("turn-test", tmp_path / "a", quick=True, rerun=False, progress=False)
+    carpet = run_experiment("turn-test", tmp_path / "b", quick=True, rerun=False, progress=False,
+                            overrides=["floor=carpet"])
+    assert carpet.cases["1"] != smooth.cases["1"]
+
+
+def test_an_option_override_changes_the_protocol(tmp_path):
+    result = run_experiment("curvature", tmp_path, quick=True, rerun=False, progress=False,
+                            overrides=["options.directions=2"])
+    assert result.wheel_direction_deg == [0.0, 180.0]
+
+
+def test_the_run_block_records_where_a_result_came_from(tmp_path):
+    run_experiment(FAST, tmp_path, seed=3, quick=True, rerun=False, progress=False)
+    run = json.loads((tmp_path / "metrics.json").read_text())["run"]
+    assert run["experiment"] == FAST and run["seed"] == 3 and run["quick"] is True and run["overrides"] == {}
+    assert set(run["versions"]) >= {"mujoco", "numpy", "numba", "rerun-sdk"}
+    assert all(run["versions"][k] for k in ("mujoco", "numpy", "numba", "rerun-sdk"))
+    assert len(run["params_sha256"]) == 64 and run["package_version"] and run["git_commit"]
+    assert run["started_utc"] <= run["ended_utc"] and run["wall_s"] > 0
+    assert set(CLOCK_FIELDS) == {"started_utc", "ended_utc", "wall_s"}
+    assert all(k not in comparable_metrics(tmp_path)["run"] for k in CLOCK_FIELDS)
+
+
+@pytest.mark.parametrize("assignment, message", [
+    ("drive.gearbox_frictio=0.1", "unknown parameter path 'drive.gearbox_frictio'"),
+    ("drive.gearbox_friction_nm=abc", "drive.gearbox_friction_nm takes a number"),
+    ("drive.gearbox_friction_nm=-1", "gearbox_friction_nm: must be zero or positive"),
+    ("floor=lava", "floor must be one of smooth, tile, carpet"),
+    ("eeruf.period_s=0.01", "too short"),
+    ("eeruf.mode=medium", "sonar mode must be 'long' or 'short'"),
+    ("seed=4", "the seed is the run's own"),
+    ("wings.span_m=1", "unknown parameter path 'wings.span_m'"),
+    ("options.nothing=1", "unknown option 'options.nothing'"),
+    ("options.record_s=soon", "options.record_s takes a number"),
+    ("drive=1", "a parameter is GROUP.FIELD"),
+    ("justtext", "an override is PATH=VALUE"),
+])
+def test_a_bad_override_is_a_one_line_error_naming_the_path(assignment, message, tmp_path, capsys):
+    with pytest.raises(SpecError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        check_overrides(get_experiment(FAST), [assignment])
+    assert main(["run", FAST, "--quick", "--quiet", "--out", str(tmp_path / "x"), "--set", assignment]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("twin: error:") and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "x").exists() and not list(tmp_path.iterdir())  # nothing half-written
+
+
+def test_seeds_and_grids_parse_as_documented():
+    assert parse_seeds("0:4") == [0, 1, 2, 3] and parse_seeds("7") == [7] and parse_seeds("1,5") == [1, 5]
+    for bad in ("a:b", "3:3", "-1", "1,1"):
+        with pytest.raises(SweepError):
+            parse_seeds(bad)
+    plan = plan_sweep(FAST, [0, 1], {"drive.gearbox_friction_nm": ["0.05", "0.1"], "floor": ["tile", "carpet"]})
+    assert len(plan.specs) == 8 and plan.swept == ("drive.gearbox_friction_nm", "floor")
+    assert len({s.key for s in plan.specs}) == 8
+    sampled = plan_sweep(FAST, [0], ranges={"drive.gearbox_friction_nm": (0.05, 0.15)}, samples=5)
+    values = sorted(dict(s.overrides)["drive.gearbox_friction_nm"] for s in sampled.specs)
+    assert len(values) == 5 and all(0.05 <= v <= 0.15 for v in values)
+    # a Latin hypercube: one sample in each fifth of the range
+    assert sorted(int((v - 0.05) / 0.02) for v in values) == [0, 1, 2, 3, 4]
+
+
+@pytest.fixture(scope="module")
+def four_runs(tmp_path_factory):
+    """A 4-run sweep (2 seeds x 2 frictions) on the local pool with 2 jobs."""
+    out = tmp_path_factory.mktemp("sweep_local")
+    plan = check_plan(FAST, [0, 1], {"drive.gearbox_friction_nm": ["0.05", "0.1"]}, quick=True)
+    result = run_sweep(plan, out, LocalEngine(2), progress=False)
+    return plan, out, result
+
+
+def _rows(folder):
+    with open(folder / "runs.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def test_a_sweep_writes_the_table_the_summary_and_the_plots(four_runs):
+    plan, out, result = four_runs
+    assert result.ran == 4 and result.failed == 0
+    rows = _rows(out)
+    assert [r["run"] for r in rows] == [s.key for s in plan.specs] and all(r["status"] == "complete" for r in rows)
+    table = pq.read_table(out / "runs.parquet").to_pylist()
+    assert [t["run"] for t in table] == [r["run"] for r in rows]
+    assert table[0]["cases.1.overshoot_pct"] == pytest.approx(float(rows[0]["cases.1.overshoot_pct"]), rel=1e-12)
+    by_friction = {float(r["drive.gearbox_friction_nm"]): float(r["cases.1.overshoot_pct"]) for r in rows}
+    assert abs(by_friction[0.05] - by_friction[0.1]) > 2.0  # the physics, through the sweep
+    summary = (out / "summary.md").read_text()
+    assert "## By drive.gearbox_friction_nm" in summary and "| cases.1.overshoot_pct | 0.05 | 2 |" in summary
+    assert (out / "summary.png").stat().st_size > 10_000
+    assert (out / "plots" / "cases.1.overshoot_pct.png").stat().st_size > 10_000
+
+
+def test_the_same_specs_give_the_same_rows_one_by_one(four_runs, tmp_path):
+    plan, out, _ = four_runs
+    for spec in plan.specs[:2]:
+        figures = run_spec(spec, tmp_path / spec.key)
+        row = next(r for r in _rows(out) if r["run"] == spec.key)
+        assert all(row[k] == str(v) for k, v in figures.items() if v is not None and not isinstance(v, bool))
+        assert comparable_metrics(tmp_path / spec.key) == comparable_metrics(out / "runs" / spec.key)
+
+
+def test_the_same_specs_give_the_same_rows_on_a_local_ray_instance(four_runs, tmp_path):
+    plan, out, _ = four_runs
+    engine = RayEngine(jobs=2)
+    try:
+        run_sweep(plan, tmp_path, engine, progress=False)
+    finally:
+        engine.close()
+    assert (tmp_path / "runs.csv").read_bytes() == (out / "runs.csv").read_bytes()
+    for spec in plan.specs:
+        assert comparable_metrics(tmp_path / "runs" / spec.key) == comparable_metrics(out / "runs" / spec.key)
+
+
+def test_a_rerun_skips_the_finished_runs(four_runs):
+    plan, out, _ = four_runs
+    stamps = {s.key: (out / "runs" / s.key / "metrics.json").stat().st_mtime_ns for s in plan.specs}
+    again = run_sweep(plan, out, LocalEngine(2), progress=False)
+    assert again.skipped == 4 and again.ran == 0
+    assert stamps == {s.key: (out / "runs" / s.key / "metrics.json").stat().st_mtime_ns for s in plan.specs}
+
+
+def test_a_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
+    """A timestep the chips' period cannot take fails its runs; the others complete."""
+    plan = check_plan(FAST, [0], {"simulation.timestep_s": ["0.001024", "0.0015"]}, quick=True)
+    result = run_sweep(plan, tmp_path, LocalEngine(2), progress=False)
+    rows = {r["simulation.timestep_s"]: r for r in _rows(tmp_path)}
+    assert rows["0.001024"]["status"] == "complete"
+    assert rows["0.0015"]["status"] == "failed" and "does not divide" in rows["0.0015"]["error"]
+    assert result.failed == 1 and "## Failed runs" in (tmp_path / "summary.md").read_text()
+
+
+def test_bad_sweeps_are_clear_errors_that_write_nothing(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    cases = [
+        (["sweep", "no-such-thing"], "unknown experiment 'no-such-thing'"),
+        (["sweep", FAST, "--set", "drive.nothing=1,2"], "unknown parameter path 'drive.nothing'"),
+        (["sweep", FAST, "--set", "drive.gearbox_friction_nm=0.1,x"], "takes a number"),
+        (["sweep", FAST, "--seeds", "5:2"], "--seeds"),
+        (["sweep", FAST, "--sample", "drive.gearbox_friction_nm=0.1:0.2"], "--samples"),
+        (["sweep", FAST, "--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach the Ray cluster at 127.0.0.1:1"),
+        (["sweep", FAST, "--address", "127.0.0.1:1"], "goes with --backend ray"),
+        (["sweep", FAST, "--jobs", "0"], "at least 1"),
+    ]
+    for argv, message in cases:
+        assert main([*argv, "--out", str(out), "--quiet"]) == 2, argv
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err, (argv, err)
+        assert not out.exists(), argv
+
+
+def test_make_engine_names_its_backends():
+    assert make_engine("local", 2).name == "local"
+    with pytest.raises(ValueError, match="known backends: local, ray"):
+        make_engine("slurm", 2)
+    with pytest.raises(EngineError, match="HOST:PORT"):
+        RayEngine(1, address="nowhere")
