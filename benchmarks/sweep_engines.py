@@ -4,7 +4,7 @@
 * each engine's cost per run on a task that does nothing: the process pool's against Ray's
   (a local Ray instance), so that a user can judge when runs are long enough for either.
 
-    python benchmarks/sweep_engines.py [--experiment step-response] [--runs 8] [--no-ray]
+    python benchmarks/sweep_engines.py [--experiment behaviour-mapping-rect] [--runs 8] [--no-ray]
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from experiments.engine import LocalEngine, RayEngine  # noqa: E402
-from experiments.sweep import check_plan, run_sweep  # noqa: E402
+from experiments.sweep import check_plan, run_spec  # noqa: E402
 
 EMPTY_TASKS = 64  # CHOSEN: enough that the per-task cost dominates the start-up of the workers
 
@@ -29,27 +29,31 @@ def nothing(k: int) -> int:
 
 
 def sweep_seconds(experiment: str, runs: int, jobs: int) -> float:
+    """The runs' wall time on the engine (the workers' start included; the tables and plots,
+    written afterwards in the parent, left out)."""
     plan = check_plan(experiment, list(range(runs)), quick=True)
     with tempfile.TemporaryDirectory() as tmp:
+        tasks = {spec.key: partial(run_spec, spec, Path(tmp) / spec.key) for spec in plan.specs}
         start = time.perf_counter()
-        run_sweep(plan, Path(tmp), LocalEngine(jobs), progress=False)
+        list(LocalEngine(jobs).run(tasks))
         return time.perf_counter() - start
 
 
 def per_task_ms(engine, tasks: int = EMPTY_TASKS) -> tuple[float, float]:
-    """(first batch's seconds, including the workers' start; the cost per task after it, ms)."""
-    work = {str(k): partial(nothing, k) for k in range(tasks)}
+    """(the seconds of an engine.run of one empty task: the workers' start for the pool, a round
+    trip for Ray; the marginal cost of each further task, ms)."""
     start = time.perf_counter()
-    list(engine.run({"warm": partial(nothing, -1)}))
-    warm = time.perf_counter() - start
+    list(engine.run({"one": partial(nothing, -1)}))
+    one = time.perf_counter() - start
     start = time.perf_counter()
-    list(engine.run(work))
-    return warm, (time.perf_counter() - start) / tasks * 1e3
+    list(engine.run({str(k): partial(nothing, k) for k in range(tasks + 1)}))
+    many = time.perf_counter() - start
+    return one, (many - one) / tasks * 1e3
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--experiment", default="step-response")
+    parser.add_argument("--experiment", default="behaviour-mapping-rect")
     parser.add_argument("--runs", type=int, default=8)
     parser.add_argument("--no-ray", action="store_true")
     args = parser.parse_args()
@@ -59,7 +63,8 @@ def main() -> None:
     print(f"{args.runs} quick runs of {args.experiment}: {one:.1f} s with 1 job, {two:.1f} s with 2: "
           f"speed-up {one / two:.2f} on {os.cpu_count()} cores")
     warm, local = per_task_ms(LocalEngine(2))
-    print(f"local process pool: {local:.2f} ms a task (its pool of 2 starts in {warm:.2f} s, per run)")
+    print(f"local process pool: {local:.2f} ms a task beyond the first; {warm:.2f} s for one task "
+          "(the pool of 2 starts at each engine.run)")
     if not args.no_ray:
         start = time.perf_counter()
         engine = RayEngine(2)
@@ -68,8 +73,8 @@ def main() -> None:
             warm, ray = per_task_ms(engine)
         finally:
             engine.close()
-        print(f"Ray (local instance): {ray:.2f} ms a task (the instance starts in {started:.1f} s, once); "
-              f"ratio to the pool {ray / local:.2f}")
+        print(f"Ray (local instance): {ray:.2f} ms a task beyond the first; {warm:.3f} s for one task; the "
+              f"instance starts in {started:.1f} s, once. Ray's cost a task over the pool's: {ray / local:.2f}")
 
 
 if __name__ == "__main__":

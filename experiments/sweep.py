@@ -10,7 +10,7 @@ stopped. A run that fails is recorded with its error and does not stop the other
 Written into OUT: ``runs.csv`` and ``runs.parquet`` (one row per run: the spec, its status and
 every scalar figure of its result), ``summary.md`` (each figure's median, interquartile range
 and extremes per parameter value), ``plots/`` (per figure: a box and strip per parameter value
-beside its histogram) and ``summary.png`` (the histograms of the headline figures together).
+beside its histogram) and ``summary.png`` (every figure that varies, a box and a dot per run, together).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from experiments.runner import read_result, run_experiment
 from experiments.spec import RunSpec, SpecError, check_overrides, parse_assignment
 
 ROW_FIELDS = ("run", "experiment", "seed", "status", "error")
-MAX_SUMMARY_PLOTS = 12  # CHOSEN: the histograms in summary.png (a 4 x 3 grid stays legible)
+MAX_SUMMARY_PLOTS = 12  # CHOSEN: the figures in summary.png (a 4 x 3 grid stays legible)
 
 
 class SweepError(ValueError):
@@ -335,7 +335,9 @@ def write_plots(out_dir: Path, rows: list[dict[str, Any]], plan: SweepPlan) -> N
     plots = out_dir / "plots"
     plots.mkdir(exist_ok=True)
     swept, groups = _groups(rows, plan)[0]
-    for metric in metrics:
+    varying = [m for m in metrics if len({r[m] for g in groups.values() for r in g}) > 1]
+    constant = [m for m in metrics if m not in varying]
+    for metric in varying:  # a figure the same in every run is in summary.md; it needs no plot
         fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
         labels = [v for v, g in groups.items() if g]
         data = [[r[metric] for r in groups[v]] for v in labels]
@@ -353,24 +355,29 @@ def write_plots(out_dir: Path, rows: list[dict[str, Any]], plan: SweepPlan) -> N
         fig.tight_layout()
         fig.savefig(plots / f"{metric.replace('/', '_')}.png", dpi=90)
         plt.close(fig)
-    shown = metrics[:MAX_SUMMARY_PLOTS]
+    shown = varying[:MAX_SUMMARY_PLOTS]
     if shown:
         cols = min(4, len(shown))
         rows_n = math.ceil(len(shown) / cols)
-        fig, axes = plt.subplots(rows_n, cols, figsize=(3.4 * cols, 2.6 * rows_n), squeeze=False)
+        fig, axes = plt.subplots(rows_n, cols, figsize=(3.2 * cols, 2.7 * rows_n), squeeze=False)
+        labels = [v for v, g in groups.items() if g]
+        rng = np.random.default_rng(0)
         for ax, metric in zip(axes.flat, shown):
-            for value, group in groups.items():
-                if group:
-                    ax.hist([r[metric] for r in group], bins="auto", alpha=0.6,
-                            label=f"{swept} = {value}" if plan.swept else None)
+            data = [[r[metric] for r in groups[v]] for v in labels]
+            ax.boxplot(data, showfliers=False, widths=0.5)
+            for k, values in enumerate(data, start=1):
+                ax.plot(k + rng.uniform(-0.15, 0.15, len(values)), values, "o", ms=3.5, alpha=0.7,
+                        color="tab:blue")
+            ax.set_xticks(range(1, len(labels) + 1), labels if plan.swept else ["all runs"], fontsize=7)
             ax.set_title(metric, fontsize=8)
             ax.tick_params(labelsize=7)
         for ax in list(axes.flat)[len(shown):]:
             ax.axis("off")
-        if plan.swept:
-            axes.flat[0].legend(fontsize=6)
         complete = sum(r["status"] == "complete" for r in rows)
-        fig.suptitle(f"Sweep of {plan.experiment}: {complete} runs", fontsize=10)
+        title = f"Sweep of {plan.experiment}: {complete} runs, one dot each" + (f", by {swept}" if plan.swept else "")
+        if constant:
+            title += "\nthe same in every run: " + ", ".join(constant)
+        fig.suptitle(title, fontsize=9)
         fig.tight_layout()
         fig.savefig(out_dir / "summary.png", dpi=90)
         plt.close(fig)

@@ -67,6 +67,7 @@ class CurvatureResult:
     curvature_deg_per_m: list[float]
     distance_m: float
     misalignment_deg: list[float]
+    max_abs_curvature_deg_per_m: float  # the headline figure, for sweeps and summaries
 
 
 def section(r: CurvatureResult) -> list[str]:
@@ -92,7 +93,8 @@ def run(context: ExperimentContext, directions: int, distance_m: float) -> Curva
     for direction in directions:
         curvature.append(drive_once(context, direction, distance))
     _plot(context.out_dir / "curvature.png", directions, curvature)
-    return CurvatureResult(directions, curvature, distance, list(context.params.steering.misalignment_deg))
+    return CurvatureResult(directions, curvature, distance, list(context.params.steering.misalignment_deg),
+                           max(abs(c) for c in curvature))
 
 
 def _plot(path, directions, curvature) -> None:
