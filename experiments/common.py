@@ -1,5 +1,5 @@
 """Helpers shared by the experiments (the experimenter's, not the robot's): recording a chip's
-signals at its own rate, turning the wheels and waiting for them to settle, the sensing period."""
+signals at its own rate, the sensing period (turning the wheels and waiting: twin/api.py steer_to)."""
 
 from __future__ import annotations
 
@@ -41,28 +41,6 @@ def trace_chip(twin: Twin, chip: HCTL1100, truth=None, start_s: float | None = N
     # just after the chips' own sample at the same instant (scheduled later, so run later)
     twin.scheduler.every(twin.chip_period_s, record, f"trace.{chip.name}", phase_s=twin.time_s)
     return trace
-
-
-STEER_SETTLED_S = 0.2  # CHOSEN: the steering has settled once it holds this long
-
-
-def steer_to(twin: Twin, wheel_deg: float, timeout_s: float = 4.0) -> None:
-    """Turn the wheels to ``wheel_deg`` (the shorter way) and wait until the steering chip has
-    held its position (within 2 counts) for 0.2 s, judged at every chip sample."""
-    target = round(((wheel_deg + 180.0) % 360.0 - 180.0) * twin.params.steering.counts_per_wheel_degree)
-    twin.steering.move_to(target)
-    chip = twin.steer_chip
-    since: list[float | None] = [None]
-
-    def settled() -> bool:
-        if abs(chip.command - chip.actual_position) > 2:
-            since[0] = None
-            return False
-        if since[0] is None:
-            since[0] = twin.time_s
-        return twin.time_s - since[0] >= STEER_SETTLED_S
-
-    twin.run_until(settled, timeout_s, poll_s=twin.chip_period_s)
 
 
 MAPPING_PERIOD_S = 0.25  # §7.3: the robot's EERUF period in the mapping runs

@@ -101,7 +101,7 @@ def spin_friction_torque_nm(params: RobotParams, floor: FloorType) -> float:
     return floor.friction[1] * static_wheel_load_n(params)
 
 
-def _apply_spin_friction(spec: mujoco.MjSpec, params: RobotParams, floor: FloorType) -> None:
+def apply_spin_friction(spec: mujoco.MjSpec, params: RobotParams, floor: FloorType) -> None:
     """The tyres' scrub resistance to steering, as Coulomb friction on the steering shafts.
 
     MuJoCo's torsional contact friction (condim 4) at this size (0.14 N m per wheel on tile)
@@ -131,7 +131,7 @@ def build_scene_spec(params: RobotParams, arena: Arena, floor: FloorType,
     frame = scene.worldbody.add_frame(name="robot_mount", pos=[x, y, 0.0])
     with _quiet_empty_prefix_warning():
         scene.attach(robot, frame=frame, prefix="")
-    _apply_spin_friction(scene, params, floor)
+    apply_spin_friction(scene, params, floor)
     return scene, description
 
 

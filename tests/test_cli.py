@@ -59,8 +59,16 @@ def test_export_writes_loadable_mjcf_scenes_and_urdf(tmp_path, capsys):
         reference.nbody, reference.njnt, reference.neq, reference.ntendon, reference.nu, reference.nsensor)
     assert exported.body_mass.sum() == pytest.approx(reference.body_mass.sum())
     np.testing.assert_allclose(exported.key("home").qpos, reference.key("home").qpos)
+    text = (tmp_path / "scene_rectangle.xml").read_text()
+    assert '<include file="robot.xml"/>' in text and 'name="chassis"' not in text  # Menagerie's layout
+    np.testing.assert_allclose(exported.dof_frictionloss, reference.dof_frictionloss, rtol=1e-5)  # MJCF prints 6 digits
     robot = mujoco.MjModel.from_xml_path(str(tmp_path / "robot.xml"))
     assert robot.body_mass.sum() == pytest.approx(5.0)
+    from dm_control import mujoco as dm_mujoco  # the files load the way dm_control's tasks load theirs
+
+    physics = dm_mujoco.Physics.from_xml_path(str(tmp_path / "scene_rectangle.xml"))
+    physics.step()
+    assert physics.named.data.qpos["root"].shape == (7,) and np.isfinite(physics.data.qpos).all()
     urdf = yourdfpy.URDF.load(str(tmp_path / "robot.urdf"), load_meshes=False)
     assert "chassis" in urdf.link_map
 

@@ -18,7 +18,8 @@ from twin.robot import RobotConstants, RobotInterface
 from twin.runtime import GroundTruth, Twin, TwinConfig
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("model", "controllers", "twin", "navigation", "simulator2d", "experiments", "calibration", "reports", "cli")
+PACKAGES = ("model", "controllers", "twin", "navigation", "simulator2d", "experiments", "envs", "calibration", "reports",
+            "cli")
 
 
 def test_the_import_contracts_are_kept(monkeypatch):

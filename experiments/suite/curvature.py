@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from experiments.common import steer_to
+from twin.api import steer_to
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
 from twin.runtime import Twin, TwinConfig

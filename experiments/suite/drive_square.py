@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from experiments.common import steer_to
+from twin.api import steer_to
 from experiments.context import ExperimentContext
 from model.params import DEFAULT_PARAMS
 from experiments.plots import plot_paths

@@ -1,0 +1,72 @@
+"""The Python API in SI units (twin/api.py): commands reach the chips in their registers'
+steps, the robot's sensors and the truth are read apart, reset starts again."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from model.params import DEFAULT_PARAMS
+from twin.api import SynchroDrive
+
+
+def test_drive_and_steer_in_metres_and_radians():
+    robot = SynchroDrive(arena="open", seed=0, sonar_period_s=None)
+    start = robot.truth().xy_m
+    speed, acceleration = robot.drive(0.5, speed_m_s=0.2, acceleration_m_s2=0.35)
+    t = robot.truth()
+    assert math.hypot(t.xy_m[0] - start[0], t.xy_m[1] - start[1]) == pytest.approx(0.5, abs=0.01)
+    assert robot.sensors().odometry_m[0] == pytest.approx(0.5, abs=0.005)
+    # the chip's steps: whole counts a sample for the speed, 1/256 count a sample squared
+    e, T = DEFAULT_PARAMS.odometry.counts_per_m, DEFAULT_PARAMS.controller.chip_period_s
+    assert speed == pytest.approx(round(0.2 * e * T) / (e * T)) and abs(speed - 0.2) < 0.025
+    assert abs(acceleration - 0.35) < 0.35 / 256 / (e * T * T) * 256 * 0.5 + 1e-9
+    given = robot.steer(math.pi / 2)
+    assert given == pytest.approx(math.pi / 2) and robot.sensors().wheel_angle_rad == pytest.approx(math.pi / 2, abs=1e-3)
+    robot.drive(0.3)
+    t2 = robot.truth()
+    assert t2.xy_m[1] - t.xy_m[1] == pytest.approx(0.3, abs=0.01) and abs(t2.xy_m[0] - t.xy_m[0]) < 0.01
+    assert abs(math.degrees(t2.yaw_rad)) < 1.5  # synchro-drive: the chassis kept its heading (curvature ~1 deg/m)
+
+
+def test_speed_head_magnetometer_and_sonar():
+    robot = SynchroDrive(arena="rectangle", seed=1)
+    given = robot.set_speed(0.1)
+    e, T = DEFAULT_PARAMS.odometry.counts_per_m, DEFAULT_PARAMS.controller.chip_period_s
+    assert given == pytest.approx(2 / (e * T))  # whole counts a sample: 2 is the nearest to 0.1 m/s
+    start = robot.sensors().odometry_m[0]
+    robot.run(2.0)
+    assert (robot.sensors().odometry_m[0] - start) / 2.0 == pytest.approx(given, rel=0.1)
+    robot.stop()
+    robot.run(0.5)
+    assert robot.truth().speed_m_s < 0.01
+    assert robot.turn_head(math.radians(45)) == pytest.approx(math.radians(45))
+    assert robot.sensors().head_angle_rad == pytest.approx(math.radians(45))
+    assert 0.4 < math.hypot(*robot.read_magnetometer()) < 0.6  # the Earth's 0.5 Oe, by the robot's calibration
+    s = robot.sensors()
+    assert s.ranges_m.shape == (8,) and s.valid.dtype == bool and s.round_time_s is not None
+    assert np.nanmax(s.ranges_m) < 3.0  # the rectangle's walls
+
+
+def test_reset_starts_again_and_the_same_seed_repeats():
+    robot = SynchroDrive(arena="rectangle", seed=2)
+    robot.drive(0.2)
+    first = robot.sensors().ranges_m
+    robot.reset()
+    assert robot.time_s == 0.0 and robot.sensors().odometry_m == (0.0, 0.0)
+    robot.drive(0.2)
+    assert np.array_equal(robot.sensors().ranges_m, first, equal_nan=True)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda r: r.drive(float("nan")), "distance_m must be a finite number"),
+    (lambda r: r.drive(0.1, speed_m_s=0.0), "speed_m_s must be a positive"),
+    (lambda r: r.steer("left"), "wheel_angle_rad must be a finite number"),
+    (lambda r: r.run(-1.0), "non-negative|must be"),
+])
+def test_bad_commands_are_clear_errors(call, message):
+    robot = SynchroDrive(seed=0, sonar_period_s=None)
+    with pytest.raises(ValueError, match=message):
+        call(robot)

@@ -1,0 +1,90 @@
+"""The environments: dm_env's own test mixin on both tasks, Gymnasium's env checker on both
+registered ids, seeded episodes that repeat, observations that carry only the robot's own
+information, and a hand-written controller that reaches the goal."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium
+import numpy as np
+import pytest
+from absl.testing import absltest
+from dm_env import test_utils
+from gymnasium.utils.env_checker import check_env
+
+import envs.gym  # noqa: F401  (registers the ids)
+from envs.dm import ROBOT_OBSERVATIONS, SynchroDriveEnv
+from envs.tasks import GOAL_RADIUS_M
+
+
+class TestReachGoalWithDmEnvsMixin(test_utils.EnvironmentTestMixin, absltest.TestCase):
+    """dm_env's own checks: specs, reset, steps, the episode's end and restart."""
+
+    def make_object_under_test(self):
+        return SynchroDriveEnv("reach_goal", seed=0)
+
+
+class TestExploreWithDmEnvsMixin(test_utils.EnvironmentTestMixin, absltest.TestCase):
+    def make_object_under_test(self):
+        return SynchroDriveEnv("explore", seed=0)
+
+
+@pytest.mark.parametrize("env_id", sorted(envs.gym.IDS))
+@pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")  # the actions are in SI units, by design
+def test_gymnasium_checker_passes(env_id):
+    env = gymnasium.make(env_id, render_mode="rgb_array")
+    check_env(env.unwrapped, skip_render_check=False)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8 and frame.std() > 5.0
+
+
+def test_a_seed_repeats_its_episode_and_another_differs():
+    def episode(seed):
+        env = gymnasium.make("SynchroDrive/ReachGoal-v0")
+        obs, _ = env.reset(seed=seed)
+        out = [obs["goal_m"].copy()]
+        for _ in range(6):
+            obs, *_ = env.step(np.array([0.15, 0.5, 0.3], dtype=np.float32))
+            out.append(np.concatenate([obs["odometry"], obs["sonar_ranges_m"]]))
+        return out
+
+    a, b, c = episode(3), episode(3), episode(4)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert not np.array_equal(a[0], c[0])  # another seed, another goal
+
+
+def test_observations_are_the_robots_own():
+    env = SynchroDriveEnv("explore", seed=0)
+    assert set(env.observation_spec()) == set(ROBOT_OBSERVATIONS)  # explore tells the robot nothing more
+    step = env.reset()
+    for _ in range(8):
+        step = env.step([0.2, 0.0, 0.5])
+    o = step.observation
+    truth = env.twin.truth.xy
+    assert o["odometry"][0] > 0.2  # it drove
+    assert not np.allclose(o["odometry"][:2], truth)  # odometry starts at zero, not at the arena's position
+    assert abs(o["head_angle_rad"][0] - 0.5) < math.radians(0.75)  # the head went where it was sent
+    assert o["sonar_valid"].sum() > 0 and 0.4 < np.hypot(*o["magnetometer_oe"]) < 0.6  # the sensors read
+
+
+def test_a_hand_written_controller_reaches_the_goal():
+    env = SynchroDriveEnv("reach_goal", seed=0)
+    step, total = env.reset(), 0.0
+    while not step.last():
+        x, y, theta = step.observation["odometry"]
+        dx, dy = step.observation["goal_m"] - (x, y)
+        step = env.step([min(0.2, 0.8 * math.hypot(dx, dy)), math.atan2(dy, dx) - theta, 0.0])
+        total += step.reward
+    goal = env.task.goal
+    assert step.discount == 0.0 and np.hypot(*(env.twin.truth.xy - goal)) <= GOAL_RADIUS_M and total > 1.0
+
+
+def test_a_bad_action_or_task_is_a_clear_error():
+    with pytest.raises(ValueError, match="known tasks: reach_goal, explore"):
+        SynchroDriveEnv("fly")
+    env = SynchroDriveEnv("explore")
+    env.reset()
+    with pytest.raises(ValueError, match="three finite numbers"):
+        env.step([float("nan"), 0.0, 0.0])
