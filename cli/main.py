@@ -203,7 +203,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:
         print(f"twin reproduce: error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr)
         return EXIT_USAGE
-    report = reproduce(Path(args.out), progress=not args.quiet, chapters=chapters, quick=args.quick, jobs=args.jobs)
+    if args.full and args.quick:
+        raise ValueError("--full runs the distributions at the thesis's lengths: it cannot go with --quick")
+    report = reproduce(Path(args.out), progress=not args.quiet, chapters=chapters, quick=args.quick, jobs=args.jobs,
+                       full=args.full)
     print(report)
     return 0
 
@@ -318,6 +321,8 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--chapter", type=int, action="append", metavar="N",
                            help="a chapter to reproduce (repeatable; default: all that the twin has: 4, 5, 7, 8)")
     reproduce.add_argument("--quick", action="store_true", help="shortened experiments (for tests)")
+    reproduce.add_argument("--full", action="store_true",
+                           help="Chapter 8 also as distributions: 16 seeds and a hypercube of the drift's unknowns")
     reproduce.add_argument("--jobs", type=int, default=None, metavar="N",
                            help="runs at a time in separate processes (default: the machine's cores); "
                                 "the report is the same for any N")

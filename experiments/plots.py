@@ -79,3 +79,51 @@ def log_map_growth(rec, entity: str, snapshots: list[tuple[float, list, list]], 
         rec.log(f"{entity}/links", rr.LineStrips3D([[[ax + ox, ay + oy, 0.01], [bx + ox, by + oy, 0.01]]
                                                     for (ax, ay), (bx, by) in links], radii=0.004,
                                                    colors=[[30, 100, 220]]))
+
+
+GROWTH_FRAMES = 6  # CHOSEN: the map's growth in six frames, evenly spaced in the snapshots
+
+
+def plot_map_frames(path: Path, arena, snapshots: list[tuple[float, list, list]], origin_xy: tuple[float, float],
+                    title: str) -> None:
+    """The map growing, in frames (as Figs 8.9-8.20 show it): ``snapshots`` of (time, node
+    positions, links as position pairs) in the odometric frame, placed at ``origin_xy``."""
+    if not snapshots:
+        return
+    picks = sorted({round(k * (len(snapshots) - 1) / (GROWTH_FRAMES - 1)) for k in range(GROWTH_FRAMES)})
+    fig, axes = plt.subplots(1, len(picks), figsize=(2.8 * len(picks), 3.0), squeeze=False)
+    ox, oy = origin_xy
+    for ax, k in zip(axes[0], picks):
+        t, nodes, links = snapshots[k]
+        draw_arena(ax, arena)
+        for (ax_, ay), (bx, by) in links:
+            ax.plot([ox + ax_, ox + bx], [oy + ay, oy + by], "-", color="tab:blue", lw=0.6)
+        ax.plot([ox + x for x, _ in nodes], [oy + y for _, y in nodes], "o", color="tab:blue", ms=2.5)
+        ax.set_title(f"t = {t:.0f} s, {len(nodes)} nodes", fontsize=8)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_node_fields(path: Path, arena, topomap, origin_xy: tuple[float, float], title: str) -> None:
+    """The magnetic field stored at each node (Oe, the odometric frame, as Figs 8.14 and 8.27),
+    drawn from the node at 0.4 m per oersted over the map."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    draw_arena(ax, arena)
+    draw_topomap(ax, topomap, origin_xy, lw=0.5, ms=3)
+    ox, oy = origin_xy
+    fielded = [n for n in topomap.nodes.values() if n.field is not None]
+    if fielded:
+        ax.quiver([ox + n.x_m for n in fielded], [oy + n.y_m for n in fielded], [n.field[0] for n in fielded],
+                  [n.field[1] for n in fielded], angles="xy", scale_units="xy", scale=2.5, color="tab:purple",
+                  width=0.004, label="stored field (0.4 m per oersted)")
+        ax.legend(loc="upper right", fontsize=7)
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -28,10 +28,14 @@ def truth_scorer(twin, rows: list[dict], origin: tuple[float, float, float] | No
     return score
 
 
+ENDINGS = ("visits", "collision", "time limit")
+
+
 @dataclass
 class NavigationSummary:
-    """A navigation run: visits made, the largest errors seen at the nodes and true, the first
-    visit reached after a collision (None: none)."""
+    """A navigation run: visits made, the largest errors seen at the nodes (|S_e|, the angle the
+    magnetometer showed) and true, the first collision's visit (the visit reached after it, or
+    the one it ended; None: none) and what ended the run (ENDINGS)."""
 
     visits: int
     max_estimated_error_m: float
@@ -39,14 +43,28 @@ class NavigationSummary:
     max_true_error_m: float
     max_true_angle_error_deg: float
     collision_visit: int | None
+    ended_by: str
 
 
-def summarise(rows: list[dict]) -> NavigationSummary:
+def summarise(rows: list[dict], ended_by: str = "visits") -> NavigationSummary:
+    if ended_by not in ENDINGS:
+        raise ValueError(f"a run ends by one of {ENDINGS}, got {ended_by!r}")
+    collided = next((r["visit"] for r in rows if r["collided"]), None)
+    if ended_by == "collision" and collided is None:
+        collided = len(rows) + 1  # the collision ended the visit it was making
     return NavigationSummary(len(rows), max((r["estimated_error_m"] for r in rows), default=0.0),
                              max((abs(r["error_theta_deg"]) for r in rows), default=0.0),
                              max((r["true_error_m"] for r in rows), default=0.0),
-                             max((abs(r["true_angle_error_deg"]) for r in rows), default=0.0),
-                             next((r["visit"] for r in rows if r["collided"]), None))
+                             max((abs(r["true_angle_error_deg"]) for r in rows), default=0.0), collided, ended_by)
+
+
+def run_navigation(twin, robot, correcting: bool, limit_s: float) -> str:
+    """The experimenter's rule for a navigation run (§8.3, §8.4): without correction a collision
+    ends it, as it ended the thesis's runs; with correction a bump is recorded and the run goes
+    on to its visit budget. Returns what ended it (ENDINGS)."""
+    bumped = (lambda: False) if correcting else (lambda: robot.collisions > 0)
+    twin.run_until(lambda: robot.done or bumped(), limit_s)
+    return "visits" if robot.done else "collision" if bumped() else "time limit"
 
 
 def navigation_rows(without: NavigationSummary, with_correction: NavigationSummary,
@@ -54,6 +72,8 @@ def navigation_rows(without: NavigationSummary, with_correction: NavigationSumma
     """The report's table of the two navigation runs."""
     def row(label: str, n: NavigationSummary) -> str:
         collision = "none" if n.collision_visit is None else f"at visit {n.collision_visit}"
+        if n.ended_by == "collision":
+            collision += ", which ended the run"
         return (f"| {label} | {n.visits} | {100 * n.max_true_error_m:.1f} cm, {n.max_true_angle_error_deg:.1f} deg | "
                 f"{100 * n.max_estimated_error_m:.1f} cm, {n.max_estimated_angle_error_deg:.1f} deg | {collision} |")
 

@@ -217,11 +217,16 @@ def compare_table(f: Figures) -> list[str]:
 
 def _navigation(f: Figures, name: str) -> str:
     g = lambda key: f.e(name, key)  # noqa: E731
-    collided = [g(f"{k}.collision_visit") for k in ("without_correction", "with_correction")]
-    return (f"largest true error {_cm(g('without_correction.max_true_error_m'))} and "
-            f"{g('without_correction.max_true_angle_error_deg'):.1f} degrees without correction, "
-            f"{_cm(g('with_correction.max_true_error_m'))} and {g('with_correction.max_true_angle_error_deg'):.1f} "
-            f"with; {'no collision' if collided == [None, None] else 'a collision'}")
+
+    def run(key: str, label: str) -> str:
+        collision = g(f"{key}.collision_visit")
+        ending = ("no collision" if collision is None else f"a collision at visit {collision}"
+                  + (", which ended it" if g(f"{key}.ended_by") == "collision" else ""))
+        return (f"{label}: {g(f'{key}.visits')} visits, largest error {_cm(g(f'{key}.max_estimated_error_m'))} seen "
+                f"at the nodes (|S_e|), {_cm(g(f'{key}.max_true_error_m'))} and "
+                f"{g(f'{key}.max_true_angle_error_deg'):.1f} degrees true, {ending}")
+
+    return run("without_correction", "without correction") + "; " + run("with_correction", "with K = 0.5")
 
 
 def chapter_8_table(f: Figures) -> list[str]:
@@ -259,6 +264,13 @@ def chapter_8_table(f: Figures) -> list[str]:
                      f"{'complete' if e(s, 'complete') else 'not complete'} in {e(s, 'sim_time_s'):.0f} s: "
                      f"{e(s, 'nodes')} nodes, {e(s, 'triangles')} triangles, {e(s, 'object_in_the_way')} vertices "
                      f"object-in-the-way, {e(s, 'mapping_collisions')} collisions; retracing: " + _navigation(f, s)))
+    for path in ("triangle", "square"):
+        name = f"drift-budget-{path}"
+        cells = [f"{cause}: {100 * e(name, f'runs.{path}: {cause}.position_error_per_m'):.2f} cm/m, "
+                 f"{e(name, f'runs.{path}: {cause}.heading_error_deg_per_m'):.3f} deg/m"
+                 for cause in ("all causes", "no misalignment", "stiff belts", "no slip", "none")]
+        rows.append((f"drift budget, {path}, without correction (switched off in turn)",
+                     "misalignment, belt stretch and wheel slip make the drift (§7.2d)", "; ".join(cells)))
     return _table(("experiment", "thesis", "twin"), rows)
 
 

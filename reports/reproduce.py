@@ -29,6 +29,7 @@ from model.arenas import ARENAS
 from model.scene import load_scene
 from model.summary import format_summary, scene_summary
 from reports.chapters import calibration_check_section, chapter_section, experiments_of
+from reports.distributions import distributions_section, run_distributions
 from reports.summary import build_summary, write_summary
 from twin.bench import as_rows, benchmark
 from twin.render import render_frame, save_png
@@ -63,7 +64,7 @@ def run_experiments(results: Results, chapters: tuple[int, ...], jobs: int) -> t
 
 
 def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = AVAILABLE_CHAPTERS,
-              quick: bool = False, jobs: int | None = None) -> Path:
+              quick: bool = False, jobs: int | None = None, full: bool = False) -> Path:
     """Write ``report.md`` (the model, the design model, the chapters asked for, the demo),
     ``summary.json`` (every headline figure, with the commit, date and machine),
     ``model_summary.json``, the renders and ``speed.md`` into ``out_dir``; ``jobs`` runs at a
@@ -132,6 +133,9 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
             if chapter == 7:  # the calibration check opens the hardware tests
                 section[2:2] = calibration_check_section(*calibration)
             lines += section
+    if full and 8 in chapters:
+        _progress(progress, "Chapter 8 as distributions (--full): sweeps over seeds and parameters")
+        lines += distributions_section(results, run_distributions(out_dir, jobs, progress))
     lines += chapter_section(results, None)
     lines += [
         "## Speed", "",

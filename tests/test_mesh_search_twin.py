@@ -37,7 +37,8 @@ def test_navigation_on_the_searched_map_reports_every_visit(rect, key):
     out, m = rect
     n = getattr(m, key)
     assert set(vars(n)) == {"visits", "max_estimated_error_m", "max_estimated_angle_error_deg", "max_true_error_m",
-                            "max_true_angle_error_deg", "collision_visit"}
+                            "max_true_angle_error_deg", "collision_visit", "ended_by"}
+    assert n.ended_by == "visits"
     assert n.visits == 3 and n.collision_visit is None
     assert n.max_true_error_m < 0.05  # three visits of the first nodes: the odometry is still good
     # the nodes hold the field read while mapping, so the magnetometer sees the chassis's angle:

@@ -63,3 +63,15 @@ def test_the_robot_is_displaced_without_the_encoders_seeing_it():
     assert math.degrees(twin.truth.yaw) == pytest.approx(30.0, abs=0.5)
     assert abs(twin.drive_chip.actual_position - counts[0]) <= 2 and abs(twin.steer_chip.actual_position - counts[1]) <= 2
     assert (twin.host.odometry.x_m, twin.host.odometry.y_m) == pytest.approx((0.0, 0.0), abs=0.002)
+
+
+def test_the_drift_budget_switches_the_causes_off(tmp_path):
+    """Without correction round the triangle: with every cause off the heading barely drifts;
+    with all on the misaligned wheels turn the chassis (§7.2d)."""
+    from experiments.runner import run_experiment
+
+    r = run_experiment("drift-budget-triangle", tmp_path, quick=True, rerun=False, progress=False)
+    all_on, all_off = r.runs["triangle: all causes"], r.runs["triangle: none"]
+    assert all_on.visits == all_off.visits == 4 and all_on.distance_m > 1.5
+    assert all_on.heading_error_deg_per_m > 2 * all_off.heading_error_deg_per_m
+    assert all_on.position_error_per_m == pytest.approx(all_on.position_error_m / all_on.distance_m)

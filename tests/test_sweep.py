@@ -196,3 +196,18 @@ def test_make_engine_names_its_backends():
         make_engine("slurm", 2)
     with pytest.raises(EngineError, match="HOST:PORT"):
         RayEngine(1, address="nowhere")
+
+
+def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
+    """`twin reproduce --full`'s section, on two quick seeds and a 4-point hypercube of one experiment."""
+    from reports.distributions import PARAMETER_RANGES, distributions_section, run_distributions
+
+    sweeps = run_distributions(tmp_path, jobs=2, progress=False, seeds=2, samples=4, names=["resync-translation"],
+                               quick=True)
+    plan, rows, cube, cube_rows = sweeps["resync-translation"]
+    assert len(rows) == 2 and len(cube_rows) == 4 and all(r["status"] == "complete" for r in rows + cube_rows)
+    assert {p for p in cube.swept} == set(PARAMETER_RANGES)
+    lines = distributions_section(None, sweeps)
+    table = [line for line in lines if line.startswith("| final_true_error_m |")]
+    assert table and table[0].count("|") == 8
+    assert (tmp_path / "distributions" / "resync-translation" / "seeds" / "summary.md").exists()

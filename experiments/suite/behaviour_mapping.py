@@ -18,7 +18,7 @@ from typing import Callable
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
-from experiments.plots import draw_arena, draw_topomap, log_map_growth
+from experiments.plots import draw_arena, draw_topomap, log_map_growth, plot_map_frames, plot_node_fields
 from navigation.onboard.mapping import BehaviourMapper
 from twin.runtime import Twin, TwinConfig
 from twin.sensors.eeruf import EERUFParams
@@ -79,6 +79,11 @@ def run_variant(context: ExperimentContext, variant: str, seconds: float,
                             float(sum(math.dist(a, b) for a, b in zip(truth, truth[1:]))),
                             [GrowthPoint(**h) for h in mapper.history[::8]])
     _plot(context.out_dir / f"map_{variant}.png", twin, mapper, truth)
+    start_xy = twin.scene.arena.start_pose[:2]
+    plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.scene.arena, mapper.snapshots, start_xy,
+                    f"Behaviour-based mapping ({variant}): the map's growth (compare Figs 8.9-8.20)")
+    plot_node_fields(context.out_dir / f"field_{variant}.png", twin.scene.arena, mapper.map, start_xy,
+                     f"The magnetic field stored at the nodes ({variant}; compare Fig 8.14)")
     rec = context.recording_of(twin)
     if rec is not None:  # the map beside the robot in the twin's recording
         log_map_growth(rec, "/world/map", mapper.snapshots, twin.scene.arena.start_pose[:2])
@@ -93,7 +98,8 @@ def section(r: MappingResult, name: str) -> list[str]:
         f"| the map's coverage after {r.sim_time_s:.0f} s | {r.coverage:.2f} |",
         f"| collisions | {r.collisions} |",
         "", "The thesis (§8.3): avoid plus coverage grows the map from the first triangle; coverage rises and tails off.",
-        "", f"![{name}]({name}/map_{variant}.png)",
+        "", f"![{name}]({name}/map_{variant}.png)", "", f"![{name} growth]({name}/growth_{variant}.png)", "",
+        f"![{name} field]({name}/field_{variant}.png)",
     ]
 
 

@@ -23,7 +23,8 @@ from experiments.suite.behaviour_mapping import MAPPING_S, QUICK_MAPPING_S, VARI
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
-from experiments.visits import NavigationSummary, navigation_rows, plot_visit_errors, summarise, truth_scorer, write_visits_csv
+from experiments.visits import (NavigationSummary, navigation_rows, plot_visit_errors, run_navigation, summarise,
+                                truth_scorer, write_visits_csv)
 from navigation.onboard.visiting import NodeVisitor, in_turn, least_visited
 from navigation.topomap import TopoMap
 from twin.runtime import TwinConfig
@@ -31,7 +32,7 @@ from twin.sensors.eeruf import EERUFParams
 
 K_CORRECTION = 0.5  # §8.3: K_xy = K_theta
 RECT_VISITS_PER_BLOCK, QUICK_VISITS_PER_BLOCK = 100, 3  # §8.3: 100 visits without correction, then 100 with
-CIRCLE_ROUNDS = 3  # CHOSEN: the saved map's nodes visited three times round in each run
+CIRCLE_VISITS = 60  # issue 15: at least 60 visits round the circle map, long enough for slow drift to show
 LIMIT_S = 3600.0  # CHOSEN: give up after this (the visits made are reported)
 
 
@@ -67,19 +68,20 @@ def section(r: BehaviourNavigationResult, name: str) -> list[str]:
 @SUITE.add("behaviour-navigation-rect", chapter=8, place="8.3.2", title="§8.3 navigation on the behaviour-made map, the rectangle",
            summary="§8.3: the rectangle mapped, then least-visited navigation, without then with correction",
            variant={"variant": "rect"},
-           full={"mapping_s": MAPPING_S, "visits_per_block": RECT_VISITS_PER_BLOCK, "circle_rounds": CIRCLE_ROUNDS},
-           quick={"mapping_s": QUICK_MAPPING_S, "visits_per_block": QUICK_VISITS_PER_BLOCK, "circle_rounds": None},
+           full={"mapping_s": MAPPING_S, "visits_per_block": RECT_VISITS_PER_BLOCK, "circle_visits": CIRCLE_VISITS},
+           quick={"mapping_s": QUICK_MAPPING_S, "visits_per_block": QUICK_VISITS_PER_BLOCK, "circle_visits": None},
            report=lambda r: section(r, "behaviour-navigation-rect"))
 @SUITE.add("behaviour-navigation-circle", chapter=8, place="8.3.4",
            title="§8.3 navigation on the behaviour-made map, round the circular object",
            summary="§8.3: the circle's saved map loaded, its nodes visited in order, without and with correction",
            variant={"variant": "circle"},
-           full={"mapping_s": MAPPING_S, "visits_per_block": RECT_VISITS_PER_BLOCK, "circle_rounds": CIRCLE_ROUNDS},
-           quick={"mapping_s": QUICK_MAPPING_S, "visits_per_block": QUICK_VISITS_PER_BLOCK, "circle_rounds": None},
+           full={"mapping_s": MAPPING_S, "visits_per_block": RECT_VISITS_PER_BLOCK, "circle_visits": CIRCLE_VISITS},
+           quick={"mapping_s": QUICK_MAPPING_S, "visits_per_block": QUICK_VISITS_PER_BLOCK, "circle_visits": None},
            report=lambda r: section(r, "behaviour-navigation-circle"))
 def run(context: ExperimentContext, variant: str, mapping_s: float, visits_per_block: int,
-        circle_rounds: int | None) -> BehaviourNavigationResult:
-    """``circle_rounds`` None: each node once (a quick run)."""
+        circle_visits: int | None) -> BehaviourNavigationResult:
+    """``circle_visits`` None: each node once (a quick run). Without correction a collision ends
+    a run (experiments/visits.py run_navigation)."""
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}; known: {', '.join(VARIANTS)}")
     mapping, mapper, twin = run_variant(context, variant, mapping_s)
@@ -87,39 +89,55 @@ def run(context: ExperimentContext, variant: str, mapping_s: float, visits_per_b
     topomap = TopoMap.load(saved, arena=twin.scene.arena.name)
     made = MapMade(mapping.nodes, mapping.links, mapping.triangles, mapping.coverage, mapping.sim_time_s)
     if variant == "rect":
-        runs = _least_visited_blocks(context, twin, topomap, visits_per_block)
+        runs, endings = _least_visited_blocks(context, twin, topomap, visits_per_block)
     else:
-        runs = {key: _in_order_run(context, variant, topomap, k, circle_rounds)
-                for key, k in (("without_correction", 0.0), ("with_correction", K_CORRECTION))}
+        runs, endings = {}, {}
+        for key, k in (("without_correction", 0.0), ("with_correction", K_CORRECTION)):
+            runs[key], endings[key] = _in_order_run(context, variant, topomap, k, circle_visits)
     for key, rows in runs.items():
         write_visits_csv(context.out_dir / f"visits_{key}.csv", rows)
     plot_visit_errors(context.out_dir / "errors.png", runs,
                       f"Navigation on the behaviour-made map ({variant}): error per visit (compare Fig 8.12-8.20)")
-    return BehaviourNavigationResult(made, summarise(runs["without_correction"]), summarise(runs["with_correction"]))
+    return BehaviourNavigationResult(made, *(summarise(runs[key], endings[key])
+                                             for key in ("without_correction", "with_correction")))
 
 
-def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap, block: int) -> dict[str, list[dict]]:
-    """Navigation mode straight after the mapping, on the same twin: a block without correction,
-    then one with it."""
+def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap,
+                          block: int) -> tuple[dict[str, list[dict]], dict[str, str]]:
+    """Navigation mode straight after the mapping, on the same twin: a block without correction
+    (ended early by a collision, as the thesis's runs were), then ``block`` visits with it."""
     start = twin.scene.arena.start_pose
     rows: list[dict] = []
+    switch = [block]  # the visits made without correction
     robot = NodeVisitor(twin.robot, topomap, least_visited, 2 * block,
-                        lambda visit: (0.0, 0.0) if visit <= block else (K_CORRECTION, K_CORRECTION),
+                        lambda visit: (0.0, 0.0) if visit <= switch[0] else (K_CORRECTION, K_CORRECTION),
                         on_visit=truth_scorer(twin, rows, start))
+    first_ended = ["visits"]
+
+    def done() -> bool:  # the experimenter: a collision without correction ends that block
+        if first_ended[0] == "visits" and len(robot.visits) < switch[0] and robot.collisions > 0:
+            first_ended[0], switch[0] = "collision", len(robot.visits)
+            robot.total = switch[0] + block
+        return robot.done
     twin.robot.install(robot)
     progress = context.progress_bar("behaviour-navigation-rect: least visited nodes", 2 * block, "visits")
     twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=twin.time_s)
     twin.eeruf.start(None)
-    twin.run_until(lambda: robot.done, LIMIT_S)
+    twin.run_until(done, LIMIT_S)
     progress.done()
     twin.eeruf.stop()
-    return {"without_correction": [r for r in rows if r["visit"] <= block],
-            "with_correction": [r for r in rows if r["visit"] > block]}
+    second_ended = "visits" if robot.done else "time limit"
+    if not robot.done and len(robot.visits) < switch[0]:
+        first_ended[0] = "time limit"
+    return ({"without_correction": [r for r in rows if r["visit"] <= switch[0]],
+             "with_correction": [r for r in rows if r["visit"] > switch[0]]},
+            {"without_correction": first_ended[0], "with_correction": second_ended})
 
 
 def _in_order_run(context: ExperimentContext, variant: str, topomap: TopoMap, k: float,
-                  rounds: int | None) -> list[dict]:
-    """The saved map loaded on a fresh twin at the start; the nodes in order of creation."""
+                  visits: int | None) -> tuple[list[dict], str]:
+    """The saved map loaded on a fresh twin at the start; the nodes in order of creation,
+    ``visits`` in all (None: each once); what ended the run."""
     arena, start, _, mode = VARIANTS[variant]
     config = TwinConfig(arena=arena, floor="tile", seed=context.seed,
                         start_pose=None if start is None else (start[0], start[1], 0.0),
@@ -127,7 +145,7 @@ def _in_order_run(context: ExperimentContext, variant: str, topomap: TopoMap, k:
     twin = context.make_twin(config, f"navigation_{variant}_k{k:g}")
     twin.host.keep_rounds = False
     order = sorted(topomap.nodes)
-    visits = len(order) * (rounds or 1)
+    visits = len(order) if visits is None else visits
     rows: list[dict] = []
     robot = NodeVisitor(twin.robot, copy.deepcopy(topomap), in_turn(order), visits, lambda visit: (k, k),
                         on_visit=truth_scorer(twin, rows))
@@ -136,8 +154,8 @@ def _in_order_run(context: ExperimentContext, variant: str, topomap: TopoMap, k:
     progress = context.progress_bar(f"behaviour-navigation-{variant}: {label} correction", visits, "visits")
     twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
     twin.eeruf.start(None)
-    twin.run_until(lambda: robot.done, LIMIT_S)
+    ended = run_navigation(twin, robot, k > 0, LIMIT_S)
     progress.done()
     twin.eeruf.stop()
-    return rows
+    return rows, ended
 

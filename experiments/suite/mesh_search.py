@@ -20,8 +20,9 @@ from dataclasses import dataclass
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
-from experiments.plots import draw_arena, draw_topomap, log_map_growth
-from experiments.visits import NavigationSummary, navigation_rows, plot_visit_errors, summarise, truth_scorer, write_visits_csv
+from experiments.plots import draw_arena, draw_topomap, log_map_growth, plot_map_frames, plot_node_fields
+from experiments.visits import (NavigationSummary, navigation_rows, plot_visit_errors, run_navigation, summarise,
+                                truth_scorer, write_visits_csv)
 from navigation.onboard.mapping import SearchBehaviour
 from navigation.onboard.visiting import NodeVisitor, in_turn
 from navigation.mesh_search import OBJECT_IN_THE_WAY, MeshSearch
@@ -39,9 +40,9 @@ VARIANTS = {
 }
 MAP_LIMIT_S = {"rect": 900.0, "circle": 2400.0}  # CHOSEN: give up mapping after this (reported)
 QUICK_MAP_LIMIT_S = 240.0  # CHOSEN: enough for the rectangle (about 180 s), so the tests see a finished search
-VISIT_ROUNDS = 2  # CHOSEN: the nodes retraced twice round
+VISIT_ROUNDS = 4  # issue 15: at least four rounds of the retrace, long enough for slow drift to show
 QUICK_VISITS = 3
-NAVIGATION_LIMIT_S = 1200.0
+NAVIGATION_LIMIT_S = 2400.0  # CHOSEN: give up a navigation run after this (the visits made are reported)
 
 
 def _config(context: ExperimentContext, variant: str) -> TwinConfig:
@@ -91,6 +92,11 @@ def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tup
     metrics = SearchedMap(len(search.map.nodes), len(search.map.links), len(search.map.triangles), search.complete,
                           sum(c.status == OBJECT_IN_THE_WAY for c in search.candidates.values()),
                           len(search.potential()), twin.time_s, spacing, clearance, robot.collisions)
+    start_xy = twin.scene.arena.start_pose[:2]
+    plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.scene.arena, robot.snapshots, start_xy,
+                    f"Exhaustive mesh search ({variant}): the map's growth (compare Figs 8.21-8.31)")
+    plot_node_fields(context.out_dir / f"field_{variant}.png", twin.scene.arena, search.map, start_xy,
+                     f"The magnetic field stored at the nodes ({variant}; compare Fig 8.27)")
     rec = context.recording_of(twin)
     if rec is not None:  # the map growing beside the robot in the twin's recording
         log_map_growth(rec, "/world/map", robot.snapshots, twin.scene.arena.start_pose[:2])
@@ -111,10 +117,10 @@ def navigate(context: ExperimentContext, variant: str, topomap: TopoMap, k: floa
     label = "with" if k > 0 else "without"
     progress = context.progress_bar(f"mesh-search-{variant}: navigation {label} correction", visits, "visits")
     twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
-    twin.run_until(lambda: robot.done, NAVIGATION_LIMIT_S)
+    ended = run_navigation(twin, robot, k > 0, NAVIGATION_LIMIT_S)
     progress.done()
     twin.eeruf.stop()
-    return summarise(rows), rows
+    return summarise(rows, ended), rows
 
 
 def section(r: MeshSearchResult, name: str) -> list[str]:
@@ -129,7 +135,8 @@ def section(r: MeshSearchResult, name: str) -> list[str]:
         *navigation_rows(r.without_correction, r.with_correction),
         "", "The thesis (§8.4): the search maps until no potential vertex remains; navigation is collision free while",
         "the positional error stays under the clearance.", "",
-        f"![{name}]({name}/map_{variant}.png)", "", f"![{name} errors]({name}/errors.png)",
+        f"![{name}]({name}/map_{variant}.png)", "", f"![{name} growth]({name}/growth_{variant}.png)", "",
+        f"![{name} field]({name}/field_{variant}.png)", "", f"![{name} errors]({name}/errors.png)",
     ]
 
 

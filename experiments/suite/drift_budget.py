@@ -1,0 +1,154 @@
+"""The drift budget (issue 15, point 5): the odometry's error per metre driven without
+correction on Chapter 8's paths, broken down by the three causes §7.2d names, each switched off
+in turn: the wheels' misalignment (0.24 and 0.48 degrees, §7.2), the belts' stretch under load,
+and the wheels' slip under their direction-dependent loads.
+
+The paths: §8.2's 50 cm triangle from its start, and a 1 m square of eight nodes in the
+rectangle (the scale of §8.4's 50 cm lattice), each visited in turn, round and round, with
+K_xy = K_theta = 0 (navigation/onboard/visiting.py; the nodes surveyed on the first round as
+§8.2's map was made). Switching a cause off is the experimenter's change to the physics, never
+the robot's: misalignment 0; belts four times stiffer (steering belts and the drive's
+transmission: the most the physics step keeps stable); a floor whose tyres grip with a friction of 10 (no slip) instead of tile's 0.6.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from experiments.common import MAPPING_PERIOD_S
+from experiments.context import ExperimentContext
+from experiments.registry import SUITE
+from experiments.suite.resync import SPEED_M_S, START_XY, triangle_map
+from model.arenas import get_floor
+from model.params import RobotParams
+from model.scene import load_scene
+from navigation.onboard.visiting import NodeVisitor, in_turn
+from navigation.topomap import TopoMap
+from twin.runtime import Twin, TwinConfig
+from twin.sensors.eeruf import EERUFParams
+
+CAUSES = ("all causes", "no misalignment", "stiff belts", "no slip", "none")
+STIFFER = 4.0  # CHOSEN: "switched off" belts: four times stiffer, the most the 1.024 ms step keeps stable
+# (the steering belts at ten times diverge within 10 ms): their stretch falls to a quarter, so the
+# drop from "all causes" is three quarters of the belts' share
+NO_SLIP_FRICTION = 10.0  # CHOSEN: a tyre friction no load here can overcome
+SQUARE_SIDE_M = 1.0  # CHOSEN: the square path's side
+SQUARE_START_XY = (-0.5, -0.5)  # CHOSEN: the square centred in the rectangle
+LIMIT_S = 1800.0  # CHOSEN: give up a run after this (reported as the visits made)
+
+
+def square_map(side_m: float = SQUARE_SIDE_M) -> TopoMap:
+    """Eight nodes round a square (corners and midpoints), linked in a ring, readings to survey."""
+    h = side_m / 2
+    points = [(0, 0), (h, 0), (2 * h, 0), (2 * h, h), (2 * h, 2 * h), (h, 2 * h), (0, 2 * h), (0, h)]
+    m = TopoMap(delta_m=h, epsilon=0.0, arena="rectangle")
+    for x, y in points:
+        m.add_node(float(x), float(y), [0.0] * 8)
+    for a in range(len(points)):
+        m.link(a, (a + 1) % len(points))
+    return m
+
+
+PATHS = {"triangle": (START_XY, triangle_map), "square": (SQUARE_START_XY, square_map)}
+
+
+@dataclass
+class Drift:
+    """One path under one condition: what was driven and the odometry's true error at the end."""
+
+    path: str
+    cause_off: str
+    visits: int
+    distance_m: float
+    position_error_m: float
+    heading_error_deg: float
+    position_error_per_m: float
+    heading_error_deg_per_m: float
+
+
+@dataclass
+class DriftBudgetResult:
+    runs: dict[str, Drift]  # by "path: cause switched off"
+
+
+def _conditions(params: RobotParams, cause: str) -> tuple[RobotParams, float | None]:
+    """The parameters and tyre friction (None: the floor's) with ``cause`` switched off."""
+    s, d = params.steering, params.drive
+    if cause in ("no misalignment", "none"):
+        params = params.with_changes(steering={"misalignment_deg": (0.0, 0.0, 0.0)})
+    if cause in ("stiff belts", "none"):
+        params = params.with_changes(steering={"belt_axial_stiffness_n": s.belt_axial_stiffness_n * STIFFER},
+                                     drive={"transmission_stiffness_nm_per_rad": d.transmission_stiffness_nm_per_rad * STIFFER})
+    return params, NO_SLIP_FRICTION if cause in ("no slip", "none") else None
+
+
+def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -> Drift:
+    start, make_map = PATHS[path]
+    params, friction = _conditions(context.params, cause)
+    config = context.configure(TwinConfig(arena="rectangle", floor="tile", seed=context.seed,
+                                          start_pose=(*start, 0.0), eeruf=EERUFParams(period_s=MAPPING_PERIOD_S)))
+    scene = None
+    if friction is not None:
+        floor = get_floor(config.floor)
+        floor = dataclasses.replace(floor, name=f"{floor.name} without slip", friction=(friction, *floor.friction[1:]))
+        arena = dataclasses.replace(load_scene(config.arena, config.floor, params).arena, start_pose=(*start, 0.0))
+        scene = load_scene(arena, floor, params)
+    twin = Twin(config, params, scene=scene)
+    context.twins.append(twin)
+    twin.host.keep_rounds = False
+    topomap = make_map()
+    nodes = sorted(topomap.nodes)
+    visits = rounds * len(nodes) + 1
+    robot = NodeVisitor(twin.robot, topomap, in_turn(nodes[1:] + nodes[:1]), visits, lambda v: (0.0, 0.0),
+                        max_speed_m_s=SPEED_M_S, survey=set(nodes))
+    sx, sy = (float(v) for v in twin.truth.xy)
+    syaw = twin.truth.yaw
+    twin.robot.install(robot)
+    twin.eeruf.start(None)
+    twin.run_until(lambda: robot.done, LIMIT_S)
+    twin.eeruf.stop()
+    o = twin.host.odometry
+    tx, ty = (float(v) for v in twin.truth.xy)
+    position = math.hypot(o.x_m - (tx - sx), o.y_m - (ty - sy))
+    heading = abs(math.degrees((o.theta_rad - (twin.truth.yaw - syaw) + math.pi) % (2 * math.pi) - math.pi))
+    distance = max(o.distance_m, 1e-9)
+    return Drift(path, cause, len(robot.visits), o.distance_m, position, heading, position / distance,
+                 heading / distance)
+
+
+def section(r: DriftBudgetResult) -> list[str]:
+    rows = ["| path | switched off | visits | driven | position error | per metre | heading error | per metre |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for d in r.runs.values():
+        rows.append(f"| {d.path} | {d.cause_off} | {d.visits} | {d.distance_m:.1f} m | {100 * d.position_error_m:.1f} cm | "
+                    f"{100 * d.position_error_per_m:.2f} cm/m | {d.heading_error_deg:.2f} deg | "
+                    f"{d.heading_error_deg_per_m:.3f} deg/m |")
+    return rows + ["", "Without correction the odometry's error grows with the distance driven; each row switches one "
+                   "of §7.2d's causes off (\"none\": all three off, what is left is the integration of the odometry "
+                   "itself). The drop from \"all causes\" is that cause's share of the budget."]
+
+
+@SUITE.add("drift-budget-triangle", chapter=8, place="8.5.1",
+           title="The drift budget on §8.2's triangle: odometric error per metre, by cause",
+           summary="odometric drift per metre without correction round §8.2's triangle, each of §7.2d's causes "
+                   "switched off in turn", variant={"paths": ("triangle",)},
+           full={"rounds": 4, "causes": CAUSES}, quick={"rounds": 1, "causes": ("all causes", "none")}, report=section)
+@SUITE.add("drift-budget-square", chapter=8, place="8.5.2",
+           title="The drift budget on a 1 m square: odometric error per metre, by cause",
+           summary="odometric drift per metre without correction round a 1 m square in the rectangle, each of "
+                   "§7.2d's causes switched off in turn", variant={"paths": ("square",)},
+           full={"rounds": 4, "causes": CAUSES}, quick={"rounds": 1, "causes": ("all causes", "none")}, report=section)
+def run(context: ExperimentContext, paths: tuple[str, ...], rounds: int, causes: tuple[str, ...]) -> DriftBudgetResult:
+    unknown = [c for c in causes if c not in CAUSES] + [p for p in paths if p not in PATHS]
+    if unknown:
+        raise ValueError(f"unknown causes or paths {unknown}; causes: {', '.join(CAUSES)}; paths: {', '.join(PATHS)}")
+    progress = context.progress_bar("drift-budget", len(causes) * len(paths), "runs")
+    runs = {}
+    for path in paths:
+        for cause in causes:
+            runs[f"{path}: {cause}"] = drive_path(context, path, cause, rounds)
+            progress(len(runs))
+    progress.done()
+    return DriftBudgetResult(runs)
