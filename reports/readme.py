@@ -266,9 +266,11 @@ def chapter_8_table(f: Figures) -> list[str]:
                      f"object-in-the-way, {e(s, 'mapping_collisions')} collisions; retracing: " + _navigation(f, s)))
     for path in ("triangle", "square"):
         name = f"drift-budget-{path}"
-        cells = [f"{cause}: {100 * e(name, f'runs.{path}: {cause}.position_error_per_m'):.2f} cm/m, "
-                 f"{e(name, f'runs.{path}: {cause}.heading_error_deg_per_m'):.3f} deg/m"
-                 for cause in ("all causes", "no misalignment", "stiff belts", "no slip", "none")]
+        cells = []
+        for cause in ("all causes", "no misalignment", "stiff belts", "no slip", "none"):
+            per_m = e(name, f"runs.{path}: {cause}.position_error_per_m")
+            cells.append(f"{cause}: diverged" if per_m is None else
+                         f"{cause}: {100 * per_m:.2f} cm/m, {e(name, f'runs.{path}: {cause}.heading_error_deg_per_m'):.3f} deg/m")
         rows.append((f"drift budget, {path}, without correction (switched off in turn)",
                      "misalignment, belt stretch and wheel slip make the drift (§7.2d)", "; ".join(cells)))
     return _table(("experiment", "thesis", "twin"), rows)

@@ -7,8 +7,8 @@ The paths: §8.2's 50 cm triangle from its start, and a 1 m square of eight node
 rectangle (the scale of §8.4's 50 cm lattice), each visited in turn, round and round, with
 K_xy = K_theta = 0 (navigation/onboard/visiting.py; the nodes surveyed on the first round as
 §8.2's map was made). Switching a cause off is the experimenter's change to the physics, never
-the robot's: misalignment 0; belts four times stiffer (steering belts and the drive's
-transmission: the most the physics step keeps stable); a floor whose tyres grip with a friction of 10 (no slip) instead of tile's 0.6.
+the robot's: misalignment 0; belts twice as stiff (steering belts and the drive's
+transmission: stiffer ones destabilise the physics step, see STIFFER); a floor whose tyres grip with a friction of 10 (no slip) instead of tile's 0.6.
 """
 
 from __future__ import annotations
@@ -26,13 +26,14 @@ from model.params import RobotParams
 from model.scene import load_scene
 from navigation.onboard.visiting import NodeVisitor, in_turn
 from navigation.topomap import TopoMap
-from twin.runtime import Twin, TwinConfig
+from twin.runtime import Twin, TwinConfig, TwinNumericalError
 from twin.sensors.eeruf import EERUFParams
 
 CAUSES = ("all causes", "no misalignment", "stiff belts", "no slip", "none")
-STIFFER = 4.0  # CHOSEN: "switched off" belts: four times stiffer, the most the 1.024 ms step keeps stable
-# (the steering belts at ten times diverge within 10 ms): their stretch falls to a quarter, so the
-# drop from "all causes" is three quarters of the belts' share
+STIFFER = 2.0  # CHOSEN: "switched off" belts: twice as stiff, which the 1.024 ms step keeps stable on
+# every path (ten times diverged within 10 ms, four times after 50 s round the triangle): their
+# stretch halves, so the drop from "all causes" is half the belts' share. A run that still
+# diverges is reported as such, not dropped.
 NO_SLIP_FRICTION = 10.0  # CHOSEN: a tyre friction no load here can overcome
 SQUARE_SIDE_M = 1.0  # CHOSEN: the square path's side
 SQUARE_START_XY = (-0.5, -0.5)  # CHOSEN: the square centred in the rectangle
@@ -62,10 +63,11 @@ class Drift:
     cause_off: str
     visits: int
     distance_m: float
-    position_error_m: float
-    heading_error_deg: float
-    position_error_per_m: float
-    heading_error_deg_per_m: float
+    position_error_m: float | None  # None: the physics diverged (diverged_at_s)
+    heading_error_deg: float | None
+    position_error_per_m: float | None
+    heading_error_deg_per_m: float | None
+    diverged_at_s: float | None = None
 
 
 @dataclass
@@ -107,7 +109,11 @@ def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -
     syaw = twin.truth.yaw
     twin.robot.install(robot)
     twin.eeruf.start(None)
-    twin.run_until(lambda: robot.done, LIMIT_S)
+    try:
+        twin.run_until(lambda: robot.done, LIMIT_S)
+    except TwinNumericalError:
+        return Drift(path, cause, len(robot.visits), twin.host.odometry.distance_m, None, None, None, None,
+                     round(twin.time_s, 3))
     twin.eeruf.stop()
     o = twin.host.odometry
     tx, ty = (float(v) for v in twin.truth.xy)
@@ -122,6 +128,10 @@ def section(r: DriftBudgetResult) -> list[str]:
     rows = ["| path | switched off | visits | driven | position error | per metre | heading error | per metre |",
             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for d in r.runs.values():
+        if d.diverged_at_s is not None:
+            rows.append(f"| {d.path} | {d.cause_off} | {d.visits} | {d.distance_m:.1f} m | the physics diverged at "
+                        f"{d.diverged_at_s:.1f} s | - | - | - |")
+            continue
         rows.append(f"| {d.path} | {d.cause_off} | {d.visits} | {d.distance_m:.1f} m | {100 * d.position_error_m:.1f} cm | "
                     f"{100 * d.position_error_per_m:.2f} cm/m | {d.heading_error_deg:.2f} deg | "
                     f"{d.heading_error_deg_per_m:.3f} deg/m |")
