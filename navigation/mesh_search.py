@@ -128,6 +128,7 @@ class MeshSearch:
         self.route: list[int] = []
         self.previous: int | None = None  # the node the robot left for the vertex
         self.phase = "choose"  # survey | choose | route | vertex | retreat | done
+        self._node_ranges: list[float] = []  # this round's readings for a node's record (step)
         self._pending: list[tuple[int, int, int]] = []  # triangles closed where arms met, awaiting candidates
         self.log = MeshSearchLog()
         self.time_s = 0.0
@@ -188,11 +189,15 @@ class MeshSearch:
     # ------------------------------------------------------------------- acting
 
     def step(self, time_s: float, x: float, y: float, ranges: list[float], collided: bool = False,
-             power: float = 1.0, field_oe: list[float] | None = None) -> DriveDemand:
+             power: float = 1.0, field_oe: list[float] | None = None,
+             node_ranges: list[float] | None = None) -> DriveDemand:
         """One round at the estimated position (x, y) with the current ranges (head at 0) and,
-        where the robot reads one, the magnetic field in the odometric frame (stored at nodes)."""
+        where the robot reads one, the magnetic field in the odometric frame (stored at nodes).
+        ``node_ranges``: this round's own readings, for a node's record (default ``ranges``): a
+        node's readings are those fired on it at rest (§8.4), not values carried from elsewhere."""
         self.time_s = time_s
         self.field = field_oe
+        self._node_ranges = ranges if node_ranges is None else node_ranges
         if not self.map.nodes:
             self.map.start(x, y, list(ranges), field_oe)
             self.origins = {n: (x, y) for n in self.map.nodes}
@@ -254,7 +259,7 @@ class MeshSearch:
                 if self.settle <= SETTLE_ROUNDS:
                     return DriveDemand(0.0, 0.0)
                 self.settle = 0
-                self._record_at(self.route[0], x, y, ranges)
+                self._record_at(self.route[0], x, y, self._node_ranges)
             self.previous = self.map.current = self.route.pop(0)
         if not self.route:
             if self.target is None:  # the survey of the start triangle is done
@@ -275,7 +280,7 @@ class MeshSearch:
         self.settle = 0
         # arrival: a new node at the vertex with the ranges sensed here referred to it, and its
         # triangle
-        new = self.map.add_node(t.x_m, t.y_m, shifted_ranges(ranges, x - t.x_m, y - t.y_m), self.field)
+        new = self.map.add_node(t.x_m, t.y_m, shifted_ranges(self._node_ranges, x - t.x_m, y - t.y_m), self.field)
         self.origins[new] = (t.x_m, t.y_m)
         a, b = t.link
         self.map.link(a, new)

@@ -63,3 +63,18 @@ def test_the_report_has_chapter_8(tmp_path):
     for image in ("mesh-search-rect/map_rect.png", "mesh-search-rect/errors.png", "behaviour-mapping-circle/map_circle.png",
                   "resync-both/corrections.png", "behaviour-navigation-rect/errors.png", "active-linking/active_linking.png"):
         assert f"]({image})" in report and (tmp_path / image).exists()
+
+
+def test_round_the_circle_the_search_passes_the_wide_passage_and_not_the_narrow_ones(tmp_path):
+    """§8.4 round the circular object (25 cm lattice, 5 cm clearance) from the bottom right. A
+    node records what it fired at rest (an echo or, with none, the module's reach), not a value
+    carried from elsewhere: so the search passes the 75 cm passage below the object, its band
+    for the robot's centre (75 - 2 x 25 cm) wider than a triangle's height (21.7 cm), and stops
+    at the 63 cm side passages, whose 13 cm band no chain of 25 cm triangles fits."""
+    context = ExperimentContext(out_dir=tmp_path, seed=0, quick=True, rerun=False, progress=False)
+    m = get_experiment("mesh-search-circle").run(context)
+    saved = TopoMap.load(tmp_path / "map_circle.json", arena="rectangle-circle")
+    start_x = 0.88  # the arena's start, bottom right
+    assert m.complete and m.nodes >= 15 and m.mapping_collisions == 0
+    assert min(n.x_m for n in saved.nodes.values()) + start_x < -0.5  # across the bottom, past the object
+    assert max(n.y_m for n in saved.nodes.values()) < 0.5  # and not up either side

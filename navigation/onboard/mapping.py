@@ -81,8 +81,14 @@ class SearchBehaviour(ChipBehaviour):
         self.snapshots: list[tuple[float, list, list]] = []
 
     def demand(self, sv, ranges, collided):
-        # the field in the chassis frame is the odometric frame's: the mapping never turns theta
-        d = self.search.step(sv.time_s, sv.x_m, sv.y_m, ranges, collided, field_oe=self.field.latest)
+        # the field in the chassis frame is the odometric frame's: the mapping never turns theta.
+        # A node records what its own round fired (at rest): an echo EERUF accepted, or the
+        # module's reach where no echo came; only a rejected reading keeps the carried value
+        reach = self.robot.constants.sonar_reach_m
+        fired = [reach if r is None else r if ok else carried
+                 for r, ok, carried in zip(sv.ranges_m, sv.valid, ranges)]
+        d = self.search.step(sv.time_s, sv.x_m, sv.y_m, ranges, collided, field_oe=self.field.latest,
+                             node_ranges=fired)
         if not self.snapshots or len(self.search.map.nodes) != len(self.snapshots[-1][1]):
             self.snapshots.append(snapshot(sv.time_s, self.search.map))  # for the recording
         return d
