@@ -68,9 +68,10 @@ def test_the_report_has_chapter_8(tmp_path):
 def test_round_the_circle_the_search_passes_the_wide_passage_and_not_the_narrow_ones(tmp_path):
     """§8.4 round the circular object (25 cm lattice, 5 cm clearance) from the bottom right. A
     node records what it fired at rest (an echo or, with none, the module's reach), not a value
-    carried from elsewhere: so the search passes the 75 cm passage below the object, its band
-    for the robot's centre (75 - 2 x 25 cm) wider than a triangle's height (21.7 cm), and stops
-    at the 63 cm side passages, whose 13 cm band no chain of 25 cm triangles fits."""
+    carried from elsewhere: so the search passes the 75 cm passage below the object and stops at
+    the 63 cm side passages: the free-space test keeps a vertex about 22 cm (the transducers'
+    17 cm and the 5 cm clearance) from a surface it faces, leaving about 31 cm for vertices below
+    the object but 19 cm at the sides, less than a 25 cm triangle's height (21.7 cm)."""
     context = ExperimentContext(out_dir=tmp_path, seed=0, quick=True, rerun=False, progress=False)
     m = get_experiment("mesh-search-circle").run(context)
     saved = TopoMap.load(tmp_path / "map_circle.json", arena="rectangle-circle")
