@@ -2,7 +2,7 @@
 each other but are not linked (or are joined only far round), repaired by active linking
 (navigation/linking.py, the same code as on the 2-D simulator).
 
-The map is the behaviour-based mapping's (experiments/behaviour_mapping.py) of the rectangle
+The map is the behaviour-based mapping's (experiments/suite/behaviour_mapping.py) of the rectangle
 with the circular object, where two arms of the map grow round the object. Active linking links
 the pairs of nodes that see each other, are within three delta and are far apart through the
 map. A link added is "illegal" when the straight line between its nodes, placed in the arena by

@@ -1,7 +1,7 @@
 """§8.3, Fig 8.12-8.20 (second part): navigation on the maps that behaviour-based exploration
 made, without and with odometric correction.
 
-- rect: the rectangle is mapped from the first triangle (experiments/behaviour_mapping.py), then
+- rect: the rectangle is mapped from the first triangle (experiments/suite/behaviour_mapping.py), then
   the robot goes on in navigation mode: again and again to the least visited node, by A* through
   the map; K_xy = K_theta = 0 for the first block of visits (to watch the errors grow), then 0.5
   for as many more, in the same run.

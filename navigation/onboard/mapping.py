@@ -19,7 +19,7 @@ from navigation.topomap import TopoMap, snapshot
 AVOID_GAIN = {"long": 0.25, "short": 0.1}
 # CHOSEN (the spec gives no value): each sample moves the nearest node's data a tenth of the way
 # to what is sensed, referred to the node's position (TopoMap.refer_to_node): the nodes are the
-# odometric correction's references later (behaviour_navigation.py), and raw readings from
+# odometric correction's references later (experiments/suite/behaviour_navigation.py), and raw readings from
 # anywhere in a 40 cm cell would pull a node's data to its cell's average, 10-20 cm off the node
 # (measured on the twin), as would the start triangle's nodes holding the start's own readings.
 EPSILON = 0.1

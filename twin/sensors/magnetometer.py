@@ -9,7 +9,7 @@ timer 0 (an integer, with the pulse train's random phase at the window's start).
 The count law is CHOSEN as the exact inverse of the thesis's own fitted linearisation
 (§7.4, eq 7.8-7.11, coefficients below): the real sensors behaved as that law says, through
 T0 at zero field, Tmax at +0.5 Oe and Tmin at -0.5 Oe, "roughly sinusoidal, sharper at the
-peaks" over a head sweep. Calibration (the robot's own procedure, calibration/magnetometer.py)
+peaks" over a head sweep. Calibration (the robot's own procedure, navigation/onboard/magnetometer.py)
 then recovers the field up to the stepper's undulation and the lab's distortion.
 """
 
