@@ -124,7 +124,7 @@ def _coerce(path: str, kind: Any, value: Any) -> Any:
             raise SpecError(f"{path} takes a name, got {value!r}")
         return value
     if origin is tuple or kind is tuple:
-        items = value.split(",") if isinstance(value, str) else list(value)
+        items = value.strip().strip("()").split(",") if isinstance(value, str) else list(value)
         args = typing.get_args(kind)
         if args and args[-1] is not Ellipsis:
             if len(items) != len(args):

@@ -56,14 +56,36 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
+def split_values(text: str) -> list[str]:
+    """Values separated by commas, a parenthesised tuple counting as one:
+    ``0.1,0.2`` -> two values; ``(0,0,0),(0,0.24,0.48)`` -> two tuples."""
+    values, depth, current = [], 0, ""
+    for char in text:
+        if char == "(":
+            depth += 1
+        elif char == ")":
+            depth -= 1
+            if depth < 0:
+                raise SweepError(f"unbalanced parentheses in {text!r}")
+        if char == "," and depth == 0:
+            values.append(current.strip())
+            current = ""
+        else:
+            current += char
+    if depth:
+        raise SweepError(f"unbalanced parentheses in {text!r}")
+    return values + [current.strip()]
+
+
 def parse_grid(assignments: list[str]) -> dict[str, list[str]]:
-    """``PATH=V1,V2,...`` for each ``--set``: the values to sweep, in order."""
+    """``PATH=V1,V2,...`` for each ``--set``: the values to sweep, in order (a tuple-valued
+    parameter's values in parentheses: ``steering.misalignment_deg=(0,0,0),(0,0.24,0.48)``)."""
     grid: dict[str, list[str]] = {}
     for text in assignments:
         path, values = parse_assignment(text)
         if path in grid:
             raise SweepError(f"--set {path} is given twice")
-        grid[path] = [v.strip() for v in values.split(",")]
+        grid[path] = split_values(values)
         if any(not v for v in grid[path]):
             raise SweepError(f"--set {text!r}: an empty value")
     return grid
@@ -149,7 +171,8 @@ def finished(spec: RunSpec, folder: Path) -> dict[str, Any] | None:
         metrics = json.loads((folder / "metrics.json").read_text())
     except (OSError, ValueError):
         return None
-    if marker.get("status") != "complete" or metrics.get("run", {}).get("spec") != spec.as_json():
+    as_written = json.loads(json.dumps(spec.as_json()))  # tuples come back from JSON as lists
+    if marker.get("status") != "complete" or metrics.get("run", {}).get("spec") != as_written:
         return None
     try:
         return _scalars(flat_figures(read_result(spec.experiment, folder)))

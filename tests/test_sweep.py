@@ -211,3 +211,14 @@ def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
     table = [line for line in lines if line.startswith("| final_true_error_m |")]
     assert table and table[0].count("|") == 8
     assert (tmp_path / "distributions" / "resync-translation" / "seeds" / "summary.md").exists()
+
+
+def test_a_tuple_parameter_sweeps_in_parentheses():
+    from experiments.sweep import parse_grid, split_values
+
+    assert split_values("(0,0,0),(0,0.24,0.48)") == ["(0,0,0)", "(0,0.24,0.48)"]
+    assert split_values("0.1,0.2") == ["0.1", "0.2"]
+    with pytest.raises(SweepError, match="unbalanced"):
+        split_values("(0,0")
+    plan = plan_sweep("curvature", [0], parse_grid(["steering.misalignment_deg=(0,0,0),(0,0.24,0.48)"]), quick=True)
+    assert [dict(s.overrides)["steering.misalignment_deg"] for s in plan.specs] == [(0.0, 0.0, 0.0), (0.0, 0.24, 0.48)]
