@@ -4,6 +4,7 @@ experimenter's side: the scoring reads ground truth, which no observation carrie
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +24,7 @@ class Score:
     terminal: bool  # the episode has ended of itself (goal reached, a crash that ends it)
 
 
-class Task:
+class Task(ABC):
     """An episode's set-up and scoring. Subclasses set ``name``, ``arena``, ``time_limit_s``."""
 
     name = "task"
@@ -40,8 +41,9 @@ class Task:
     def observation_shapes(self) -> dict[str, tuple[int, ...]]:
         return {}
 
+    @abstractmethod
     def score(self, truth_xy: tuple[float, float], new_bumps: int) -> Score:
-        raise NotImplementedError
+        """This step's reward from the robot's true position and the bumpers newly pressed."""
 
 
 class ReachGoal(Task):

@@ -82,6 +82,15 @@ def timed(task: Callable[[], Any], keep_going: bool) -> tuple[Any, str | None, f
         return None, f"{type(error).__name__}: {error}{where}", time.perf_counter() - start
 
 
+def _finished(key: str, returned: tuple[Any, str | None, float],
+              on_done: Callable[[Outcome], None] | None) -> Outcome:
+    """What :func:`timed` returned for ``key`` as an Outcome, reported to ``on_done``."""
+    outcome = Outcome(key, *returned)
+    if on_done is not None:
+        on_done(outcome)
+    return outcome
+
+
 class LocalEngine:
     """A process pool started with ``spawn`` (each worker a fresh interpreter); tasks handed out
     in the order given, outcomes yielded as they finish."""
@@ -107,12 +116,7 @@ class LocalEngine:
                 while pending:
                     finished, _ = wait(pending, return_when=FIRST_COMPLETED)
                     for future in sorted(finished, key=lambda f: order[pending[f]]):
-                        key = pending.pop(future)
-                        result, error, seconds = future.result()
-                        outcome = Outcome(key, result, error, seconds)
-                        if on_done is not None:
-                            on_done(outcome)
-                        yield outcome
+                        yield _finished(pending.pop(future), future.result(), on_done)
             except BaseException:
                 for future in pending:
                     future.cancel()
@@ -175,12 +179,7 @@ class RayEngine:
                     in_flight[self._remote.remote(task, keep_going)] = key
                 done, _ = ray.wait(list(in_flight), num_returns=1)
                 for ref in sorted(done, key=lambda r: order[in_flight[r]]):
-                    key = in_flight.pop(ref)
-                    result, error, seconds = ray.get(ref)
-                    outcome = Outcome(key, result, error, seconds)
-                    if on_done is not None:
-                        on_done(outcome)
-                    yield outcome
+                    yield _finished(in_flight.pop(ref), ray.get(ref), on_done)
         except BaseException:
             for ref in in_flight:
                 ray.cancel(ref, force=True)

@@ -37,12 +37,16 @@ HEAD_RATE_STEPS_PER_S = 100.0  # CHOSEN: the host's head-stepping rate (the twin
 PROFILE_TIMEOUT_S = 120.0  # CHOSEN: a profile still running after this is reported, not waited for
 
 
+def wheel_counts(twin: Twin, wheel_deg: float) -> int:
+    """The steering chip's position for the wheels at ``wheel_deg`` on the chassis, within +/-180."""
+    return round(((wheel_deg + 180.0) % 360.0 - 180.0) * twin.params.steering.counts_per_wheel_degree)
+
+
 def steer_to(twin: Twin, wheel_deg: float, timeout_s: float = 4.0) -> bool:
     """Turn the wheels to ``wheel_deg`` (the shorter way) and run until the steering chip has held
     its position (within STEER_SETTLED_COUNTS) for STEER_SETTLED_S, judged at every chip sample.
     True when it settled within ``timeout_s``."""
-    target = round(((wheel_deg + 180.0) % 360.0 - 180.0) * twin.params.steering.counts_per_wheel_degree)
-    twin.steering.move_to(target)
+    twin.steering.move_to(wheel_counts(twin, wheel_deg))
     chip = twin.steer_chip
     since: list[float | None] = [None]
 
@@ -114,8 +118,9 @@ class SynchroDrive:
         self._settings = dict(arena=arena, floor=floor, params=params, start_pose=start_pose,
                               sonar_period_s=sonar_period_s, sonar_mode=sonar_mode, record=record)
         self.twin: Twin
+        self.seed = seed
         self._recorder: Recorder | None = None
-        self.reset(seed)
+        self.reset()
 
     # ------------------------------------------------------------------ life
 
@@ -138,8 +143,6 @@ class SynchroDrive:
         if self._recorder is not None:
             self._recorder.close()
             self._recorder = None
-
-    seed: int = 0
 
     @property
     def time_s(self) -> float:
@@ -166,7 +169,7 @@ class SynchroDrive:
         given; with ``wait`` runs until the profile ends (at most PROFILE_TIMEOUT_S)."""
         distance_m = _number("distance_m", distance_m)
         t, e = self.twin.chip_period_s, self._counts_per_m()
-        velocity_reg = min(127, max(1, round(_number("speed_m_s", speed_m_s, True) * e * t)))
+        velocity_reg = min(127, max(1, self.robot.constants.velocity_register(_number("speed_m_s", speed_m_s, True))))
         acceleration_reg = min(0x7FFF, max(1, round(_number("acceleration_m_s2", acceleration_m_s2, True) * e * t * t * 256)))
         chip = self.twin.drive
         chip.trapezoidal_move(chip.read_command_position() + round(distance_m * e), acceleration_reg, velocity_reg)
@@ -181,7 +184,7 @@ class SynchroDrive:
         behaviours drove in, which holds the speed without error). Returns the speed the chip
         was given (m/s)."""
         t, e = self.twin.chip_period_s, self._counts_per_m()
-        velocity_reg = max(-128, min(127, round(_number("speed_m_s", speed_m_s) * e * t)))
+        velocity_reg = max(-128, min(127, self.robot.constants.velocity_register(_number("speed_m_s", speed_m_s))))
         acceleration_reg = min(0x7FFF, max(1, round(_number("acceleration_m_s2", acceleration_m_s2, True)
                                                     * e * t * t * 256)))
         self.twin.drive.set_integral_velocity(velocity_reg, acceleration_reg)
@@ -201,7 +204,7 @@ class SynchroDrive:
         if wait:
             steer_to(self.twin, degrees, _number("timeout_s", timeout_s, True))
         else:
-            self.twin.steering.move_to(round(((degrees + 180.0) % 360.0 - 180.0) * per_degree))
+            self.twin.steering.move_to(wheel_counts(self.twin, degrees))
         return math.radians(self.twin.steer_chip.command / per_degree)
 
     def turn_head(self, head_angle_rad: float, wait: bool = True) -> float:
