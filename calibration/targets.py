@@ -5,14 +5,15 @@ Fitted here (the results are in the one parameter set, model/params.py, and in R
 * the drive motor's back-EMF constant and armature resistance, to the plant identified on the
   robot: 30 cm/s at 12 V (K_MV = 0.025 m/(V s)) and T_M = 0.15 s (§7.2), measured on the whole
   twin (every inertia, contact and belt of the model), open loop at full PWM;
-* the drive gearbox's Coulomb friction, to the case-1 step's 24% overshoot (§7.2a), the plant's
-  K and R refitted at every trial friction (the friction slows the plant), so that the step
-  and the plant are met together;
+* the drive gearbox's friction, its sliding level and its breakaway (static) ratio, to the case-1
+  step's 24% overshoot and its final value short of the command (§7.2a: "static friction and
+  backlash"), the plant's K and R refitted at every trial (the friction slows the plant), so
+  that the step and the plant are met together;
 * the office tile's spin (scrub) coefficient, to the 57 mNm the steering stepper needs on tile
   (§6.3), measured as the stepper's torque through the steady part of a turn.
 
 Checked, not fitted (their figures are the model's predictions): the rest of the case-1 step
-(rise, first peak, final value), the sonar's accuracy and minimum ranges (sensors.md), the
+(rise, first peak), the sonar's accuracy and minimum ranges (sensors.md), the
 magnetometer's counts and +/-2 degrees.
 """
 
@@ -43,11 +44,14 @@ TARGET_SPEED_M_S = thesis.DRIVE_SPEED_AT_12_V_M_S  # §7.2: about 30 cm/s at 12 
 TARGET_T_M_S = thesis.DRIVE_TIME_CONSTANT_S  # §7.2
 TARGET_STEERING_TORQUE_NM = thesis.STEERING_TORQUE_ON_TILE_NM  # §6.3: on office floor tile, at the motor
 TARGET_CASE1_OVERSHOOT_PCT = thesis.STEP_CASE_1["overshoot_pct"]  # §7.2a, over the robot's final value
-# The gearbox friction's search: a scan (N m) for the smallest friction whose overshoot falls to
-# the target (friction damps; the overshoot is not monotonic in it once the robot sticks past
-# the command), then bisection inside that bracket.
-FRICTION_SCAN_NM = tuple(0.02 * i for i in range(11))
-FRICTION_BISECTIONS = 5
+# The gearbox friction's fit (two unknowns, the case-1 step's overshoot and its final value short
+# of the command): a grid of sliding levels F_c (N m) by breakaway ratios F_s / F_c. Where a loop
+# with static friction comes to rest jumps about with every parameter (calibration/RESULTS.md), so
+# the fit is a grid, not a descent: of the points whose step stops short of the command, the one
+# whose overshoot is nearest the robot's 24% (a tie goes to the smaller ratio, then friction).
+FRICTION_GRID_NM = tuple(round(0.0025 * i, 4) for i in range(8, 81))  # 0.02 to 0.2 N m
+BREAKAWAY_RATIOS = (1.0, 1.25, 1.5, 2.0, 2.5, 3.0)
+PLANT_ITERATIONS = 3  # K and R from their first guesses to within 0.3% of the plant's targets
 STEER_TURN_DEG = 90.0
 
 
@@ -119,9 +123,14 @@ def measure_case1_step(params: RobotParams) -> StepFigures:
     return step_figures(t, y)
 
 
-def friction_trial(params: RobotParams, friction: float) -> tuple[RobotParams, StepFigures]:
-    """One trial of the friction fit: K and R refitted to the plant at ``friction``, then the step."""
-    fitted, _ = fit_plant(params.with_changes(drive={"gearbox_friction_nm": friction}), iterations=2)
+def friction_trial(params: RobotParams, friction: float, ratio: float = 1.0) -> tuple[RobotParams, StepFigures]:
+    """One trial of the friction fit: K and R refitted to the plant at the sliding friction
+    ``friction`` and breakaway ratio ``ratio``, from their first guesses (derived from T_M and
+    K_MV, model/drive_motor.py), so that a trial depends on its friction alone and a refit of a
+    fitted set finds it again; then the case-1 step."""
+    trial = params.with_changes(drive={"gearbox_friction_nm": friction, "gearbox_breakaway_ratio": ratio,
+                                       "back_emf_v_s_per_rad": None, "armature_resistance_ohm": None})
+    fitted, _ = fit_plant(trial, iterations=PLANT_ITERATIONS)
     return fitted, measure_case1_step(fitted)
 
 
@@ -132,41 +141,30 @@ def run_tasks(tasks: dict, engine=None) -> dict:
     return {outcome.key: outcome.result for outcome in engine.run(tasks)}
 
 
-def fit_gearbox_friction(params: RobotParams, engine=None) -> tuple[RobotParams, StepFigures]:
-    """The gearbox friction (with K and R refitted to the plant at each trial) whose case-1
-    overshoot is the robot's 24%: the smallest such friction on FRICTION_SCAN_NM, refined by
-    bisection. The scan's trials are independent: on an ``engine`` they all run at once; here
-    (None) they run in turn and stop at the first below the target. The same friction either
-    way. Returns the fitted parameters and their step metrics."""
+def stops_short(step: StepFigures) -> bool:
+    """The case-1 target's final value: at rest short of the command (§7.2a), not past it."""
+    return 0.0 < step.final_value_m < thesis.STEP_CASE_1["step_m"]
 
-    def trial(friction: float) -> tuple[RobotParams, StepFigures]:
-        return friction_trial(params, friction)
 
-    if engine is None:
-        scan = ((f, trial(f)) for f in FRICTION_SCAN_NM)
-    else:
-        done = run_tasks({f"{f:g}": partial(friction_trial, params, f) for f in FRICTION_SCAN_NM}, engine)
-        scan = iter([(f, done[f"{f:g}"]) for f in FRICTION_SCAN_NM])
-    first, first_trial = next(scan)
-    below = first_trial + (first,)
-    if below[1].overshoot_pct <= TARGET_CASE1_OVERSHOOT_PCT:
-        return below[0], below[1]  # no friction needed (or none can raise the overshoot)
-    for friction, result in scan:
-        above = result + (friction,)
-        if above[1].overshoot_pct <= TARGET_CASE1_OVERSHOOT_PCT:
-            break
-        below = above
-    else:
-        return below[0], below[1]  # the largest friction scanned; the report shows the miss
-    for _ in range(FRICTION_BISECTIONS):
-        middle = 0.5 * (below[2] + above[2])
-        result = trial(middle) + (middle,)
-        if result[1].overshoot_pct > TARGET_CASE1_OVERSHOOT_PCT:
-            below = result
-        else:
-            above = result
-    closest = min((below, above), key=lambda r: abs(r[1].overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT))
-    return closest[0], closest[1]
+def choose_friction(trials: dict[tuple[float, float], StepFigures]) -> tuple[float, float]:
+    """The (sliding friction, breakaway ratio) of the fit (FRICTION_GRID_NM's comment): the
+    overshoot nearest the target among the trials that stop short, else among all of them (the
+    report then shows the final value's miss)."""
+    short = {key: step for key, step in trials.items() if stops_short(step)}
+    pool = short or trials
+    return min(pool, key=lambda key: (abs(pool[key].overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT), key[1], key[0]))
+
+
+def fit_gearbox_friction(params: RobotParams, engine=None, grid_nm=FRICTION_GRID_NM,
+                         ratios=BREAKAWAY_RATIOS) -> tuple[RobotParams, StepFigures]:
+    """The gearbox's sliding friction and breakaway ratio (with K and R refitted to the plant at
+    each) that give the case-1 step the robot's overshoot and a final value short of the command
+    (choose_friction); every grid point is an independent trial, on ``engine`` when one is given.
+    Returns the fitted parameters and their step's figures."""
+    keys = [(f, r) for r in ratios for f in grid_nm]
+    done = run_tasks({f"{f:g}/{r:g}": partial(friction_trial, params, f, r) for f, r in keys}, engine)
+    results = {(f, r): done[f"{f:g}/{r:g}"] for f, r in keys}
+    return results[choose_friction({key: step for key, (_, step) in results.items()})]
 
 
 def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
@@ -218,6 +216,7 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
         speed, t_m = measure_plant(params)
         c = drive_motor_constants(params)
         fitted_values["drive.gearbox_friction_nm"] = params.drive.gearbox_friction_nm
+        fitted_values["drive.gearbox_breakaway_ratio"] = params.drive.gearbox_breakaway_ratio
         fitted_values["drive.back_emf_v_s_per_rad"] = c.back_emf_v_s_per_rad
         fitted_values["drive.armature_resistance_ohm"] = c.armature_resistance_ohm
         spin, torque = fit_tile_spin(params)
@@ -242,7 +241,7 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
         TargetResult("case-1 step: t_p - t_r (§7.2a)", case1["peak_minus_rise_s"], step.peak_time_s - rise, "s", 0.10,
                      False),
         TargetResult(f"case-1 step: final value short of the {command:g} m command (§7.2a)", command,
-                     step.final_value_m, "m", 0.0, False, "the twin sticks past the command (RESULTS.md)"
+                     step.final_value_m, "m", 0.0, True, "the twin sticks past the command (RESULTS.md)"
                      if step.final_value_m > command else "", band=(0.0, command)),
     ]
     sonar = SonarArray(Twin(TwinConfig()).model)

@@ -130,12 +130,12 @@ def discrete_closed_loop(case: str, params: RobotParams = DEFAULT_PARAMS,
 def friction_dead_band_m(case: str, params: RobotParams = DEFAULT_PARAMS) -> float:
     """How far from the command (m) the drive can come to rest in Position Control: the position
     error at which the compensator's DC gain K_c, through the amplifier and the motor at rest
-    (stall torque per count K V / (R 100) in either bridge), only balances the gearbox's Coulomb
-    friction (DriveParams.gearbox_friction_nm). The thesis's "static friction" (§7.2a)."""
+    (stall torque per count K V / (R 100) in either bridge), only balances the gearbox's breakaway
+    friction (DriveParams.gearbox_breakaway_nm): the thesis's "static friction" (§7.2a)."""
     k_c = registers_to_continuous(*COMPENSATOR_CASES[case]).k_c
     motor = drive_motor_constants(params)
     torque_per_count = motor.stall_torque_nm / 100.0
-    counts = params.drive.gearbox_friction_nm / (torque_per_count * k_c)
+    counts = params.drive.gearbox_breakaway_nm / (torque_per_count * k_c)
     return counts / params.odometry.counts_per_m
 
 

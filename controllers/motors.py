@@ -20,6 +20,12 @@ inner loop calls them every physics step, and the classes below call the same fu
 The motor is a permanent-magnet DC motor with its gearbox, seen at the gearbox output shaft (the
 model's ``drive_motor`` joint); its constants come from
 :func:`model.drive_motor.drive_motor_constants`.
+
+The gearbox's friction (§7.2: "static friction") is a Stribeck curve, F_c + (F_s - F_c)
+exp(-(w / w_s)^2) against the output shaft's speed w. MuJoCo's friction constraint on the joint
+(``frictionloss``) holds the breakaway level F_s, sticking as exactly as the solver can; once the
+shaft slides, :func:`gearbox_friction_relief` gives back the part of F_s that the curve has lost
+at that speed, so a sliding shaft feels the curve and a shaft at rest feels F_s.
 """
 
 from __future__ import annotations
@@ -120,6 +126,25 @@ def dc_motor_torque(state, duty: float, speed_rad_s: float, dt_s: float, k: floa
     else:
         state[0] = steady + (state[0] - steady) * math.exp(-dt_s * r / inductance_h)
     return k * state[0]
+
+
+@njit(cache=True)
+def gearbox_friction_relief(speed_rad_s: float, breakaway_nm: float, sliding_nm: float,
+                            stribeck_speed_rad_s: float) -> float:
+    """The torque (N m, along the motion) that lowers the joint's breakaway friction to the
+    Stribeck curve at ``speed_rad_s`` (module docstring): zero at rest, F_s - F_c when fast."""
+    if breakaway_nm <= sliding_nm or speed_rad_s == 0.0:
+        return 0.0
+    lost = (breakaway_nm - sliding_nm) * (1.0 - math.exp(-(speed_rad_s / stribeck_speed_rad_s) ** 2))
+    return lost if speed_rad_s > 0.0 else -lost
+
+
+def gearbox_friction_nm(speed_rad_s: float, params: RobotParams) -> float:
+    """The Stribeck curve's friction (N m, opposing the motion) of a shaft sliding at
+    ``speed_rad_s``: what the joint's F_s less the relief leaves."""
+    d = params.drive
+    return d.gearbox_breakaway_nm - abs(gearbox_friction_relief(speed_rad_s, d.gearbox_breakaway_nm,
+                                                                d.gearbox_friction_nm, d.gearbox_stribeck_speed_rad_s))
 
 
 @dataclass

@@ -171,6 +171,10 @@ def _check_config(path: str, value: Any) -> Any:
     typed = _coerce(path, kind, value)
     if head in CONFIG_CHOICES and typed not in CONFIG_CHOICES[head]:
         raise SpecError(f"{path} must be one of {', '.join(CONFIG_CHOICES[head])}, got {typed!r}")
+    try:
+        TwinConfig(**{head: typed})  # the configuration's own checks (tyre_friction > 0)
+    except (TypeError, ValueError) as error:
+        raise SpecError(f"{path}={value}: {error}") from None
     return typed
 
 

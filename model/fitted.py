@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 FITTED_FILE = Path(__file__).with_name("fitted.json")
-FITTED_KEYS = ("drive.gearbox_friction_nm", "drive.back_emf_v_s_per_rad", "drive.armature_resistance_ohm",
+FITTED_KEYS = ("drive.gearbox_friction_nm", "drive.gearbox_breakaway_ratio", "drive.back_emf_v_s_per_rad", "drive.armature_resistance_ohm",
                "floor.tile.spin_m")
 
 

@@ -183,11 +183,22 @@ class DriveParams:
     # twin; None: derived from T_M and K_MV with an estimated inertia (model/drive_motor.py).
     # The transmission's non-linear effects the thesis names (§7.2): backlash between the motor
     # and the wheels (total play at the drive shafts; 0 makes the belts rigid constraints), the
-    # stiffness of the belts and gears beyond it, and the gearbox's Coulomb friction at the
-    # motor's output shaft, fitted to the case-1 step's overshoot (§7.2a) with K and R.
-    backlash_deg: float = 0.0
+    # stiffness of the belts and gears beyond it, and the gearbox's friction at the motor's output
+    # shaft: a Stribeck curve from the breakaway (static) torque at rest down to the sliding
+    # (Coulomb) level, F_c + (F_s - F_c) exp(-(w / w_s)^2) (controllers/motors.py). The sliding
+    # level is fitted to the case-1 step's overshoot (§7.2a) with K and R, the breakaway ratio
+    # F_s / F_c to its final value short of the command (calibration/targets.py).
+    # CHOSEN: 1 degree of total play at the drive shafts (0.5 degree at the 100:1 gearhead's
+    # output before the 2:1 belts, an ordinary spur gearhead's), the belts beyond it a linear
+    # spring of 20 N m/rad; the case-1 step cannot resolve either (calibration/RESULTS.md).
+    backlash_deg: float = 1.0
     transmission_stiffness_nm_per_rad: float = 20.0
-    gearbox_friction_nm: float = FITTED["drive.gearbox_friction_nm"]  # fitted (first guess 0)
+    gearbox_friction_nm: float = FITTED["drive.gearbox_friction_nm"]  # the sliding level F_c; fitted (first guess 0)
+    gearbox_breakaway_ratio: float = FITTED["drive.gearbox_breakaway_ratio"]  # F_s / F_c; fitted (first guess 1)
+    # CHOSEN: the Stribeck speed w_s at the gearbox's output shaft, 0.1 rad/s (5 mm/s of the
+    # robot): lubricated spur gears lose their static friction within a few per cent of their
+    # rated speed (6.3 rad/s, §6.3); the case-1 step cannot tell w_s from the ratio.
+    gearbox_stribeck_speed_rad_s: float = 0.1
     back_emf_v_s_per_rad: float | None = FITTED["drive.back_emf_v_s_per_rad"]  # fitted (derived without friction: 2.400)
     armature_resistance_ohm: float | None = FITTED["drive.armature_resistance_ohm"]  # fitted (derived: 28.49)
 
@@ -199,7 +210,10 @@ class DriveParams:
         for name in ("armature_inductance_h", "gearbox_friction_nm", "backlash_deg"):
             value = getattr(self, name)
             _require(math.isfinite(value) and value >= 0.0, f"DriveParams.{name}", f"must be zero or positive, got {value!r}")
-        _positive(self, "transmission_stiffness_nm_per_rad")
+        _positive(self, "transmission_stiffness_nm_per_rad", "gearbox_stribeck_speed_rad_s")
+        _require(math.isfinite(self.gearbox_breakaway_ratio) and self.gearbox_breakaway_ratio >= 1.0,
+                 "DriveParams.gearbox_breakaway_ratio",
+                 f"is the breakaway over the sliding friction, at least 1, got {self.gearbox_breakaway_ratio!r}")
         for name in ("back_emf_v_s_per_rad", "armature_resistance_ohm"):
             value = getattr(self, name)
             _require(value is None or (math.isfinite(value) and value > 0), f"DriveParams.{name}",
@@ -208,6 +222,12 @@ class DriveParams:
                  f"is 'drive' or 'coast', got {self.bridge_off_state!r}")
         _require(self.motor_pulley_teeth > 0, "DriveParams.motor_pulley_teeth", "a gear ratio of zero is impossible")
         _require(self.shaft_pulley_teeth > 0, "DriveParams.shaft_pulley_teeth", "a gear ratio of zero is impossible")
+
+    @property
+    def gearbox_breakaway_nm(self) -> float:
+        """The gearbox's static friction F_s (N m at its output shaft): what the motor must
+        exceed to start it from rest."""
+        return self.gearbox_breakaway_ratio * self.gearbox_friction_nm
 
     @property
     def belt_ratio(self) -> float:

@@ -148,8 +148,10 @@ def _drive_motor_rotor(p: RobotParams) -> Body:
     constants = drive_motor_constants(p)
     pulley = Geom("drive_motor_pulley", "cylinder", (0.026, 0.004), (0.0, 0.0, 0.0), dr.output_pulley_mass_kg,
                   "visual", rgba=ALUMINIUM)
+    # MuJoCo's friction constraint holds the static level; the inner loop relieves it, once the
+    # shaft slides, down the Stribeck curve (controllers/motors.gearbox_friction_relief)
     joint = Joint("drive_motor", "hinge", (0.0, 0.0, 1.0), armature=constants.reflected_rotor_inertia_kg_m2,
-                  frictionloss=dr.gearbox_friction_nm)
+                  frictionloss=dr.gearbox_breakaway_nm)
     return Body("drive_motor_shaft", pos, joint, [pulley])
 
 

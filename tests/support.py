@@ -8,6 +8,8 @@ import math
 import mujoco
 import numpy as np
 
+from controllers.motors import gearbox_friction_relief
+
 from model.scene import Scene, chassis_yaw
 
 STEERING_KP_NM_PER_RAD = 1.0  # at the stepper shaft; explicit-stable at 1.024 ms on its rotor
@@ -47,8 +49,18 @@ class Rig:
         self.servo("steer_motor", wheel_angle * gear, rate * gear, STEERING_KP_NM_PER_RAD, STEERING_KD_NM_S_PER_RAD)
 
     def step(self, n: int = 1) -> None:
+        """Physics steps with the torques set, the gearbox's Stribeck relief added to the drive
+        motor's as the twin's inner loop adds it (controllers/motors.py)."""
+        drive = self.model.actuator("drive_motor").id
+        speed_address = self.model.joint("drive_motor").dofadr[0]
+        d = self.scene.params.drive
         for _ in range(n):
+            torque = self.data.ctrl[drive]
+            self.data.ctrl[drive] = torque + gearbox_friction_relief(
+                float(self.data.qvel[speed_address]), d.gearbox_breakaway_nm, d.gearbox_friction_nm,
+                d.gearbox_stribeck_speed_rad_s)
             mujoco.mj_step(self.model, self.data)
+            self.data.ctrl[drive] = torque
         assert_no_warnings(self.data)
 
     def xy(self) -> np.ndarray:

@@ -36,9 +36,10 @@ def test_speed_head_magnetometer_and_sonar():
     given = robot.set_speed(0.1)
     e, T = DEFAULT_PARAMS.odometry.counts_per_m, DEFAULT_PARAMS.controller.chip_period_s
     assert given == pytest.approx(2 / (e * T))  # whole counts a sample: 2 is the nearest to 0.1 m/s
+    robot.run(0.5)  # up to speed: the gearbox's breakaway and the chip's acceleration first
     start = robot.sensors().odometry_m[0]
-    robot.run(2.0)
-    assert (robot.sensors().odometry_m[0] - start) / 2.0 == pytest.approx(given, rel=0.1)
+    robot.run(1.5)
+    assert (robot.sensors().odometry_m[0] - start) / 1.5 == pytest.approx(given, rel=0.05)
     robot.stop()
     robot.run(0.5)
     assert robot.truth().speed_m_s < 0.01

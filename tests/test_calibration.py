@@ -3,9 +3,10 @@
 import pytest
 
 from calibration.targets import (
-    TARGET_CASE1_OVERSHOOT_PCT, TARGET_SPEED_M_S, TARGET_STEERING_TORQUE_NM, TARGET_T_M_S, fit_gearbox_friction,
-    fit_plant, measure_case1_step, measure_plant, measure_steering_torque,
+    TARGET_CASE1_OVERSHOOT_PCT, TARGET_SPEED_M_S, TARGET_STEERING_TORQUE_NM, TARGET_T_M_S, choose_friction,
+    fit_gearbox_friction, fit_plant, measure_case1_step, measure_plant, measure_steering_torque, stops_short,
 )
+from experiments.suite.step_response import StepFigures
 from model.arenas import FLOOR_TYPES
 from model.drive_motor import drive_motor_constants
 from model.params import DEFAULT_PARAMS
@@ -54,11 +55,37 @@ def test_gearbox_friction_damps_the_coasting_bridge_and_the_averaging_bridge_dam
     assert overshoot(gearbox_friction_nm=0.0, bridge_off_state="drive") < free - 20
 
 
-def test_friction_fit_recovers_the_overshoot_from_a_frictionless_start():
-    start = DEFAULT_PARAMS.with_changes(drive={"gearbox_friction_nm": 0.0})
-    fitted, step = fit_gearbox_friction(start)
-    assert step.overshoot_pct == pytest.approx(TARGET_CASE1_OVERSHOOT_PCT, rel=0.05)
-    assert fitted.drive.gearbox_friction_nm == pytest.approx(DEFAULT_PARAMS.drive.gearbox_friction_nm, abs=0.01)
+def test_committed_parameters_stop_the_case_1_step_short_of_the_command():
+    step = measure_case1_step(DEFAULT_PARAMS)
+    assert stops_short(step) and step.final_value_m < 0.1  # §7.2a, fitted with the breakaway ratio
+
+
+def _step(overshoot_pct: float, final_m: float) -> StepFigures:
+    return StepFigures(0.3, overshoot_pct, 0.64, 1.0, final_m, 0.48)
+
+
+def test_the_friction_fit_takes_the_overshoot_nearest_the_target_among_steps_that_stop_short():
+    trials = {(0.10, 1.0): _step(24.0, 0.1024),  # the best overshoot, but past the command
+              (0.14, 1.0): _step(25.4, 0.09995),
+              (0.14, 2.0): _step(24.9, 0.0999),
+              (0.16, 1.0): _step(27.0, 0.0978)}
+    assert choose_friction(trials) == (0.14, 2.0)
+    assert choose_friction({k: v for k, v in trials.items() if k != (0.14, 2.0)}) == (0.14, 1.0)
+    ties = {(0.14, 2.0): _step(25.0, 0.0999), (0.14, 1.0): _step(25.0, 0.0999)}
+    assert choose_friction(ties) == (0.14, 1.0)  # a tie goes to the plainer friction
+    past = {(0.10, 1.0): _step(24.0, 0.1024), (0.12, 1.0): _step(30.0, 0.1010)}
+    assert choose_friction(past) == (0.10, 1.0)  # none stops short: the overshoot decides, the report shows it
+
+
+def test_friction_fit_recovers_the_committed_friction_from_a_frictionless_start():
+    start = DEFAULT_PARAMS.with_changes(drive={"gearbox_friction_nm": 0.0, "gearbox_breakaway_ratio": 1.0})
+    committed = DEFAULT_PARAMS.drive
+    grid = (0.10, committed.gearbox_friction_nm, 0.18)  # a small grid round it: the full one is `twin calibrate`
+    fitted, step = fit_gearbox_friction(start, grid_nm=grid, ratios=(1.0, committed.gearbox_breakaway_ratio))
+    assert fitted.drive.gearbox_friction_nm == pytest.approx(committed.gearbox_friction_nm)
+    assert fitted.drive.gearbox_breakaway_ratio == pytest.approx(committed.gearbox_breakaway_ratio)
+    assert stops_short(step)
+    assert step.overshoot_pct == pytest.approx(TARGET_CASE1_OVERSHOOT_PCT, rel=0.10)
     speed, t_m = measure_plant(fitted)  # K and R refitted with it
     assert speed == pytest.approx(TARGET_SPEED_M_S, rel=0.01)
     assert t_m == pytest.approx(TARGET_T_M_S, rel=0.02)

@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 
 from controllers.head_stepper import FULL_STEP_SEQUENCE, HeadStepperDriver
-from controllers.motors import DCMotor, HBridge
+from controllers.hctl1100 import Reg
+from controllers.motors import DCMotor, HBridge, gearbox_friction_nm, gearbox_friction_relief
 from controllers.stepper import StepperMotor
 from model.drive_motor import drive_motor_constants
 from model.params import DEFAULT_PARAMS
+from twin.runtime import Twin, TwinConfig
 
 DT = 1.024e-3
 
@@ -187,3 +189,42 @@ def test_the_bridge_off_state_is_checked():
         dataclasses.replace(DEFAULT_PARAMS.drive, bridge_off_state="brake").validate()
     with pytest.raises(ParameterError, match="armature_inductance_h"):
         dataclasses.replace(DEFAULT_PARAMS.drive, armature_inductance_h=-1e-3).validate()
+
+
+def test_the_gearbox_friction_falls_from_breakaway_to_sliding_along_the_stribeck_curve():
+    params = DEFAULT_PARAMS.with_changes(drive={"gearbox_friction_nm": 0.1, "gearbox_breakaway_ratio": 2.0,
+                                                "gearbox_stribeck_speed_rad_s": 0.1})
+    speeds = np.array([0.0, 0.02, 0.05, 0.1, 0.2, 0.5, 2.0])
+    friction = np.array([gearbox_friction_nm(w, params) for w in speeds])
+    assert friction[0] == pytest.approx(0.2)  # at rest: the breakaway level
+    assert np.all(np.diff(friction) < 0)
+    assert friction[3] == pytest.approx(0.1 + 0.1 * math.exp(-1.0))  # F_c + (F_s - F_c) e^-1 at w_s
+    assert friction[-1] == pytest.approx(0.1, abs=1e-9)  # sliding fast: the Coulomb level
+    assert gearbox_friction_relief(-0.2, 0.2, 0.1, 0.1) == -gearbox_friction_relief(0.2, 0.2, 0.1, 0.1) < 0
+    assert gearbox_friction_relief(0.2, 0.1, 0.1, 0.1) == 0.0  # ratio 1: plain Coulomb
+
+
+def _drive_from_rest(params, motor_command: int, seconds: float = 0.6) -> float:
+    """The robot's travel (m) with the drive chip's motor command port held at ``motor_command``."""
+    twin = Twin(TwinConfig(floor="tile"), params)
+    twin.run_for(0.1)
+    twin.drive.idle()
+    twin.drive_chip.write(Reg.MOTOR_COMMAND, 0x80 + motor_command)
+    x0 = twin.truth.xy[0]
+    twin.run_for(seconds)
+    return twin.truth.xy[0] - x0
+
+
+def test_a_torque_between_the_sliding_and_breakaway_levels_starts_the_drive_only_without_stiction():
+    """In the twin: the motor's stall torque at the chosen command lies between F_c and F_s = 2 F_c;
+    with plain Coulomb friction (ratio 1) the robot drives off, with the breakaway it stays put;
+    at full power both run at the same top speed (the curve has fallen to F_c)."""
+    coulomb = DEFAULT_PARAMS.with_changes(drive={"gearbox_breakaway_ratio": 1.0})
+    sticky = DEFAULT_PARAMS.with_changes(drive={"gearbox_breakaway_ratio": 2.0})
+    per_count = drive_motor_constants(coulomb).stall_torque_nm / 100
+    f_c = coulomb.drive.gearbox_friction_nm
+    command = math.ceil(1.5 * f_c / per_count)
+    assert f_c < command * per_count < sticky.drive.gearbox_breakaway_nm
+    assert _drive_from_rest(coulomb, command) > 0.005
+    assert abs(_drive_from_rest(sticky, command)) < 0.0005
+    assert _drive_from_rest(sticky, 100, 1.0) == pytest.approx(_drive_from_rest(coulomb, 100, 1.0), rel=0.02)

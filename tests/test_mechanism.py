@@ -51,7 +51,7 @@ def test_turn_on_the_spot_keeps_the_chassis_still_and_registers_no_odometry(floo
 def drive_straight(direction_deg: float, params=DEFAULT_PARAMS, floor: str = "tile",
                    torque_nm: float = 0.08, seconds: float = 2.0) -> dict[str, float]:
     """Steer to ``direction_deg`` (chassis frame), then drive with a constant motor torque
-    ``torque_nm`` beyond the gearbox's friction."""
+    ``torque_nm`` beyond the gearbox's breakaway friction (it then slides at the lower level)."""
     rig = Rig(load_scene("open", floor, params))
     target = math.radians(direction_deg)
     for _ in range(int(1.0 / rig.dt)):
@@ -61,7 +61,7 @@ def drive_straight(direction_deg: float, params=DEFAULT_PARAMS, floor: str = "ti
     xy0, yaw0, odo0 = rig.xy(), rig.yaw(), rig.odometry_distance_m()
     for _ in range(int(seconds / rig.dt)):
         rig.steer_wheels_to(target)
-        rig.set_torque("drive_motor", params.drive.gearbox_friction_nm + torque_nm)
+        rig.set_torque("drive_motor", params.drive.gearbox_breakaway_nm + torque_nm)
         rig.step()
     travel = rig.xy() - xy0
     return {

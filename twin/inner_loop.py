@@ -4,7 +4,7 @@ and MuJoCo's own step, in one compiled function (issue 12).
 Per physics step of ``dt``: at every ``CHIP_SAMPLE_STEPS``-th step the two HCTL-1100s sample
 their encoders (the chips' own compiled :func:`controllers.hctl1100.sample_chip`), the host's
 encoder-interrupt condition and the bumpers' microswitches are tested; then the H-bridge and DC
-motor, the steering stepper and the head stepper give their torques (the compiled kernels of
+motor (with the gearbox's Stribeck relief), the steering stepper and the head stepper give their torques (the compiled kernels of
 ``controllers/``), and ``mj_step`` advances the physics, called straight from compiled code.
 MuJoCo's warning counters are checked after every step. The host's encoder interrupt (every 8
 pulses, twin/host.py) runs here too, compiled.
@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from controllers.compiled import njit
 from controllers.hctl1100 import I_COMMAND, I_COUNTER, I_MOTOR_COMMAND, I_PHASES, MASK24, pwm_duty, sample_chip, to_signed
-from controllers.motors import dc_motor_torque
+from controllers.motors import dc_motor_torque, gearbox_friction_relief
 from controllers.stepper import phase_torque
 from twin.host import O_LAST_POSITION, odometry_interrupt
 from twin.mujoco_c import mj_step
@@ -58,7 +58,7 @@ SIGNAL_COLUMNS = 7
 # Float parameters.
 (FP_DT, FP_DC_K, FP_DC_R, FP_DC_L, FP_SUPPLY_V, FP_PWM_PERIOD, FP_ST_K, FP_ST_N, FP_ST_R, FP_ST_DECAY, FP_ST_DETENT,
  FP_ST_SUPPLY_V, FP_BUMP_THRESHOLD, FP_ODOMETRY_CPR, FP_STEERING_CPR, FP_COUNTS_PER_M, FP_WHEEL_RAD_PER_COUNT,
- FP_SIZE) = range(18)
+ FP_GB_BREAKAWAY, FP_GB_SLIDING, FP_GB_STRIBECK, FP_SIZE) = range(21)
 
 # Integer parameters; the bumpers' sensor addresses follow IP_BUMPER_ADR.
 (IP_Q_ODOMETRY, IP_Q_STEER, IP_V_STEER, IP_Q_HEAD, IP_V_HEAD, IP_V_DRIVE, IP_A_DRIVE, IP_A_STEER, IP_A_HEAD,
@@ -73,8 +73,9 @@ def advance(model_address, data_address, qpos, qvel, ctrl, sensordata, warnings,
             fire_queue, fire_state, fire_log, fire_host, fire_table, max_time, sonar_model, sonar_data, site_xpos,
             site_xmat, site_ids, directions, start_offset, geomgroup, body_exclude, max_range, roughness_by_geom,
             tx_weight, solid, dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius,
-            fan_step, scratch_vec, scratch_normal, scratch_dist, scratch_geomid, hit_dirs, hit_normals, hit_scalars,
-            origin, store_receiver, store_time, store_intensity, store_transmitter, store_path, store_size) -> int:
+            fan_step, scatter_dirs, echo2_params, scratch_vec, scratch_normal, scratch_dist, scratch_geomid, hit_dirs,
+            hit_normals, hit_scalars, origin, sec_buf, sec_geomid, store_receiver, store_time, store_intensity,
+            store_transmitter, store_path, store_size) -> int:
     """Run physics steps from ``rs[RS_STEP]`` until one needs Python (module docstring); return
     the reason (DONE, HOST, EVENTS, WARNING). ``rs`` carries the step and the handshake (HOST:
     a bump, or a full ``signal_log``, the chips' registers every few samples); ``odometry`` is
@@ -115,15 +116,18 @@ def advance(model_address, data_address, qpos, qvel, ctrl, sensordata, warnings,
             fire_due((step + 0.5) * dt, fire_queue, fire_state, fire_log, fire_host, fire_table, max_time,
                      sonar_model, sonar_data, site_xpos, site_xmat, site_ids, directions, start_offset, geomgroup,
                      body_exclude, max_range, roughness_by_geom, tx_weight, solid, dir_grid, dir_values, wavelength,
-                     speed, albedo, reflectivity, transducer_radius, fan_step, scratch_vec, scratch_normal,
-                     scratch_dist, scratch_geomid, hit_dirs, hit_normals, hit_scalars, origin, store_receiver,
-                     store_time, store_intensity, store_transmitter, store_path, store_size)
+                     speed, albedo, reflectivity, transducer_radius, fan_step, scatter_dirs, echo2_params, scratch_vec,
+                     scratch_normal, scratch_dist, scratch_geomid, hit_dirs, hit_normals, hit_scalars, origin, sec_buf,
+                     sec_geomid, store_receiver, store_time, store_intensity, store_transmitter, store_path,
+                     store_size)
         if step >= rs[RS_EVENT_STEP]:
             reason = EVENTS
             break
-        ctrl[ip[IP_A_DRIVE]] = dc_motor_torque(dc_state, pwm_duty(drive), qvel[ip[IP_V_DRIVE]], dt, fp[FP_DC_K],
-                                               fp[FP_DC_R], fp[FP_DC_L], fp[FP_SUPPLY_V], ip[IP_COASTS] != 0,
-                                               fp[FP_PWM_PERIOD])
+        drive_speed = qvel[ip[IP_V_DRIVE]]
+        ctrl[ip[IP_A_DRIVE]] = (dc_motor_torque(dc_state, pwm_duty(drive), drive_speed, dt, fp[FP_DC_K], fp[FP_DC_R],
+                                                fp[FP_DC_L], fp[FP_SUPPLY_V], ip[IP_COASTS] != 0, fp[FP_PWM_PERIOD])
+                                + gearbox_friction_relief(drive_speed, fp[FP_GB_BREAKAWAY], fp[FP_GB_SLIDING],
+                                                          fp[FP_GB_STRIBECK]))
         steer_volts = fp[FP_ST_SUPPLY_V] * min(1.0, abs(pwm_duty(steer)))
         ctrl[ip[IP_A_STEER]] = phase_torque(steer_currents, steer[I_PHASES], steer_volts, qpos[ip[IP_Q_STEER]],
                                             qvel[ip[IP_V_STEER]], fp[FP_ST_K], fp[FP_ST_N], fp[FP_ST_R],

@@ -26,7 +26,7 @@ from controllers.hctl1100 import HCTL1100
 from controllers.host_api import MotionController
 from controllers.motors import DCMotor, HBridge
 from controllers.stepper import StepperMotor
-from model.arenas import get_arena
+from model.arenas import FloorType, get_arena, get_floor
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
 from twin import inner_loop as loop
@@ -75,6 +75,23 @@ class TwinConfig:
     eeruf: EERUFParams = field(default_factory=EERUFParams)
     sonar: SonarParams = field(default_factory=SonarParams)
     magnetometer: MagnetometerParams = field(default_factory=MagnetometerParams)
+    # The tyres' sliding friction on the floor (None: the floor type's own, model/arenas.py): an
+    # unknown of the drift (issue 15), swept by `twin reproduce --full`; the floor's spin and
+    # rolling resistance stay its own.
+    tyre_friction: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.tyre_friction is not None and not (isinstance(self.tyre_friction, (int, float))
+                                                   and math.isfinite(self.tyre_friction) and self.tyre_friction > 0):
+            raise ValueError(f"tyre_friction must be a positive number (or None), got {self.tyre_friction!r}")
+
+
+def floor_of(config: TwinConfig) -> FloorType:
+    """The floor the configuration asks for, with its tyre friction if one is given."""
+    floor = get_floor(config.floor)
+    if config.tyre_friction is None:
+        return floor
+    return dataclasses.replace(floor, friction=(float(config.tyre_friction), *floor.friction[1:]))
 
 
 def _checked_start(pose, arena) -> tuple[float, float, float]:
@@ -130,7 +147,7 @@ class Twin:
             arena = get_arena(config.arena)
             if config.start_pose is not None:
                 arena = dataclasses.replace(arena, start_pose=_checked_start(config.start_pose, arena))
-            scene = load_scene(arena, config.floor, params)
+            scene = load_scene(arena, floor_of(config), params)
         self.scene = scene
         self.model = self.scene.model
         self.data = self.scene.make_data()
@@ -187,6 +204,8 @@ class Twin:
         fp[loop.FP_ST_R], fp[loop.FP_ST_DETENT] = p.stepper.phase_resistance_ohm, p.stepper.detent_torque_nm
         fp[loop.FP_ST_DECAY] = stepper.decay(m.opt.timestep)
         fp[loop.FP_ST_SUPPLY_V] = p.stepper.supply_voltage_v
+        fp[loop.FP_GB_BREAKAWAY], fp[loop.FP_GB_SLIDING] = p.drive.gearbox_breakaway_nm, p.drive.gearbox_friction_nm
+        fp[loop.FP_GB_STRIBECK] = p.drive.gearbox_stribeck_speed_rad_s
         fp[loop.FP_BUMP_THRESHOLD] = self.bumpers.threshold_n
         fp[loop.FP_ODOMETRY_CPR] = self.encoders.odometry_counts_per_rad
         fp[loop.FP_STEERING_CPR] = self.encoders.steering_counts_per_rad

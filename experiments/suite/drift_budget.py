@@ -21,9 +21,7 @@ from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
 from experiments.suite.resync import SPEED_M_S, START_XY, triangle_map
-from model.arenas import get_floor
 from model.params import RobotParams
-from model.scene import load_scene
 from navigation.onboard.visiting import NodeVisitor, in_turn
 from navigation.topomap import TopoMap
 from twin.runtime import Twin, TwinConfig, TwinNumericalError
@@ -91,13 +89,9 @@ def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -
     params, friction = _conditions(context.params, cause)
     config = context.configure(TwinConfig(arena="rectangle", floor="tile", seed=context.seed,
                                           start_pose=(*start, 0.0), eeruf=EERUFParams(period_s=MAPPING_PERIOD_S)))
-    scene = None
-    if friction is not None:
-        floor = get_floor(config.floor)
-        floor = dataclasses.replace(floor, name=f"{floor.name} without slip", friction=(friction, *floor.friction[1:]))
-        arena = dataclasses.replace(load_scene(config.arena, config.floor, params).arena, start_pose=(*start, 0.0))
-        scene = load_scene(arena, floor, params)
-    twin = Twin(config, params, scene=scene)
+    if friction is not None:  # the tyres grip so that they cannot slip
+        config = dataclasses.replace(config, tyre_friction=friction)
+    twin = Twin(config, params)
     context.twins.append(twin)
     twin.host.keep_rounds = False
     topomap = make_map()
