@@ -150,7 +150,7 @@ class EERUF:
         self.fired = 0
         self.queue = queue
         self._loop_key: tuple | None = None  # the arrays the cached loop arguments hold
-        self._arrivals_per_burst = len(sonar.rays.theta) * len(sonar.site_ids)
+        self._arrivals_per_burst = len(sonar.rays.theta) * len(sonar.site_ids) * sonar.arrivals_per_ray_and_receiver
 
     # ---------------------------------------------------------------- sequencing
 

@@ -13,6 +13,14 @@ crosstalk arises:
   every receiver in front of it;
 * a smooth surface reflects specularly: a receiver hears it only if the mirrored ray points at
   it (within the transducer's aperture or the fan's spacing);
+* the sound goes on after its first reflection, and the receivers hear it after a second
+  (room reverberation, §7.3b: late echoes raise EERUF's rejections at shorter periods and longer
+  ranges): from a smooth surface along the mirrored ray (the image of the transducer), from a
+  rough one along a fixed cosine-weighted pattern of ``second_bounce_rays`` directions about the
+  normal, each carrying its share of the scattered power; at the second surface the receivers
+  hear it by the same diffuse and specular rules. Arrivals too weak to matter (1% of the
+  threshold's amplitude at the highest gain) are dropped. Third and later reflections are not
+  followed;
 * intensities add incoherently; the receiver's envelope rises with the transducer's ring-up
   (Q cycles) for the burst's pulses (16 long mode, 4 short mode) and decays after;
 * the detection is the first time the envelope times the receiver gain crosses the threshold,
@@ -84,6 +92,11 @@ class SonarParams:
     transmit_over_threshold_db: float = 60.0
     ring_down_cycles: float = 3.4
     start_offset_m: float = 0.002  # rays start just outside the transducer face
+    # CHOSEN: secondary rays per rough first hit (0: first reflections only). Twelve keep a burst
+    # within a few hundred microseconds; the pattern's spacing (about 30 degrees) is the
+    # acceptance of a specular second surface.
+    second_bounce_rays: int = 12
+    second_bounce_floor: float = 1e-4  # of the intensity that alone reaches the threshold at full gain
 
     def ring_down_s(self, mode: "SonarMode") -> float:
         """When the transducer's own ringing falls below the threshold, after its INIT."""
@@ -97,6 +110,18 @@ class SonarParams:
     @property
     def max_time_s(self) -> float:
         return 2.0 * self.max_range_m / self.speed_of_sound_m_s
+
+
+def scatter_pattern(rays: int) -> np.ndarray:
+    """``rays`` directions (rays x 3, z the surface normal) cosine-weighted over the hemisphere:
+    a Fibonacci spiral in the unit disc lifted onto it, so that each carries an equal share of a
+    Lambertian surface's scattered power. Fixed, so that every run hears the same reverberation."""
+    if rays <= 0:
+        return np.zeros((0, 3))
+    k = np.arange(rays)
+    r = np.sqrt((k + 0.5) / rays)
+    phi = k * math.pi * (3.0 - math.sqrt(5.0))
+    return np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1.0 - r ** 2)], axis=1)
 
 
 def piston_directivity(theta: np.ndarray, params: SonarParams) -> np.ndarray:
@@ -249,10 +274,16 @@ class SonarArray:
         self._threshold_value = self._threshold()
         self._calibration = {name: self._reference_delay(mode) for name, mode in MODES.items()}
         p = params
+        scatter = scatter_pattern(p.second_bounce_rays)
+        alone = (self._threshold_value / float(self.gain(np.array([p.gain_ramp_end_s]))[0])) ** 2
+        echo2 = np.array([p.second_bounce_floor * alone, 0.75 * math.sqrt(2 * math.pi / max(1, len(scatter)))])
+        self._secondary_scratch = (np.zeros(7 * len(scatter) + 3), np.zeros(max(1, len(scatter)), dtype=np.int32))
+        self.arrivals_per_ray_and_receiver = 1 + len(scatter)
         self._fan_arguments = (self.rays.directions, p.start_offset_m, self.geomgroup, self.head_body, p.max_range_m,
                                self._roughness, self.tx_weight, self.rays.solid_angle, self.directivity.theta,
                                self.directivity.intensity, p.wavelength_m, p.speed_of_sound_m_s, p.diffuse_albedo,
-                               p.specular_reflectivity, p.transducer_radius_m, math.radians(p.fan_step_deg))
+                               p.specular_reflectivity, p.transducer_radius_m, math.radians(p.fan_step_deg), scatter,
+                               echo2)
 
     # ------------------------------------------------------------------ geometry
 
@@ -266,7 +297,7 @@ class SonarArray:
               receivers: np.ndarray | None = None) -> Arrivals:
         """The echoes of one burst of ``transmitter`` at the receivers (default: the whole ring;
         pass those that will be listening to save work)."""
-        store = ArrivalStore(len(self.rays.theta) * len(self.site_ids))
+        store = ArrivalStore(len(self.rays.theta) * len(self.site_ids) * self.arrivals_per_ray_and_receiver)
         self.burst_into(store, data, transmitter, fire_time_s, receivers)
         return store.arrivals()
 
@@ -280,7 +311,7 @@ class SonarArray:
         """The fixed arguments of a compiled burst (``sonar_kernels.fire_due``) on ``data``."""
         site_xpos, site_xmat = self._site_views(data)
         return (self.model._address, data._address, site_xpos, site_xmat, self._site_ids_array, *self._fan_arguments,
-                *self._scratch)
+                *self._scratch, *self._secondary_scratch)
 
     def burst_into(self, store: ArrivalStore, data: mujoco.MjData, transmitter: int, fire_time_s: float,
                    receivers: np.ndarray | None = None) -> int:
@@ -288,12 +319,12 @@ class SonarArray:
         rx_index = self._all_receivers if receivers is None else np.asarray(receivers, dtype=np.int64)
         if not 0 <= transmitter < len(self.site_ids):
             raise ValueError(f"no sonar {transmitter} (0..{len(self.site_ids) - 1})")
-        store.reserve(len(self.rays.theta) * len(rx_index))
+        store.reserve(len(self.rays.theta) * len(rx_index) * self.arrivals_per_ray_and_receiver)
         site_xpos, site_xmat = self._site_views(data)
         count = burst_into_store(self.model._address, data._address, site_xpos, site_xmat, self._site_ids_array,
                                  transmitter, rx_index, *self._fan_arguments, fire_time_s, *self._scratch,
-                                 store.receiver, store.time_s, store.intensity, store.transmitter, store.path_m,
-                                 store.size)
+                                 *self._secondary_scratch, store.receiver, store.time_s, store.intensity,
+                                 store.transmitter, store.path_m, store.size)
         store.size += count
         return count
 

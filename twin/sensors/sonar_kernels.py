@@ -90,6 +90,130 @@ def burst_kernel(origin, dirs, dist, normals, roughness, tx_weight, solid, rx_po
 
 
 @njit(cache=True)
+def second_bounce(model_address, data_address, geomgroup, max_range, roughness_by_geom, origin, dirs, dist, normals,
+                  roughness, tx_weight, solid, rx_pos, rx_axes, rx_index, dir_grid, dir_values, wavelength, speed,
+                  albedo, reflectivity, transducer_radius, fan_step, start_offset, fire_time, scatter_dirs,
+                  echo2_params, sec_buf, sec_geomid, out_receiver, out_time, out_intensity, out_path) -> int:
+    """The echoes that reach the receivers after a second reflection (SonarArray's docstring):
+    from each first hit the sound goes on, along the mirrored ray from a smooth surface, along
+    ``scatter_dirs`` (a cosine-weighted pattern about the normal, z along it) from a rough one,
+    each secondary ray carrying its share of the scattered power; where it meets a second surface
+    the receivers hear it by the first bounce's rules. Arrivals weaker than ``echo2_params[0]``
+    are dropped (they cannot reach the threshold). Returns how many were written."""
+    n_hits = dirs.shape[0]
+    n_rx = rx_pos.shape[0]
+    n_scatter = scatter_dirs.shape[0]
+    floor = echo2_params[0]
+    scatter_accept = echo2_params[1]
+    vec = sec_buf[0:3 * n_scatter]
+    sdist = sec_buf[3 * n_scatter:4 * n_scatter]
+    snormal = sec_buf[4 * n_scatter:7 * n_scatter]
+    o2 = sec_buf[7 * n_scatter:7 * n_scatter + 3]
+    count = 0
+    half_pi = 0.5 * math.pi
+    for h in range(n_hits):
+        dx, dy, dz = dirs[h, 0], dirs[h, 1], dirs[h, 2]
+        nx, ny, nz = normals[h, 0], normals[h, 1], normals[h, 2]
+        r_in = dist[h]
+        cos_in = -(dx * nx + dy * ny + dz * nz)
+        if cos_in < 1e-6:
+            continue
+        rough = roughness[h] > wavelength / (8.0 * cos_in)
+        power = tx_weight[h] * solid[h]
+        if rough:
+            # a tangent frame about the normal: t1 horizontal where it can be
+            tx, ty, tz = -ny, nx, 0.0
+            tn = math.sqrt(tx * tx + ty * ty)
+            if tn < 1e-6:
+                tx, ty, tz, tn = 1.0, 0.0, 0.0, 1.0
+            tx, ty, tz = tx / tn, ty / tn, tz / tn
+            bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+            m = n_scatter
+            for i in range(m):
+                a, b, c = scatter_dirs[i, 0], scatter_dirs[i, 1], scatter_dirs[i, 2]
+                vec[3 * i] = a * tx + b * bx + c * nx
+                vec[3 * i + 1] = a * ty + b * by + c * ny
+                vec[3 * i + 2] = a * tz + b * bz + c * nz
+        else:
+            m = 1
+            dn = dx * nx + dy * ny + dz * nz
+            vec[0], vec[1], vec[2] = dx - 2.0 * dn * nx, dy - 2.0 * dn * ny, dz - 2.0 * dn * nz
+        px = origin[0] + dx * (r_in - start_offset) + 1e-4 * nx
+        py = origin[1] + dy * (r_in - start_offset) + 1e-4 * ny
+        pz = origin[2] + dz * (r_in - start_offset) + 1e-4 * nz
+        o2[0], o2[1], o2[2] = px, py, pz
+        mj_multi_ray(model_address, data_address, o2.ctypes.data, vec.ctypes.data, geomgroup.ctypes.data, 1, -1,
+                     sec_geomid.ctypes.data, sdist.ctypes.data, snormal.ctypes.data, m, max_range)
+        for i in range(m):
+            g = sec_geomid[i]
+            if g < 0:
+                continue
+            vx, vy, vz = vec[3 * i], vec[3 * i + 1], vec[3 * i + 2]
+            r2 = sdist[i]
+            mx, my, mz = snormal[3 * i], snormal[3 * i + 1], snormal[3 * i + 2]
+            cos_in2 = -(vx * mx + vy * my + vz * mz)
+            if cos_in2 < 1e-6:
+                continue
+            rough2 = roughness_by_geom[g] > wavelength / (8.0 * cos_in2)
+            qx, qy, qz = px + vx * r2, py + vy * r2, pz + vz * r2
+            if rough:
+                carried = power * albedo / n_scatter  # the ray's share of the scattered power
+                source = power * albedo * scatter_dirs[i, 2] / math.pi  # the patch's intensity (per sr) that way
+                source_distance = 0.0
+                accept_min = scatter_accept
+            else:
+                carried = power * reflectivity
+                source = tx_weight[h] * reflectivity  # the image of the transducer
+                source_distance = r_in
+                accept_min = 0.75 * fan_step
+            if not rough2:
+                vn = vx * mx + vy * my + vz * mz
+                fx, fy, fz = vx - 2.0 * vn * mx, vy - 2.0 * vn * my, vz - 2.0 * vn * mz
+            for j in range(n_rx):
+                ux, uy, uz = rx_pos[j, 0] - qx, rx_pos[j, 1] - qy, rx_pos[j, 2] - qz
+                r_rx = math.sqrt(ux * ux + uy * uy + uz * uz)
+                if r_rx < 1e-9:
+                    continue
+                ux, uy, uz = ux / r_rx, uy / r_rx, uz / r_rx
+                c_rx = -(ux * rx_axes[j, 0] + uy * rx_axes[j, 1] + uz * rx_axes[j, 2])
+                if c_rx > 1.0:
+                    c_rx = 1.0
+                if c_rx <= 0.0:
+                    continue
+                theta_rx = math.acos(c_rx)
+                if theta_rx >= half_pi:
+                    continue
+                d_rx = _interp(theta_rx, dir_grid, dir_values)
+                if d_rx <= 0.0:
+                    continue
+                if rough2:
+                    cos_out = ux * mx + uy * my + uz * mz
+                    if cos_out <= 0.0:
+                        continue
+                    r_eff = r_rx if r_rx > 0.01 else 0.01
+                    inten = carried * d_rx * albedo / math.pi * cos_out / (r_eff * r_eff)
+                else:
+                    c_miss = ux * fx + uy * fy + uz * fz
+                    if c_miss > 1.0:
+                        c_miss = 1.0
+                    accept = transducer_radius / r_rx
+                    if accept < accept_min:
+                        accept = accept_min
+                    if math.acos(c_miss) >= accept:
+                        continue
+                    reach = source_distance + r2 + r_rx
+                    inten = source * d_rx * reflectivity / (reach * reach)
+                if inten < floor:
+                    continue
+                out_receiver[count] = rx_index[j]
+                out_time[count] = fire_time + (r_in + r2 + r_rx) / speed
+                out_intensity[count] = inten
+                out_path[count] = r_in + r2 + r_rx
+                count += 1
+    return count
+
+
+@njit(cache=True)
 def envelope(tau: float, pulses: int, frequency: float, q_cycles: float) -> float:
     if tau < 0.0:
         return 0.0
@@ -240,12 +364,13 @@ def detect_at(receiver, time_s, intensity, transmitter, size, sensor, init_time,
 def burst_into_store(model_address, data_address, site_xpos, site_xmat, site_ids, transmitter, receivers,
                      directions, start_offset, geomgroup, body_exclude, max_range, roughness_by_geom, tx_weight,
                      solid, dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius,
-                     fan_step, fire_time, scratch_vec, scratch_normal, scratch_dist, scratch_geomid, hit_dirs,
-                     hit_normals, hit_scalars, origin, store_receiver, store_time, store_intensity,
-                     store_transmitter, store_path, start) -> int:
+                     fan_step, scatter_dirs, echo2_params, fire_time, scratch_vec, scratch_normal, scratch_dist,
+                     scratch_geomid, hit_dirs, hit_normals, hit_scalars, origin, sec_buf, sec_geomid, store_receiver,
+                     store_time, store_intensity, store_transmitter, store_path, start) -> int:
     """One burst of ``transmitter`` heard at ``receivers`` (indices into ``site_ids``), its
-    arrivals written into the store's arrays from ``start``: :func:`cast_fan`, :func:`gather_hits`
-    and :func:`burst_kernel` in one call. Returns how many arrivals were written."""
+    arrivals written into the store's arrays from ``start``: :func:`cast_fan`, :func:`gather_hits`,
+    :func:`burst_kernel` and (unless ``scatter_dirs`` is empty) :func:`second_bounce` in one call.
+    Returns how many arrivals were written."""
     cast_fan(model_address, data_address, site_xpos, site_xmat, site_ids[transmitter], directions, start_offset,
              geomgroup, body_exclude, max_range, origin, scratch_vec, scratch_geomid, scratch_dist, scratch_normal)
     hits = gather_hits(scratch_geomid, scratch_dist, scratch_normal, scratch_vec, start_offset, roughness_by_geom,
@@ -265,6 +390,14 @@ def burst_into_store(model_address, data_address, site_xpos, site_xmat, site_ids
                          dir_values, wavelength, speed, albedo, reflectivity, transducer_radius, fan_step, start_offset,
                          fire_time, store_receiver[start:], store_time[start:], store_intensity[start:],
                          store_path[start:])
+    if scatter_dirs.shape[0] > 0:
+        at = start + count
+        count += second_bounce(model_address, data_address, geomgroup, max_range, roughness_by_geom, origin,
+                               hit_dirs[:hits], hit_scalars[0, :hits], hit_normals[:hits], hit_scalars[1, :hits],
+                               hit_scalars[2, :hits], hit_scalars[3, :hits], rx_pos, rx_axes, receivers, dir_grid,
+                               dir_values, wavelength, speed, albedo, reflectivity, transducer_radius, fan_step,
+                               start_offset, fire_time, scatter_dirs, echo2_params, sec_buf, sec_geomid,
+                               store_receiver[at:], store_time[at:], store_intensity[at:], store_path[at:])
     store_transmitter[start:start + count] = transmitter
     return count
 
@@ -285,8 +418,9 @@ H_X, H_Y, H_THETA, H_HEAD, H_SIZE = range(5)
 def fire_due(horizon_s, queue, qstate, log, host, fire_table, max_time, model_address, data_address, site_xpos,
              site_xmat, site_ids, directions, start_offset, geomgroup, body_exclude, max_range, roughness_by_geom,
              tx_weight, solid, dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius,
-             fan_step, scratch_vec, scratch_normal, scratch_dist, scratch_geomid, hit_dirs, hit_normals, hit_scalars,
-             origin, store_receiver, store_time, store_intensity, store_transmitter, store_path, store_size) -> int:
+             fan_step, scatter_dirs, echo2_params, scratch_vec, scratch_normal, scratch_dist, scratch_geomid, hit_dirs,
+             hit_normals, hit_scalars, origin, sec_buf, sec_geomid, store_receiver, store_time, store_intensity,
+             store_transmitter, store_path, store_size) -> int:
     """Fire every queued burst (rows of time, sensor, round) due by ``horizon_s``, in order: each
     heard by the sensors listening then (those with a firing in ``fire_table`` within
     ``max_time`` of it), its arrivals appended to the store, and a row (time, sensor, round, the
@@ -314,9 +448,9 @@ def fire_due(horizon_s, queue, qstate, log, host, fire_table, max_time, model_ad
         store_size[0] += burst_into_store(
             model_address, data_address, site_xpos, site_xmat, site_ids, sensor, receivers, directions, start_offset,
             geomgroup, body_exclude, max_range, roughness_by_geom, tx_weight, solid, dir_grid, dir_values, wavelength,
-            speed, albedo, reflectivity, transducer_radius, fan_step, t, scratch_vec, scratch_normal, scratch_dist,
-            scratch_geomid, hit_dirs, hit_normals, hit_scalars, origin, store_receiver, store_time, store_intensity,
-            store_transmitter, store_path, start)
+            speed, albedo, reflectivity, transducer_radius, fan_step, scatter_dirs, echo2_params, t, scratch_vec,
+            scratch_normal, scratch_dist, scratch_geomid, hit_dirs, hit_normals, hit_scalars, origin, sec_buf,
+            sec_geomid, store_receiver, store_time, store_intensity, store_transmitter, store_path, start)
         out = qstate[Q_LOGGED]
         log[out, 0], log[out, 1], log[out, 2] = t, sensor, queue[row, 2]
         log[out, 3], log[out, 4] = host[H_X], host[H_Y]
