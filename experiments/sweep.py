@@ -91,29 +91,70 @@ def parse_grid(assignments: list[str]) -> dict[str, list[str]]:
     return grid
 
 
-def parse_ranges(assignments: list[str]) -> dict[str, tuple[float, float]]:
-    """``PATH=LOW:HIGH`` for each ``--sample``."""
-    ranges: dict[str, tuple[float, float]] = {}
+Bound = float | tuple[float, ...]
+
+
+def _bound(text: str) -> Bound:
+    """One end of a range: a number, or a tuple in parentheses, (0,0.24,0.48)."""
+    text = text.strip()
+    if text.startswith("("):
+        return tuple(float(v) for v in text.strip("()").split(","))
+    return float(text)
+
+
+def parse_ranges(assignments: list[str]) -> dict[str, tuple[Bound, Bound]]:
+    """``PATH=LOW:HIGH`` for each ``--sample``; LOW and HIGH may be tuples of one length, and the
+    samples then lie on the segment between them, (0,0,0):(0,0.24,0.48)."""
+    ranges: dict[str, tuple[Bound, Bound]] = {}
     for text in assignments:
         path, bounds = parse_assignment(text)
         try:
-            low, high = (float(b) for b in bounds.split(":"))
+            low, high = (_bound(b) for b in bounds.split(":"))
         except ValueError:
-            raise SweepError(f"--sample is PATH=LOW:HIGH (as drive.gearbox_friction_nm=0.05:0.15), got {text!r}") from None
-        if not (math.isfinite(low) and math.isfinite(high) and low < high):
-            raise SweepError(f"--sample {path}: LOW must be below HIGH, both finite, got {bounds!r}")
+            raise SweepError(f"--sample is PATH=LOW:HIGH (as drive.gearbox_friction_nm=0.05:0.15, or tuples as "
+                             f"steering.misalignment_deg=(0,0,0):(0,0.24,0.48)), got {text!r}") from None
+        check_range(path, low, high)
         ranges[path] = (low, high)
     return ranges
 
 
-def latin_hypercube(ranges: dict[str, tuple[float, float]], samples: int, seed: int) -> list[dict[str, float]]:
-    """``samples`` points of a Latin hypercube over ``ranges`` (scipy's, seeded)."""
+def check_range(path: str, low: Bound, high: Bound) -> None:
+    """A range's ends: finite numbers, LOW below HIGH; or tuples of one length, not equal."""
+    if isinstance(low, tuple) or isinstance(high, tuple):
+        if not (isinstance(low, tuple) and isinstance(high, tuple) and len(low) == len(high) and low != high
+                and all(math.isfinite(v) for v in low + high)):
+            raise SweepError(f"--sample {path}: tuple ends must be finite, of one length and differ, got {low}:{high}")
+        return
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise SweepError(f"--sample {path}: LOW must be below HIGH, both finite, got {low!r}:{high!r}")
+
+
+def latin_hypercube(ranges: dict[str, tuple[Bound, Bound]], samples: int, seed: int) -> list[dict[str, Any]]:
+    """``samples`` points of a Latin hypercube over ``ranges`` (scipy's, seeded): a tuple range
+    takes one coordinate, the fraction of the way from LOW to HIGH."""
     from scipy.stats import qmc
 
     unit = qmc.LatinHypercube(d=len(ranges), seed=seed).random(samples)
-    lows, highs = zip(*ranges.values())
-    points = qmc.scale(unit, lows, highs)
-    return [{path: float(f"{v:.6g}") for path, v in zip(ranges, point)} for point in points]
+    points = []
+    for row in unit:
+        point: dict[str, Any] = {}
+        for (path, (low, high)), u in zip(ranges.items(), row):
+            if isinstance(low, tuple):
+                point[path] = tuple(float(f"{a + u * (b - a):.6g}") for a, b in zip(low, high))
+            else:
+                point[path] = float(f"{low + u * (high - low):.6g}")
+        points.append(point)
+    return points
+
+
+def range_position(value: Any) -> float:
+    """A sampled value as one number for rank statistics: a tuple by its largest magnitude (the
+    samples of a tuple range lie on a segment, so this orders them)."""
+    if isinstance(value, str) and value.startswith("("):
+        value = _bound(value)
+    if isinstance(value, (tuple, list)):
+        return float(max(abs(v) for v in value))
+    return float(value)
 
 
 @dataclass(frozen=True)

@@ -17,15 +17,19 @@ from scipy.stats import spearmanr
 
 from experiments.engine import LocalEngine
 from experiments.registry import SUITE
-from experiments.sweep import SweepPlan, check_plan, numeric_metrics, run_sweep
+from experiments.sweep import SweepPlan, check_plan, numeric_metrics, range_position, run_sweep
 
 FULL_SEEDS = 16  # issue 15: at least 16 seeds
-HYPERCUBE_SAMPLES = 8  # CHOSEN: points of the parameter hypercube (each at seed 0)
+HYPERCUBE_SAMPLES = 12  # CHOSEN: points of the parameter hypercube (each at seed 0)
 # CHOSEN plausible ranges of the unknowns that drive odometric drift (the spec gives none):
 PARAMETER_RANGES = {
     "steering.belt_axial_stiffness_n": (5000.0, 20000.0),  # the steering belts: half to twice the chosen 10 kN
     "drive.transmission_stiffness_nm_per_rad": (10.0, 40.0),  # the drive belts and gears: half to twice 20 N m/rad
     "simulation.wheel_contact_solref_timeconst_steps": (2.0, 4.0),  # contact softness: as stiff as MuJoCo allows to twice as soft
+    # the belts' misalignment, from aligned to the thesis's measured 0.24 and 0.48 degrees (§7.2d)
+    "steering.misalignment_deg": ((0.0, 0.0, 0.0), (0.0, 0.24, 0.48)),
+    # the tyres' sliding friction: from below the smooth floor's 0.35 to above the carpet's 0.8 (the floor)
+    "tyre_friction": (0.3, 0.9),
 }
 NOT_DISTRIBUTED = ("drift-budget-triangle", "drift-budget-square")  # a budget by cause, not a figure of chance
 HEADLINE_PREFIXES = ("nodes", "links", "coverage", "collisions", "mapping_collisions", "complete",
@@ -60,9 +64,10 @@ def distributions_section(results, sweeps: dict) -> list[str]:
     lines = ["## Chapter 8 as distributions (`twin reproduce --full`)", "",
              f"Each Chapter 8 experiment over {FULL_SEEDS} seeds at the calibrated parameters, and over "
              f"{HYPERCUBE_SAMPLES} points of a Latin hypercube of the unknowns that drive odometric drift: "
-             + ", ".join(f"`{p}` {lo:g} to {hi:g}" for p, (lo, hi) in PARAMETER_RANGES.items())
+             + ", ".join(f"`{p}` {_fmt(lo)} to {_fmt(hi)}" for p, (lo, hi) in PARAMETER_RANGES.items())
              + ". Spearman's rank correlation over the hypercube says which moves a figure most "
-             "(|rho| near 1: strongly; with this few points, below about 0.7 is noise).", ""]
+             "(|rho| near 1: strongly; with this few points, below about 0.6 is noise; a tuple range is ranked "
+             "by its largest element). The floor's spin and rolling resistance stay the tile's.", ""]
     for name, (seed_plan, seed_rows, cube_plan, cube_rows) in sweeps.items():
         metrics = [m for m in numeric_metrics(seed_rows, seed_plan) if _headline(m)]
         default = {k: v for k, v in next((r for r in seed_rows if r["seed"] == 0), {}).items()}
@@ -83,6 +88,10 @@ def distributions_section(results, sweeps: dict) -> list[str]:
     return lines
 
 
+def _fmt(bound) -> str:
+    return "(" + ", ".join(f"{v:g}" for v in bound) + ")" if isinstance(bound, tuple) else f"{bound:g}"
+
+
 def _most(metric: str, rows: list[dict]) -> str:
     """The parameter with the largest |Spearman rho| against ``metric`` over the hypercube."""
     if len(rows) < 4:
@@ -92,7 +101,7 @@ def _most(metric: str, rows: list[dict]) -> str:
         return "none (constant)"
     best = ("-", 0.0)
     for path in PARAMETER_RANGES:
-        rho = spearmanr([r[path] for r in rows], y).statistic
+        rho = spearmanr([range_position(r[path]) for r in rows], y).statistic
         if np.isfinite(rho) and abs(rho) > abs(best[1]):
             best = (path, float(rho))
     return f"`{best[0]}` ({best[1]:+.2f})"

@@ -133,31 +133,48 @@ def chapter_7_table(f: Figures) -> list[str]:
          f"overshoot {t['overshoot_pct']:g}%, rise {t['rise_time_0_100_s']:g} s (to the final value), peak "
          f"{t['peak_time_s']:g} s, short of the command",
          f"overshoot {e(c1, 'cases.1.overshoot_pct'):.1f}% (fitted: gearbox friction "
-         f"{DEFAULT_PARAMS.drive.gearbox_friction_nm:g} N m); rise {e(c1, 'cases.1.rise_time_0_100_s'):.2f} s, peak "
+         f"{DEFAULT_PARAMS.drive.gearbox_friction_nm:g} N m sliding, breakaway "
+         f"{DEFAULT_PARAMS.drive.gearbox_breakaway_ratio:g} times it); rise {e(c1, 'cases.1.rise_time_0_100_s'):.2f} s, peak "
          f"{e(c1, 'cases.1.peak_time_s'):.2f} s; at rest {1000 * abs(final1):.1f} mm "
          f"{'**past**' if final1 > 0 else 'short of'} the command (dead band +/- {1000 * dead:.1f} mm)"),
         ("7.2a cases 2, 3", "- (the linear model: lead compensation, critically damped)",
          f"rise 10-90% {e(c1, 'cases.2.rise_time_s'):.2f} / {e(c1, 'cases.3.rise_time_s'):.2f} s, overshoot "
          f"{e(c1, 'cases.2.overshoot_pct'):.1f} / {e(c1, 'cases.3.overshoot_pct'):.1f}%"),
-        ("7.2b turn test, smooth floor", "the loop holds if fast enough",
-         "at most " + " / ".join(str(e("turn-test", f"cases.{c}.max_abs_error_counts")) for c in "123")
-         + " counts of drive error (cases 1 / 2 / 3)"),
+        ("7.2 steering gain, smooth and carpet", "K = 40, below the oscillation threshold on both",
+         "oscillates from K = " + " / ".join(str(e("steering-gain", f"onset_gain.{floor}")) for floor in ("smooth", "carpet"))
+         + " (smooth / carpet): K = 40 below both"),
+        ("7.2a on carpet", "-", f"case-1 overshoot {e('step-response-carpet', 'cases.1.overshoot_pct'):.1f}%, at rest "
+         f"{1000 * e('step-response-carpet', 'cases.1.final_value_m'):.1f} mm (a prediction)"),
+        ("7.2b turn test, smooth / carpet floor", "the loop holds if fast enough; on carpet the frame gyrates",
+         "at most " + " / ".join(str(e("turn-test", f"cases.smooth.{c}.max_abs_error_counts")) for c in "123")
+         + " / ".join([" and "] + [str(e("turn-test", f"cases.carpet.{c}.max_abs_error_counts")) for c in "123"])
+         + " counts (cases 1 / 2 / 3), inside every case's dead band: the motor never moves (**alike**)"),
         ("7.2c trapezoid, acceleration 1, velocity 7, 1.5 m", "velocity 7 the drive's top",
          f"peak {e('trapezoidal', 'cases.2.peak_velocity_m_s'):.3f} m/s against the profile's "
-         f"{e('trapezoidal', 'cases.2.profile_peak_velocity_m_s'):.3f}; lag at 0.75 m "
-         f"{e('trapezoidal', 'cases.2.lag_s'):.2f} s (case 2), {e('trapezoidal', 'cases.3.lag_s'):.2f} s (case 3)"),
+         f"{e('trapezoidal', 'cases.2.profile_peak_velocity_m_s'):.3f}; following error on the ramp "
+         f"{1000 * e('trapezoidal', 'cases.2.ramp_following_error_m'):.0f} mm (case 2), "
+         f"{1000 * e('trapezoidal', 'cases.3.ramp_following_error_m'):.0f} mm (case 3); start delay "
+         f"{e('trapezoidal', 'cases.2.start_delay_s'):.2f} / {e('trapezoidal', 'cases.3.start_delay_s'):.2f} s"),
         ("7.2d curvature", "varies with wheel direction (Fig 7.5)",
          f"{min(curvature):+.1f} to {max(curvature):+.1f} degrees per metre round the circle"),
         ("7.3a accuracy", f"short mode down to {100 * thesis.SONAR_SHORT_ERROR_AT_10_CM_M:.2f} cm close in",
          f"{_cm(e('sonar-accuracy', 'short.errors')[1][1])} at 10 cm; within "
          f"{1000 * max(abs(x) for _, x in errors):.1f} mm from 45 cm to 2.5 m, both modes"),
+        ("7.3a reach, large painted wall / cardboard", "both modes to 10.5 m on good reflectors; the long mode "
+         "steadier on poor ones",
+         f"painted: {e('sonar-accuracy', 'reach.painted.short.farthest_m'):g} / "
+         f"{e('sonar-accuracy', 'reach.painted.long.farthest_m'):g} m (short / long); cardboard: "
+         f"{e('sonar-accuracy', 'reach.cardboard.short.farthest_m'):g} / "
+         f"{e('sonar-accuracy', 'reach.cardboard.long.farthest_m'):g} m"),
         ("7.3b crosstalk tests a, b, c", "crosstalk rejected",
          "sensor 2 rejected " + ", ".join(f"{k}: {_pct(e('eeruf-crosstalk', f'{k}.2.rejected_fraction'))}"
                                           for k in "abc")),
-        ("7.3b moving, without / with compensation", "compensation cuts rejections",
-         f"{_pct(e('eeruf-crosstalk', 'moving.rejection_uncompensated'))} to "
-         f"{_pct(e('eeruf-crosstalk', 'moving.rejection_compensated'))} at "
-         f"{100 * e('eeruf-crosstalk', 'moving.speed_m_s'):.0f} cm/s; no rise at shorter periods (**gap**: one bounce)"),
+        ("7.3b moving, without / with compensation", "compensation cuts rejections; a little above standing",
+         "standing " + _pct(e('eeruf-crosstalk', 'by_speed.0.rejection_compensated')) + "; "
+         + ", ".join(f"{100 * e('eeruf-crosstalk', f'by_speed.{reg}.speed_m_s'):.0f} cm/s "
+                     f"{_pct(e('eeruf-crosstalk', f'by_speed.{reg}.rejection_uncompensated'))} / "
+                     f"{_pct(e('eeruf-crosstalk', f'by_speed.{reg}.rejection_compensated'))}" for reg in "1234")
+         + "; no rise at shorter periods or longer ranges (**gap**: one bounce)"),
         ("7.4 magnetometer (target)",
          f"T0, Tmax, Tmin of A and B (§7.4); +/-{thesis.MAGNETOMETER_ANGLE_ERROR_DEG:g} degrees",
          f"within {100 * max(counts):.1f}% each; {e('magnetometer', 'max_abs_angle_error_deg'):.2f} degrees"),

@@ -35,8 +35,8 @@ def test_the_report_is_the_same_byte_for_byte_whatever_the_number_of_jobs(report
 def test_parallel_runs_report_one_line_each_and_the_speed_apart(report):
     lines = (report / "progress.txt").read_text().splitlines()
     done = [line for line in lines if ": done in " in line]
-    assert len(done) == 9  # seven experiments, drive-square, the calibration check
-    assert done[-1].startswith("[9/9] ") and any("calibration-check" in line for line in done)
+    assert len(done) == 12  # ten experiments, drive-square, the calibration check
+    assert done[-1].startswith("[12/12] ") and any("calibration-check" in line for line in done)
     speed = json.loads((report / "speed.json").read_text())
     assert speed["overhead_ratio"] > 1.0 and speed["rounds"] == 3
     assert "speed.md" in (report / "report.md").read_text() and "overhead_ratio" not in (report / "report.md").read_text()
@@ -48,16 +48,17 @@ def metrics(report, name):
 
 def test_report_has_every_chapter_7_section_with_its_plot(report):
     text = (report / "report.md").read_text()
-    for title in ("§7.2a", "§7.2b", "§7.2c", "§7.2d", "§7.3a", "§7.3b", "§7.4"):
+    for title in ("§7.2 ", "§7.2a", "§7.2b", "§7.2c", "§7.2d", "§7.3a", "§7.3b", "§7.4"):
         assert f"### {title}" in text
     for plot in ("step-response/step_response.png", "turn-test/turn_test.png", "trapezoidal/trapezoidal.png",
                  "curvature/curvature.png", "sonar-accuracy/sonar_accuracy.png", "eeruf-crosstalk/eeruf_crosstalk.png",
-                 "magnetometer/magnetometer.png"):
+                 "magnetometer/magnetometer.png", "steering-gain/steering_gain.png",
+                 "step-response-carpet/step_response.png", "curvature-carpet/curvature.png"):
         assert (report / plot).stat().st_size > 10_000, plot
         assert plot in text
     assert "that part of the target is " in text  # the report says plainly whether the twin departs
     for name in ("step-response", "turn-test", "trapezoidal", "curvature", "sonar-accuracy", "eeruf-crosstalk",
-                 "magnetometer"):
+                 "magnetometer", "steering-gain", "step-response-carpet", "curvature-carpet"):
         assert (report / name / "recording.rrd").stat().st_size > 1_000, name
 
 
@@ -83,12 +84,50 @@ def test_trapezoidal_profile_peaks_at_register_velocity_7_and_lower_gain_lags_mo
         assert m["cases"][case]["peak_velocity_m_s"] <= v7 + 0.01
     assert m["cases"]["3"]["lag_s"] > m["cases"]["2"]["lag_s"] > 0
 
+def test_trapezoid_tells_the_two_compensators_apart(report):
+    """A type-1 loop follows a ramp with an error of velocity over its velocity constant: case 3
+    (K = 23) lags case 2 (K = 82) by about their gains' ratio, and starts later (its larger dead
+    band); each velocity step of the profile gets its own acceleration figure."""
+    c2, c3 = (metrics(report, "trapezoidal")["cases"][c] for c in ("2", "3"))
+    assert 2.0 < c3["ramp_following_error_m"] / c2["ramp_following_error_m"] < 82 / 23 * 1.5
+    assert c3["start_delay_s"] > c2["start_delay_s"] + 0.1
+    profile = c2["profile_acceleration_m_s2"]
+    assert profile == pytest.approx(1 / 256 / DEFAULT_PARAMS.odometry.counts_per_m / 2.048e-3 ** 2, rel=0.02)
+    for case in (c2, c3):
+        assert len(case["acceleration_by_step_m_s2"]) >= 5
+    assert abs(c2["acceleration_by_step_m_s2"][0] - profile) < abs(c3["acceleration_by_step_m_s2"][0] - profile)
+
 
 def test_turn_test_turns_the_wheels_half_a_turn_while_the_drive_holds(report):
+    """On both floors: the wheels turn 180 degrees; the chip's error stays inside every case's
+    dead band, so the motor never breaks the gearbox free: the drive shafts move only inside the
+    backlash's play."""
     m = metrics(report, "turn-test")
-    for case, v in m["cases"].items():
-        assert v["steering_turned_deg"] == pytest.approx(180.0, abs=0.5)
-        assert v["max_abs_error_counts"] < 30  # the planetary train: the wheels roll round, the frame stays
+    assert set(m["cases"]) == {"smooth", "carpet"}
+    for floor, cases in m["cases"].items():
+        for case, v in cases.items():
+            assert v["steering_turned_deg"] == pytest.approx(180.0, abs=0.5)
+            assert v["max_abs_error_counts"] < v["dead_band_counts"]
+            assert v["drive_shaft_turned_deg"] <= m["backlash_deg"] / 2 + 0.1
+    dead = {c: v["dead_band_counts"] for c, v in m["cases"]["smooth"].items()}
+    assert dead["3"] > 2 * dead["2"]  # case 3's lower DC gain
+
+
+def test_steering_gain_oscillates_above_a_threshold_the_robots_gain_is_below(report):
+    m = metrics(report, "steering-gain")
+    for floor in ("smooth", "carpet"):
+        trials = {t["gain"]: t for t in m["trials"][floor]}
+        assert not trials[40]["oscillates"] and trials[40]["final_error_counts"] in (-1, 0, 1)
+        onset = m["onset_gain"][floor]
+        assert onset is not None and onset > 40
+        assert all(t["oscillates"] for g, t in trials.items() if g >= onset)
+
+
+def test_carpet_runs_are_predictions_of_the_same_tests(report):
+    tile, carpet = metrics(report, "step-response"), metrics(report, "step-response-carpet")
+    assert tile["floor"] == "tile" and carpet["floor"] == "carpet"
+    assert carpet["cases"]["1"]["overshoot_pct"] != tile["cases"]["1"]["overshoot_pct"]
+    assert metrics(report, "curvature-carpet")["floor"] == "carpet"
 
 
 def test_curvature_vanishes_for_an_aligned_robot_and_follows_the_misalignment():
@@ -108,6 +147,31 @@ def test_sonar_minimum_ranges_and_accuracy(report):
         for distance, error in m[mode]["errors"]:
             if 0.5 <= distance <= 2.0:
                 assert error is not None and abs(error) < 0.01, (mode, distance, error)
+
+
+def test_sonar_reaches_10_m_on_a_good_reflector_and_the_long_mode_reaches_further_on_a_poor_one(report):
+    reach = metrics(report, "sonar-accuracy")["reach"]
+    for mode in ("short", "long"):
+        assert reach["painted"][mode]["farthest_m"] >= 10.0  # §7.3a: both reached the documented 10.5 m
+    assert reach["cardboard"]["long"]["farthest_m"] > reach["cardboard"]["short"]["farthest_m"]
+
+
+def test_eeruf_standing_baseline_and_speeds(report):
+    m = metrics(report, "eeruf-crosstalk")
+    speeds = m["by_speed"]
+    assert speeds["0"]["speed_m_s"] == 0.0
+    assert speeds["0"]["rejection_uncompensated"] == speeds["0"]["rejection_compensated"]  # nothing to compensate
+    fastest = speeds[max(speeds, key=int)]
+    assert fastest["speed_m_s"] > 0.05
+    assert fastest["rejection_compensated"] <= fastest["rejection_uncompensated"]
+    assert sum(b["readings"] for b in m["by_range"]) > 0
+
+
+def test_a_reverberant_room_raises_the_rejections_at_a_shorter_period(report):
+    standing = metrics(report, "eeruf-crosstalk")["standing_by_period"]
+    painted = {p["period_s"]: p["rejection_compensated"] for p in standing["painted"]}
+    assert painted[0.1] > painted[0.25] + 0.1  # the corners' second reflections, heard by the next sensors
+    assert all(p["rejection_compensated"] == 0.0 for p in standing["cardboard"])  # diffuse walls: too weak
 
 
 def test_eeruf_rejects_crosstalk_only_where_there_is_a_path_and_compensation_helps(report):

@@ -71,12 +71,12 @@ def test_numba_generates_for_the_generic_processor():
 # pinned packages (pyproject.toml). A machine that computes differently fails here: compare
 # its `twin bench` and numba target before trusting its figures.
 PINNED = {
-    "x_m": -0.192941891698,
-    "y_m": 0.0825086021895,
-    "yaw_rad": -0.00590702656337,
-    "odometry_x_m": 0.306539640601,
-    "odometry_y_m": 0.0821334040264,
-    "first_ranges_m": [1.53607114448, 1.63488682448, 1.15933636448, 0.808677944482, 0.534876164482, 0.821716124482],
+    "x_m": -0.198133469392,
+    "y_m": 0.0809438174659,
+    "yaw_rad": -0.00636857055068,
+    "odometry_x_m": 0.301698622353,
+    "odometry_y_m": 0.0808361431864,
+    "first_ranges_m": [1.53607114448, 1.63145572448, 1.15933636448, 0.807305504482, 0.533503724482, 0.818971244482],
 }
 
 

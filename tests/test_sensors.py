@@ -1,9 +1,14 @@
 """The sensors from the physics: sonar, EERUF, magnetometer, encoders, bumpers."""
 
+import dataclasses
 import math
 
+import mujoco
 import numpy as np
 import pytest
+
+from experiments.suite.eeruf_crosstalk import room
+from twin.sensors.sonar import Arrivals, SonarParams, scatter_pattern
 
 from model.arenas import CARDBOARD, PAINTED, Arena, target_wall_arena
 from model.scene import load_scene
@@ -163,3 +168,31 @@ def test_bumper_contact_latches_and_stops_the_drive():
     assert x < 1.23 - 0.19  # stopped at the wall
     twin.host.clear_collision()
     assert not twin.drive.read_status().limit_triggered
+
+
+def test_the_scatter_pattern_is_cosine_weighted_over_the_hemisphere():
+    d = scatter_pattern(400)
+    assert np.allclose(np.linalg.norm(d, axis=1), 1.0) and (d[:, 2] > 0).all()
+    assert d[:, 2].mean() == pytest.approx(2 / 3, abs=0.01)  # cos-weighted: E[cos] = 2/3
+    assert np.abs(d[:, :2].mean(axis=0)).max() < 0.02  # no azimuth preferred
+    assert scatter_pattern(0).shape == (0, 3)
+
+
+def test_a_second_reflection_brings_back_what_a_smooth_room_throws_away():
+    """A painted (specular) corner: the first reflection sends the burst away, the second (the
+    corner's other wall) brings it back, later than any first echo; on cardboard it is far weaker."""
+    def burst(surface: str, rays: int):
+        scene = load_scene(room(surface), "tile")
+        data = scene.make_data()
+        mujoco.mj_forward(scene.model, data)
+        sonar = SonarArray(scene.model, dataclasses.replace(SonarParams(), second_bounce_rays=rays))
+        return Arrivals.concatenate([sonar.burst(data, k, 0.0) for k in range(8)])  # every sensor in turn
+
+    first, both = burst("painted", 0), burst("painted", 12)
+    assert len(both) > len(first)
+    late = both.path_m > (first.path_m.max() if len(first) else 0.0) + 0.1
+    assert late.any() and both.intensity[late].max() > 0
+    rough = burst("cardboard", 12)
+    rough_first = burst("cardboard", 0)
+    twice = rough.path_m > rough_first.path_m.max() + 0.1
+    assert rough.intensity[twice].sum() < 0.1 * rough_first.intensity.sum()

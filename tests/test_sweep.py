@@ -16,7 +16,11 @@ from experiments.engine import EngineError, LocalEngine, RayEngine, make_engine
 from experiments.registry import get_experiment
 from experiments.runner import CLOCK_FIELDS, comparable_metrics, run_experiment
 from experiments.spec import SpecError, check_overrides
-from experiments.sweep import SweepError, check_plan, parse_seeds, plan_sweep, run_spec, run_sweep
+from model.params import DEFAULT_PARAMS
+from experiments.sweep import (
+    SweepError, check_plan, latin_hypercube, parse_ranges, parse_seeds, plan_sweep, range_position, run_spec, run_sweep,
+)
+from twin.runtime import Twin, TwinConfig
 
 FAST = "step-response"  # quick: three 1.5 s steps, about two seconds a run
 
@@ -24,26 +28,28 @@ FAST = "step-response"  # quick: three 1.5 s steps, about two seconds a run
 def test_an_override_reaches_the_physics(tmp_path):
     """Half the gearbox friction: the case-1 step's overshoot moves by points (it is the fitted
     figure), the dead band halves and the loop comes to rest elsewhere."""
+    half = DEFAULT_PARAMS.drive.gearbox_friction_nm / 2
     committed = run_experiment(FAST, tmp_path / "a", quick=True, rerun=False, progress=False)
     lighter = run_experiment(FAST, tmp_path / "b", quick=True, rerun=False, progress=False,
-                             overrides=["drive.gearbox_friction_nm=0.05"])
+                             overrides=[f"drive.gearbox_friction_nm={half}"])
     a, b = committed.cases["1"], lighter.cases["1"]
     assert abs(a.overshoot_pct - b.overshoot_pct) > 2.0
     assert b.friction_dead_band_m == pytest.approx(a.friction_dead_band_m / 2, rel=1e-9)
     assert abs(a.final_value_m - b.final_value_m) > 1e-3
     run = json.loads((tmp_path / "b" / "metrics.json").read_text())["run"]
-    assert run["overrides"] == {"drive.gearbox_friction_nm": 0.05}
+    assert run["overrides"] == {"drive.gearbox_friction_nm": half}
     other = json.loads((tmp_path / "a" / "metrics.json").read_text())["run"]
     assert run["params_sha256"] != other["params_sha256"]
 
 
 def test_a_configuration_override_reaches_every_twin_the_experiment_makes(tmp_path):
-    """floor=carpet on the turn test (which chose the smooth floor): the drive chip sees the
-    carpet's grip in its error."""
+    """floor=carpet on the turn test (whose first runs chose the smooth floor): the smooth runs'
+    turns take the carpet's time and the chip sees its grip."""
     smooth = run_experiment("turn-test", tmp_path / "a", quick=True, rerun=False, progress=False)
     carpet = run_experiment("turn-test", tmp_path / "b", quick=True, rerun=False, progress=False,
                             overrides=["floor=carpet"])
-    assert carpet.cases["1"] != smooth.cases["1"]
+    assert carpet.cases["smooth"]["1"] != smooth.cases["smooth"]["1"]
+    assert carpet.cases["smooth"]["1"] == carpet.cases["carpet"]["1"]  # every twin on the carpet
 
 
 def test_an_option_override_changes_the_protocol(tmp_path):
@@ -222,3 +228,36 @@ def test_a_tuple_parameter_sweeps_in_parentheses():
         split_values("(0,0")
     plan = plan_sweep("curvature", [0], parse_grid(["steering.misalignment_deg=(0,0,0),(0,0.24,0.48)"]), quick=True)
     assert [dict(s.overrides)["steering.misalignment_deg"] for s in plan.specs] == [(0.0, 0.0, 0.0), (0.0, 0.24, 0.48)]
+
+
+def test_a_tuple_range_samples_the_segment_between_its_ends():
+    ranges = parse_ranges(["steering.misalignment_deg=(0,0,0):(0,0.24,0.48)", "tyre_friction=0.3:0.9"])
+    assert ranges["steering.misalignment_deg"] == ((0.0, 0.0, 0.0), (0.0, 0.24, 0.48))
+    points = latin_hypercube(ranges, 6, seed=0)
+    fractions = []
+    for point in points:
+        a = point["steering.misalignment_deg"]
+        assert a[0] == 0.0 and a[2] == pytest.approx(2 * a[1], abs=2e-6)  # on the segment
+        fractions.append(a[2] / 0.48)
+        assert 0.3 <= point["tyre_friction"] <= 0.9
+    assert sorted(int(f * 6) for f in fractions) == list(range(6))  # a Latin hypercube: one per stratum
+    assert range_position((0.0, 0.1, -0.3)) == 0.3 and range_position("(0, 0.24, 0.48)") == 0.48
+    plan = plan_sweep("drift-budget-square", [0], ranges=ranges, samples=2, quick=True)
+    first = latin_hypercube(ranges, 2, seed=0)[0]["steering.misalignment_deg"]
+    assert dict(plan.specs[0].overrides)["steering.misalignment_deg"] == first
+
+
+@pytest.mark.parametrize("bad", ["steering.misalignment_deg=(0,0):(0,0.24,0.48)", "tyre_friction=(0.3):0.9",
+                                 "steering.misalignment_deg=(0,0,0):(0,0,0)"])
+def test_a_bad_tuple_range_is_a_one_line_error(bad):
+    with pytest.raises(SweepError, match="--sample"):
+        parse_ranges([bad])
+
+
+def test_the_tyre_friction_override_reaches_the_floors_contacts():
+    grippy = Twin(TwinConfig(floor="tile", tyre_friction=0.9))
+    floor = grippy.model.geom("floor").id
+    assert grippy.model.geom_friction[floor][0] == pytest.approx(0.9)
+    assert Twin(TwinConfig(floor="tile")).model.geom_friction[floor][0] == pytest.approx(0.6)
+    with pytest.raises(ValueError, match="tyre_friction must be a positive number"):
+        TwinConfig(tyre_friction=0.0)

@@ -38,8 +38,9 @@ def path_curvature_deg_per_m(points: np.ndarray) -> float:
     return math.degrees(turn) / max(length - mid, 1e-9)
 
 
-def drive_once(context: ExperimentContext, direction_deg: float, distance_m: float, params=None) -> float:
-    config = TwinConfig(arena="open", floor="tile", seed=context.seed, drive_case="3")
+def drive_once(context: ExperimentContext, direction_deg: float, distance_m: float, params=None,
+               floor: str = "tile") -> float:
+    config = TwinConfig(arena="open", floor=floor, seed=context.seed, drive_case="3")
     if params is None:
         twin = context.make_twin(config, f"dir{direction_deg:g}")
     else:  # a variant of the robot (the tests' aligned wheels), not recorded
@@ -68,6 +69,7 @@ class CurvatureResult:
     distance_m: float
     misalignment_deg: list[float]
     max_abs_curvature_deg_per_m: float  # the headline figure, for sweeps and summaries
+    floor: str
 
 
 def section(r: CurvatureResult) -> list[str]:
@@ -75,29 +77,36 @@ def section(r: CurvatureResult) -> list[str]:
     for d, c in zip(r.wheel_direction_deg, r.curvature_deg_per_m):
         rows.append(f"| {d:.1f} | {c:+.2f} |")
     misalignment = ", ".join(f"{m:g}" for m in r.misalignment_deg[1:])
-    return rows + ["", f"A prediction: it arises from the misalignment ({misalignment} degrees as fitted), the elastic "
+    name = "curvature" if r.floor == "tile" else f"curvature-{r.floor}"
+    return rows + ["", f"On the {r.floor}. A prediction: it arises from the misalignment ({misalignment} degrees as fitted), the elastic "
                    "steering belt and the offset wheels' direction-dependent loads (with the wheels aligned it falls "
                    "below 0.1 degree per metre, tests/test_mechanism.py). The spec restates no numbers of Fig 7.5 to "
                    "set beside it; compare the plot with the figure.", "",
-                   "![curvature](curvature/curvature.png)"]
+                   f"![curvature]({name}/curvature.png)"]
 
 
 @SUITE.add("curvature", chapter=7, place="7.2d", title="§7.2d Path curvature against wheel direction (Fig 7.5)",
            summary="§7.2d Fig 7.5: path curvature against wheel direction, 16 directions, 1 m",
            full={"directions": DIRECTIONS, "distance_m": DISTANCE_M}, quick={"directions": 4, "distance_m": 0.3},
-           report=section)
-def run(context: ExperimentContext, directions: int, distance_m: float) -> CurvatureResult:
+           report=section, variant={"floor": "tile"})
+def run(context: ExperimentContext, directions: int, distance_m: float, floor: str) -> CurvatureResult:
     distance = distance_m
     directions = [360.0 * k / directions for k in range(directions)]
     curvature = []
     for direction in directions:
-        curvature.append(drive_once(context, direction, distance))
-    _plot(context.out_dir / "curvature.png", directions, curvature)
+        curvature.append(drive_once(context, direction, distance, floor=floor))
+    _plot(context.out_dir / "curvature.png", directions, curvature, floor)
     return CurvatureResult(directions, curvature, distance, list(context.params.steering.misalignment_deg),
-                           max(abs(c) for c in curvature))
+                           max(abs(c) for c in curvature), floor)
 
 
-def _plot(path, directions, curvature) -> None:
+SUITE.add("curvature-carpet", chapter=7, place="7.2d", title="§7.2d Path curvature against wheel direction on carpet",
+          summary="§7.2d on the carpet: path curvature against wheel direction (a prediction)",
+          full={"directions": DIRECTIONS, "distance_m": DISTANCE_M}, quick={"directions": 4, "distance_m": 0.3},
+          report=section, variant={"floor": "carpet"})(run)
+
+
+def _plot(path, directions, curvature, floor: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -108,7 +117,7 @@ def _plot(path, directions, curvature) -> None:
     ax.axhline(0, color="0.6", lw=0.8)
     ax.set_xlabel("wheel direction (degrees)")
     ax.set_ylabel("curvature (degrees per metre, + anticlockwise)")
-    ax.set_title("Path curvature against wheel direction (compare Fig 7.5)")
+    ax.set_title(f"Path curvature against wheel direction, {floor} (compare Fig 7.5)")
     ax.set_xlim(0, 360)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -52,6 +52,7 @@ class StepResponseResult:
     cases: dict[str, TwinStep]
     linear_model: dict[str, StepFigures]
     step_m: float
+    floor: str
 
 
 def step_figures(t, y, final=None) -> StepFigures:
@@ -63,8 +64,8 @@ def step_figures(t, y, final=None) -> StepFigures:
                        float(t[reached[0]]) if len(reached) else None)
 
 
-def step_on_twin(context: ExperimentContext, case: str, seconds: float):
-    twin = context.make_twin(TwinConfig(arena="open", floor="tile", seed=context.seed, drive_case=case), f"case{case}")
+def step_on_twin(context: ExperimentContext, case: str, seconds: float, floor: str = "tile"):
+    twin = context.make_twin(TwinConfig(arena="open", floor=floor, seed=context.seed, drive_case=case), f"case{case}")
     twin.run_for(0.2)
     counts_per_m = twin.params.odometry.counts_per_m
     start = twin.drive.read_position()
@@ -89,17 +90,20 @@ def section(r: StepResponseResult) -> list[str]:
         for key, label, unit in (("rise_time_0_100_s", "rise 0-100%", " s"), ("rise_time_s", "rise 10-90%", " s"),
                                  ("overshoot_pct", "overshoot", "%"),
                                  ("peak_time_s", "first peak", " s"), ("settling_time_s", "5% settling", " s")):
-            figure = _fmt(thesis[key], unit) if case == "1" and key in thesis else "-"
+            figure = _fmt(thesis[key], unit) if case == "1" and key in thesis and r.floor == "tile" else "-"
             rows.append(f"| {case} | {label} | {figure} | {_fmt(getattr(tw, key), unit)} | "
                         f"{_fmt(getattr(lm, key), unit)} |")
-        rows.append(f"| {case} | final value | {'short of 0.1 m' if case == '1' else '-'} | "
+        rows.append(f"| {case} | final value | {'short of 0.1 m' if case == '1' and r.floor == 'tile' else '-'} | "
                     f"{_fmt(tw.final_value_m, ' m', digits=4)} (dead band +/- "
                     f"{_fmt(tw.friction_dead_band_m, ' mm', 1000, 1)}) | 0.1 m |")
     c1, c2, c3 = (r.cases[c] for c in CASES)
     side = "past" if c1.final_value_m > STEP_M else "short of"
     inside = abs(c1.final_value_m - STEP_M) <= (c1.friction_dead_band_m or 0) + 1e-4
-    verdict = ("Case 1 is a calibration target: the gearbox's friction is fitted, with the motor's K and R, to its "
-               f"overshoot ({c1.overshoot_pct:.1f}% against {thesis['overshoot_pct']:.0f}%; calibration/RESULTS.md), "
+    if r.floor != "tile":
+        return rows + ["", carpet_verdict(r), "", f"![step response]({SUITE_NAMES[r.floor]}/step_response.png)"]
+    verdict = ("Case 1 is a calibration target: the gearbox's sliding friction and breakaway ratio are fitted, with "
+               f"the motor's K and R, to its overshoot ({c1.overshoot_pct:.1f}% against "
+               f"{thesis['overshoot_pct']:.0f}%) and its final value short of the command (calibration/RESULTS.md), "
                "the bridge coasting in the PWM's off-time as the robot's AND-gated bridge does. The rest follows: the "
                f"thesis's rise is to the first crossing of the final value (its t_p - t_r = "
                f"{thesis['peak_minus_rise_s']:.2f} s matches its model's 0.166 s only so): the twin's is "
@@ -109,7 +113,8 @@ def section(r: StepResponseResult) -> list[str]:
                f"rest {abs(c1.final_value_m - STEP_M) * 1000:.1f} mm {side} the command, "
                f"{'inside' if inside else 'outside'} the friction's dead band; the robot stopped short of it: that "
                f"part of the target is {'not met' if side == 'past' else 'met'} (where a loop with static friction "
-               "stops is sensitive to everything, and the fit is to the overshoot). Cases 2 and 3 are predictions: "
+               "stops is sensitive to everything: a count either way, calibration/RESULTS.md). Cases 2 and 3 are "
+               "predictions: "
                "the coasting bridge damps the motor only while it is on, so case 3, critically damped in the linear "
                f"model, overshoots by {c3.overshoot_pct:.1f}% and stops {abs(c3.final_value_m - STEP_M) * 1000:.1f} mm "
                f"from the command (its dead band {(c3.friction_dead_band_m or 0) * 1000:.1f} mm), case 2 by "
@@ -117,21 +122,40 @@ def section(r: StepResponseResult) -> list[str]:
     return rows + ["", verdict, "", "![step response](step-response/step_response.png)"]
 
 
+SUITE_NAMES = {"tile": "step-response", "carpet": "step-response-carpet"}
+
+
+def carpet_verdict(r: StepResponseResult) -> str:
+    """The carpet's step beside the tile's calibration: a prediction of the floor's effect."""
+    c1, c2, c3 = (r.cases[c] for c in CASES)
+    return (f"On the {r.floor} (a prediction: the calibration is on tile) the higher rolling resistance adds to the "
+            f"gearbox's friction: case 1 overshoots by {c1.overshoot_pct:.1f}% and comes to rest at "
+            f"{1000 * c1.final_value_m:.1f} mm, case 2 by {c2.overshoot_pct:.1f}% at {1000 * c2.final_value_m:.1f} mm, "
+            f"case 3 by {c3.overshoot_pct:.1f}% at {1000 * c3.final_value_m:.1f} mm, against the tile's run in "
+            "`step-response`.")
+
+
 @SUITE.add("step-response", chapter=7, place="7.2a", title="§7.2a Step response of the drive (Fig 7.2)",
            summary="§7.2a Fig 7.2: a 0.1 m position step, cases 1, 2, 3, beside the linear model",
-           full={"record_s": 3.0}, quick={"record_s": 1.5}, report=section)
-def run(context: ExperimentContext, record_s: float) -> StepResponseResult:
+           full={"record_s": 3.0}, quick={"record_s": 1.5}, report=section, variant={"floor": "tile"})
+def run(context: ExperimentContext, record_s: float, floor: str) -> StepResponseResult:
     cases, model, traces = {}, {}, {}
     for case in CASES:
-        t, y, truth, mc = step_on_twin(context, case, record_s)
+        t, y, truth, mc = step_on_twin(context, case, record_s, floor)
         traces[case] = (t, y, truth, mc)
         cases[case] = TwinStep(**vars(step_figures(t, y)), final_value_truth_m=float(truth[-1]),
                                saturated_s=float(np.sum(np.abs(mc) >= 100) * (t[1] - t[0])),
                                friction_dead_band_m=friction_dead_band_m(case, context.params))
         _, ym = control_step(case, t)
         model[case] = step_figures(t, ym, STEP_M)
-    _plot(context.out_dir / "step_response.png", traces, model_traces={c: control_step(c, traces[c][0])[1] for c in CASES})
-    return StepResponseResult(cases, model, STEP_M)
+    _plot(context.out_dir / "step_response.png", traces, model_traces={c: control_step(c, traces[c][0])[1] for c in CASES},
+          floor=floor)
+    return StepResponseResult(cases, model, STEP_M, floor)
+
+
+SUITE.add("step-response-carpet", chapter=7, place="7.2a", title="§7.2a Step response of the drive on carpet",
+          summary="§7.2a on the carpet: the same 0.1 m step, cases 1, 2, 3 (a prediction)",
+          full={"record_s": 3.0}, quick={"record_s": 1.5}, report=section, variant={"floor": "carpet"})(run)
 
 
 def control_step(case: str, t: np.ndarray):
@@ -141,7 +165,7 @@ def control_step(case: str, t: np.ndarray):
     return t, STEP_M * np.asarray(y).ravel()
 
 
-def _plot(path, traces, model_traces) -> None:
+def _plot(path, traces, model_traces, floor: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -160,7 +184,7 @@ def _plot(path, traces, model_traces) -> None:
         ax.set_ylim(0, 14)
     axes[0].set_ylabel("position (cm)")
     axes[0].legend(loc="lower right", fontsize=8)
-    fig.suptitle("Step response of the drive, 0.1 m (compare Fig 7.2)")
+    fig.suptitle(f"Step response of the drive, 0.1 m, {floor} (compare Fig 7.2)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
