@@ -28,7 +28,10 @@ def truth_scorer(twin, rows: list[dict], origin: tuple[float, float, float] | No
     return score
 
 
-ENDINGS = ("visits", "collision", "time limit")
+ENDINGS = ("visits", "collision", "stalled", "time limit")
+# CHOSEN: the experimenter stops a robot that has made no visit for five minutes (a leg takes
+# 5-15 s on the twin): the thesis ran navigation "until the experimenter stopped it".
+STALL_S = 300.0
 
 
 @dataclass
@@ -61,10 +64,16 @@ def summarise(rows: list[dict], ended_by: str = "visits") -> NavigationSummary:
 def run_navigation(twin, robot, correcting: bool, limit_s: float) -> str:
     """The experimenter's rule for a navigation run (§8.3, §8.4): without correction a collision
     ends it, as it ended the thesis's runs; with correction a bump is recorded and the run goes
-    on to its visit budget. Returns what ended it (ENDINGS)."""
+    on to its visit budget; either way a robot that makes no visit for STALL_S is stopped.
+    Returns what ended it (ENDINGS)."""
     bumped = (lambda: False) if correcting else (lambda: robot.collisions > 0)
-    twin.run_until(lambda: robot.done or bumped(), limit_s)
-    return "visits" if robot.done else "collision" if bumped() else "time limit"
+    start = twin.time_s
+
+    def stalled() -> bool:
+        return twin.time_s - (robot.visits[-1].time_s if robot.visits else start) > STALL_S
+
+    twin.run_until(lambda: robot.done or bumped() or stalled(), limit_s)
+    return "visits" if robot.done else "collision" if bumped() else "stalled" if stalled() else "time limit"
 
 
 def navigation_rows(without: NavigationSummary, with_correction: NavigationSummary,

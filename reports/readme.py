@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
+from experiments.visits import STALL_S
 from model import thesis
 from model.params import DEFAULT_PARAMS
 
@@ -135,7 +136,7 @@ def chapter_7_table(f: Figures) -> list[str]:
          f"overshoot {e(c1, 'cases.1.overshoot_pct'):.1f}% (fitted: gearbox friction "
          f"{DEFAULT_PARAMS.drive.gearbox_friction_nm:g} N m sliding, breakaway "
          f"{DEFAULT_PARAMS.drive.gearbox_breakaway_ratio:g} times it); rise {e(c1, 'cases.1.rise_time_0_100_s'):.2f} s, peak "
-         f"{e(c1, 'cases.1.peak_time_s'):.2f} s; at rest {1000 * abs(final1):.1f} mm "
+         f"{e(c1, 'cases.1.peak_time_s'):.2f} s; at rest {1000 * abs(final1):.2f} mm "
          f"{'**past**' if final1 > 0 else 'short of'} the command (dead band +/- {1000 * dead:.1f} mm)"),
         ("7.2a cases 2, 3", "- (the linear model: lead compensation, critically damped)",
          f"rise 10-90% {e(c1, 'cases.2.rise_time_s'):.2f} / {e(c1, 'cases.3.rise_time_s'):.2f} s, overshoot "
@@ -146,9 +147,10 @@ def chapter_7_table(f: Figures) -> list[str]:
         ("7.2a on carpet", "-", f"case-1 overshoot {e('step-response-carpet', 'cases.1.overshoot_pct'):.1f}%, at rest "
          f"{1000 * e('step-response-carpet', 'cases.1.final_value_m'):.1f} mm (a prediction)"),
         ("7.2b turn test, smooth / carpet floor", "the loop holds if fast enough; on carpet the frame gyrates",
-         "at most " + " / ".join(str(e("turn-test", f"cases.smooth.{c}.max_abs_error_counts")) for c in "123")
-         + " / ".join([" and "] + [str(e("turn-test", f"cases.carpet.{c}.max_abs_error_counts")) for c in "123"])
-         + " counts (cases 1 / 2 / 3), inside every case's dead band: the motor never moves (**alike**)"),
+         "at most " + " and ".join(" / ".join(str(e("turn-test", f"cases.{floor}.{c}.max_abs_error_counts"))
+                                              for c in "123") for floor in ("smooth", "carpet"))
+         + " counts (cases 1 / 2 / 3; smooth and carpet), inside every case's dead band: no case moves the motor "
+         "(**alike**)"),
         ("7.2c trapezoid, acceleration 1, velocity 7, 1.5 m", "velocity 7 the drive's top",
          f"peak {e('trapezoidal', 'cases.2.peak_velocity_m_s'):.3f} m/s against the profile's "
          f"{e('trapezoidal', 'cases.2.profile_peak_velocity_m_s'):.3f}; following error on the ramp "
@@ -173,8 +175,12 @@ def chapter_7_table(f: Figures) -> list[str]:
          "standing " + _pct(e('eeruf-crosstalk', 'by_speed.0.rejection_compensated')) + "; "
          + ", ".join(f"{100 * e('eeruf-crosstalk', f'by_speed.{reg}.speed_m_s'):.0f} cm/s "
                      f"{_pct(e('eeruf-crosstalk', f'by_speed.{reg}.rejection_uncompensated'))} / "
-                     f"{_pct(e('eeruf-crosstalk', f'by_speed.{reg}.rejection_compensated'))}" for reg in "1234")
-         + "; no rise at shorter periods or longer ranges (**gap**: one bounce)"),
+                     f"{_pct(e('eeruf-crosstalk', f'by_speed.{reg}.rejection_compensated'))}" for reg in "1234")),
+        ("7.3b standing, 250 ms / 100 ms period", "shorter periods raise rejections (late echoes round the room)",
+         "lined room " + " / ".join(_pct(e('eeruf-crosstalk', f'standing_by_period.cardboard.{ms}')) for ms in ("250", "100"))
+         + ", painted room " + " / ".join(_pct(e('eeruf-crosstalk', f'standing_by_period.painted.{ms}'))
+                                          for ms in ("250", "100"))
+         + ": second reflections off diffuse cardboard are too weak to be heard (**differs**)"),
         ("7.4 magnetometer (target)",
          f"T0, Tmax, Tmin of A and B (§7.4); +/-{thesis.MAGNETOMETER_ANGLE_ERROR_DEG:g} degrees",
          f"within {100 * max(counts):.1f}% each; {e('magnetometer', 'max_abs_angle_error_deg'):.2f} degrees"),
@@ -239,6 +245,10 @@ def _navigation(f: Figures, name: str) -> str:
         collision = g(f"{key}.collision_visit")
         ending = ("no collision" if collision is None else f"a collision at visit {collision}"
                   + (", which ended it" if g(f"{key}.ended_by") == "collision" else ""))
+        if g(f"{key}.ended_by") == "time limit":
+            ending += "; the run's time limit ended it short of its visit budget"
+        if g(f"{key}.ended_by") == "stalled":
+            ending += f"; stopped after {STALL_S:.0f} s without a visit"
         return (f"{label}: {g(f'{key}.visits')} visits, largest error {_cm(g(f'{key}.max_estimated_error_m'))} seen "
                 f"at the nodes (|S_e|), {_cm(g(f'{key}.max_true_error_m'))} and "
                 f"{g(f'{key}.max_true_angle_error_deg'):.1f} degrees true, {ending}")

@@ -169,9 +169,9 @@ def test_eeruf_standing_baseline_and_speeds(report):
 
 def test_a_reverberant_room_raises_the_rejections_at_a_shorter_period(report):
     standing = metrics(report, "eeruf-crosstalk")["standing_by_period"]
-    painted = {p["period_s"]: p["rejection_compensated"] for p in standing["painted"]}
-    assert painted[0.1] > painted[0.25] + 0.1  # the corners' second reflections, heard by the next sensors
-    assert all(p["rejection_compensated"] == 0.0 for p in standing["cardboard"])  # diffuse walls: too weak
+    painted = standing["painted"]
+    assert painted["100"] > painted["250"] + 0.1  # the corners' second reflections, heard by the next sensors
+    assert all(v == 0.0 for v in standing["cardboard"].values())  # diffuse walls: too weak
 
 
 def test_eeruf_rejects_crosstalk_only_where_there_is_a_path_and_compensation_helps(report):

@@ -108,7 +108,7 @@ class EERUFCrosstalkResult:
     moving_by_period: list[PeriodRejection]
     by_speed: dict[str, SpeedRejection]  # by the velocity register (counts per sample; "0": standing)
     by_range: list[RangeRejection]
-    standing_by_period: dict[str, list[PeriodRejection]]  # room -> rejection against the period, standing
+    standing_by_period: dict[str, dict[str, float | None]]  # room -> period (ms) -> rejection, standing
 
 
 def rig_test(test: str, rounds: int, seed: int) -> dict[str, RigSensor]:
@@ -194,9 +194,9 @@ def section(r: EERUFCrosstalkResult) -> list[str]:
              f"{_pct(mv.rejection_compensated)} with it. By period (compensated): "
              + ", ".join(f"{p.period_s:.2f} s: {_pct(p.rejection_compensated)}" for p in r.moving_by_period)
              + ".", "", "Standing, by period (the sound followed through a second reflection):", "",
-             "| room | " + " | ".join(f"{p.period_s:.2f} s" for p in next(iter(r.standing_by_period.values())))
+             "| room | " + " | ".join(f"{int(ms)} ms" for ms in next(iter(r.standing_by_period.values())))
              + " |", "| --- |" + " --- |" * len(next(iter(r.standing_by_period.values())))]
-    rows += [f"| {name} | " + " | ".join(_pct(p.rejection_compensated) for p in periods) + " |"
+    rows += [f"| {name} | " + " | ".join(_pct(v) for v in periods.values()) + " |"
              for name, periods in r.standing_by_period.items()]
     rows += ["", "The thesis found shorter periods raise rejections (late echoes reverberating round the room). In the "
              "twin the sound goes on after its first reflection and is heard after a second: in the painted room the "
@@ -246,7 +246,7 @@ def run(context: ExperimentContext, rounds: int, seconds: float, periods_s: tupl
     speeds = {str(reg): SpeedRejection(speed_of(reg), fraction_rejected(runs[(reg, False)]),
                                        fraction_rejected(runs[(reg, True)])) for reg in sorted(speed_regs)}
     by_period = [PeriodRejection(p, moving_rejection(context, p, True, seconds)) for p in periods_s]
-    standing = {surface: [PeriodRejection(p, standing_rejection(context, surface, p)) for p in periods_s]
+    standing = {surface: {f"{round(1000 * p)}": standing_rejection(context, surface, p) for p in periods_s}
                 for surface in ROOMS}
     result = EERUFCrosstalkResult(**out, moving=moving, moving_by_period=by_period, by_speed=speeds,
                                   by_range=by_range(runs[(SPEED_REG, True)]), standing_by_period=standing)
