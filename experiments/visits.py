@@ -68,12 +68,14 @@ def run_navigation(twin, robot, correcting: bool, limit_s: float) -> str:
     Returns what ended it (ENDINGS)."""
     bumped = (lambda: False) if correcting else (lambda: robot.collisions > 0)
     start = twin.time_s
+    twin.run_until(lambda: robot.done or bumped() or stalled(twin, robot, start), limit_s)
+    return ("visits" if robot.done else "collision" if bumped() else "stalled" if stalled(twin, robot, start)
+            else "time limit")
 
-    def stalled() -> bool:
-        return twin.time_s - (robot.visits[-1].time_s if robot.visits else start) > STALL_S
 
-    twin.run_until(lambda: robot.done or bumped() or stalled(), limit_s)
-    return "visits" if robot.done else "collision" if bumped() else "stalled" if stalled() else "time limit"
+def stalled(twin, robot, start_s: float) -> bool:
+    """Whether ``robot`` (a NodeVisitor) has made no visit for STALL_S (since ``start_s`` if none)."""
+    return twin.time_s - (robot.visits[-1].time_s if robot.visits else start_s) > STALL_S
 
 
 def navigation_rows(without: NavigationSummary, with_correction: NavigationSummary,

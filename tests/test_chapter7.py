@@ -108,7 +108,7 @@ def test_turn_test_turns_the_wheels_half_a_turn_while_the_drive_holds(report):
         for case, v in cases.items():
             assert v["steering_turned_deg"] == pytest.approx(180.0, abs=0.5)
             assert v["max_abs_error_counts"] < v["dead_band_counts"]
-            assert v["drive_shaft_turned_deg"] <= m["backlash_deg"] / 2 + 0.1
+            assert v["drive_shaft_turned_deg"] <= m["backlash_deg"] / 2 + 0.1  # the play and the belts' stretch
     dead = {c: v["dead_band_counts"] for c, v in m["cases"]["smooth"].items()}
     assert dead["3"] > 2 * dead["2"]  # case 3's lower DC gain
 

@@ -23,8 +23,8 @@ from experiments.suite.behaviour_mapping import MAPPING_S, QUICK_MAPPING_S, VARI
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
-from experiments.visits import (NavigationSummary, navigation_rows, plot_visit_errors, run_navigation, summarise,
-                                truth_scorer, write_visits_csv)
+from experiments.visits import (NavigationSummary, navigation_rows, plot_visit_errors, run_navigation, stalled,
+                                summarise, truth_scorer, write_visits_csv)
 from navigation.onboard.visiting import NodeVisitor, in_turn, least_visited
 from navigation.topomap import TopoMap
 from twin.runtime import TwinConfig
@@ -113,12 +113,13 @@ def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap,
                         lambda visit: (0.0, 0.0) if visit <= switch[0] else (K_CORRECTION, K_CORRECTION),
                         on_visit=truth_scorer(twin, rows, start))
     first_ended = ["visits"]
+    begun = twin.time_s
 
     def done() -> bool:  # the experimenter: a collision without correction ends that block
         if first_ended[0] == "visits" and len(robot.visits) < switch[0] and robot.collisions > 0:
             first_ended[0], switch[0] = "collision", len(robot.visits)
             robot.total = switch[0] + block
-        return robot.done
+        return robot.done or stalled(twin, robot, begun)
     twin.robot.install(robot)
     progress = context.progress_bar("behaviour-navigation-rect: least visited nodes", 2 * block, "visits")
     twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=twin.time_s)
@@ -126,9 +127,10 @@ def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap,
     twin.run_until(done, LIMIT_S)
     progress.done()
     twin.eeruf.stop()
-    second_ended = "visits" if robot.done else "time limit"
+    unfinished = "stalled" if stalled(twin, robot, begun) else "time limit"
+    second_ended = "visits" if robot.done else unfinished
     if not robot.done and len(robot.visits) < switch[0]:
-        first_ended[0] = "time limit"
+        first_ended[0] = unfinished
     return ({"without_correction": [r for r in rows if r["visit"] <= switch[0]],
              "with_correction": [r for r in rows if r["visit"] > switch[0]]},
             {"without_correction": first_ended[0], "with_correction": second_ended})

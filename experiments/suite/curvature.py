@@ -78,7 +78,7 @@ def section(r: CurvatureResult) -> list[str]:
         rows.append(f"| {d:.1f} | {c:+.2f} |")
     misalignment = ", ".join(f"{m:g}" for m in r.misalignment_deg[1:])
     name = "curvature" if r.floor == "tile" else f"curvature-{r.floor}"
-    return rows + ["", f"On the {r.floor}. A prediction: it arises from the misalignment ({misalignment} degrees as fitted), the elastic "
+    return rows + ["", f"On the {r.floor}. A prediction: it arises from the misalignment ({misalignment} degrees as measured, §7.2d), the elastic "
                    "steering belt and the offset wheels' direction-dependent loads (with the wheels aligned it falls "
                    "below 0.1 degree per metre, tests/test_mechanism.py). The spec restates no numbers of Fig 7.5 to "
                    "set beside it; compare the plot with the figure.", "",

@@ -110,7 +110,7 @@ def section(r: StepResponseResult) -> list[str]:
                f"{c1.rise_time_0_100_s or 0:.2f} s against {thesis['rise_time_0_100_s']:.2f} s, its first peak "
                f"{c1.peak_time_s or 0:.2f} s against {thesis['peak_time_s']:.2f} s, both longer than the linear "
                f"model's because the motor saturates for {c1.saturated_s:.2f} s, as the thesis explains. It comes to "
-               f"rest {abs(c1.final_value_m - STEP_M) * 1000:.1f} mm {side} the command, "
+               f"rest {abs(c1.final_value_m - STEP_M) * 1000:.2f} mm {side} the command, "
                f"{'inside' if inside else 'outside'} the friction's dead band; the robot stopped short of it: that "
                f"part of the target is {'not met' if side == 'past' else 'met'} (where a loop with static friction "
                "stops is sensitive to everything: a count either way, calibration/RESULTS.md). Cases 2 and 3 are "

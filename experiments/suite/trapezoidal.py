@@ -130,7 +130,7 @@ def section(r: TrapezoidalResult) -> list[str]:
     if c2 is not None and c3 is not None and c2.ramp_following_error_m > 0:
         compare = (f" On the ramp case 3 follows {c3.ramp_following_error_m / c2.ramp_following_error_m:.1f} times as "
                    f"far behind as case 2 (their gains K are 23 and 82: a type-1 loop's ramp error goes as 1/K, "
-                   f"less the friction's share), and it starts {c3.start_delay_s - c2.start_delay_s:.2f} s later "
+                   f"and each case adds its friction dead band), and it starts {c3.start_delay_s - c2.start_delay_s:.2f} s later "
                    "(the profile must lead by the larger dead band before the motor breaks the gearbox free).")
     return rows + ["", f"Register velocity {r.max_velocity_reg} is {register_speed:.3f} m/s; the calibrated drive's top "
                    "speed at 12 V is 0.30 m/s (§7.2), so the twin saturates during the cruise and lags the profile, "

@@ -63,8 +63,8 @@ def section(r: TurnTestResult) -> list[str]:
                f"wheel is dragged by at most {worst} counts, below every case's dead band (at least "
                f"{narrowest:.0f} counts: the gearbox's breakaway friction over the compensator's DC gain). No "
                f"case moves the motor: the drive shafts turn at most "
-               f"{max(v.drive_shaft_turned_deg for v in everything):.2f} degrees, inside the gearbox's play "
-               f"(+/-{r.backlash_deg / 2:g} degree). The error Fig 7.3 shows needs a frame that gyrates, which the "
+               f"{max(v.drive_shaft_turned_deg for v in everything):.2f} degrees, the gearbox's play "
+               f"(+/-{r.backlash_deg / 2:g} degree) and the belts' stretch beyond it. The error Fig 7.3 shows needs a frame that gyrates, which the "
                "twin's contact friction does not let the stepper's torque do, on either floor.")
     else:
         why = ("Where the error exceeds a case's dead band its motor breaks the gearbox free and drives the wheels "

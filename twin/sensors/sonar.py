@@ -17,7 +17,8 @@ crosstalk arises:
   (room reverberation, §7.3b: late echoes raise EERUF's rejections at shorter periods and longer
   ranges): from a smooth surface along the mirrored ray (the image of the transducer), from a
   rough one along a fixed cosine-weighted pattern of ``second_bounce_rays`` directions about the
-  normal, each carrying its share of the scattered power; at the second surface the receivers
+  normal, each carrying its share of the scattered power (cast from the fan's middle elevation
+  only, for its column: a third of the cost); at the second surface the receivers
   hear it by the same diffuse and specular rules. Arrivals too weak to matter (1% of the
   threshold's amplitude at the highest gain) are dropped. Third and later reflections are not
   followed;
@@ -231,6 +232,7 @@ class _Rays:
     directions: np.ndarray  # (n, 3) in the sensor frame (z out of the face)
     theta: np.ndarray  # angle from the axis
     solid_angle: np.ndarray  # per ray
+    scatter_share: np.ndarray  # per ray: how many rays' second reflection off a rough surface it carries
 
 
 def _fan(params: SonarParams) -> _Rays:
@@ -242,7 +244,9 @@ def _fan(params: SonarParams) -> _Rays:
     d = np.stack([np.sin(a) * np.cos(e), np.sin(e), np.cos(a) * np.cos(e)], axis=1)
     step_az = math.radians(params.fan_step_deg)
     steps_el = np.diff(el).mean() if len(el) > 1 else step_az
-    return _Rays(d, np.arccos(np.clip(d[:, 2], -1, 1)), np.full(len(a), step_az * steps_el) * np.cos(e))
+    middle = np.abs(el).argmin()  # the elevation nearest the horizontal carries its column's scattering
+    share = np.where(np.isclose(e, el[middle]), float(len(el)), 0.0)
+    return _Rays(d, np.arccos(np.clip(d[:, 2], -1, 1)), np.full(len(a), step_az * steps_el) * np.cos(e), share)
 
 
 class SonarArray:
@@ -268,7 +272,7 @@ class SonarArray:
         # scratch space of a burst: ray directions, normals, distances, geoms; the hits' directions,
         # normals and (distance, roughness, weight, solid angle); the fan's origin
         self._scratch = (np.zeros(3 * n), np.zeros(3 * n), self._dist, self._geomid, np.zeros((n, 3)),
-                         np.zeros((n, 3)), np.zeros((4, n)), np.zeros(3))
+                         np.zeros((n, 3)), np.zeros((5, n)), np.zeros(3))
         self._views = None  # (data, its site_xpos, its site_xmat): the bindings' views, made once
         self._roughness = model.geom_user[:, USER_GEOM_ROUGHNESS].copy() if model.nuser_geom else np.zeros(model.ngeom)
         self._threshold_value = self._threshold()
@@ -276,7 +280,8 @@ class SonarArray:
         p = params
         scatter = scatter_pattern(p.second_bounce_rays)
         alone = (self._threshold_value / float(self.gain(np.array([p.gain_ramp_end_s]))[0])) ** 2
-        echo2 = np.array([p.second_bounce_floor * alone, 0.75 * math.sqrt(2 * math.pi / max(1, len(scatter)))])
+        echo2 = np.concatenate([[p.second_bounce_floor * alone, 0.75 * math.sqrt(2 * math.pi / max(1, len(scatter)))],
+                                self.rays.scatter_share])
         self._secondary_scratch = (np.zeros(7 * len(scatter) + 3), np.zeros(max(1, len(scatter)), dtype=np.int32))
         self.arrivals_per_ray_and_receiver = 1 + len(scatter)
         self._fan_arguments = (self.rays.directions, p.start_offset_m, self.geomgroup, self.head_body, p.max_range_m,

@@ -91,15 +91,19 @@ def burst_kernel(origin, dirs, dist, normals, roughness, tx_weight, solid, rx_po
 
 @njit(cache=True)
 def second_bounce(model_address, data_address, geomgroup, max_range, roughness_by_geom, origin, dirs, dist, normals,
-                  roughness, tx_weight, solid, rx_pos, rx_axes, rx_index, dir_grid, dir_values, wavelength, speed,
+                  roughness, tx_weight, solid, share, rx_pos, rx_axes, rx_index, dir_grid, dir_values, wavelength, speed,
                   albedo, reflectivity, transducer_radius, fan_step, start_offset, fire_time, scatter_dirs,
                   echo2_params, sec_buf, sec_geomid, out_receiver, out_time, out_intensity, out_path) -> int:
     """The echoes that reach the receivers after a second reflection (SonarArray's docstring):
     from each first hit the sound goes on, along the mirrored ray from a smooth surface, along
     ``scatter_dirs`` (a cosine-weighted pattern about the normal, z along it) from a rough one,
     each secondary ray carrying its share of the scattered power; where it meets a second surface
-    the receivers hear it by the first bounce's rules. Arrivals weaker than ``echo2_params[0]``
-    are dropped (they cannot reach the threshold). Returns how many were written."""
+    the receivers hear it by the first bounce's rules. A rough hit scatters on only if its ray's
+    ``share`` is positive, carrying that many rays' power (the fan's middle elevation stands for
+    its three: the pattern hardly differs a few centimetres up or down, and it costs a third).
+    ``echo2_params``: the weakest arrival kept (weaker ones cannot reach the threshold), the
+    acceptance of a specular second surface for the pattern's rays, then each ray's share.
+    Returns how many were written."""
     n_hits = dirs.shape[0]
     n_rx = rx_pos.shape[0]
     n_scatter = scatter_dirs.shape[0]
@@ -120,7 +124,10 @@ def second_bounce(model_address, data_address, geomgroup, max_range, roughness_b
             continue
         rough = roughness[h] > wavelength / (8.0 * cos_in)
         power = tx_weight[h] * solid[h]
+        if rough and share[h] <= 0.0:
+            continue
         if rough:
+            power *= share[h]
             # a tangent frame about the normal: t1 horizontal where it can be
             tx, ty, tz = -ny, nx, 0.0
             tn = math.sqrt(tx * tx + ty * ty)
@@ -305,9 +312,10 @@ def cast_fan(model_address, data_address, site_xpos, site_xmat, site, directions
 
 
 @njit(cache=True)
-def gather_hits(geomid, dist, normal, vec, start_offset, roughness_by_geom, tx_weight, solid, hit_dirs, hit_dist,
-                hit_normals, hit_roughness, hit_weight, hit_solid) -> int:
-    """The rays that hit something, packed to the front of the ``hit_*`` arrays; returns how many."""
+def gather_hits(geomid, dist, normal, vec, start_offset, roughness_by_geom, tx_weight, solid, share, hit_dirs, hit_dist,
+                hit_normals, hit_roughness, hit_weight, hit_solid, hit_share) -> int:
+    """The rays that hit something, packed to the front of the ``hit_*`` arrays (``share``: each
+    ray's share of the second reflection off a rough surface); returns how many."""
     count = 0
     for i in range(geomid.shape[0]):
         g = geomid[i]
@@ -320,6 +328,7 @@ def gather_hits(geomid, dist, normal, vec, start_offset, roughness_by_geom, tx_w
         hit_roughness[count] = roughness_by_geom[g]
         hit_weight[count] = tx_weight[i]
         hit_solid[count] = solid[i]
+        hit_share[count] = share[i]
         count += 1
     return count
 
@@ -374,8 +383,8 @@ def burst_into_store(model_address, data_address, site_xpos, site_xmat, site_ids
     cast_fan(model_address, data_address, site_xpos, site_xmat, site_ids[transmitter], directions, start_offset,
              geomgroup, body_exclude, max_range, origin, scratch_vec, scratch_geomid, scratch_dist, scratch_normal)
     hits = gather_hits(scratch_geomid, scratch_dist, scratch_normal, scratch_vec, start_offset, roughness_by_geom,
-                       tx_weight, solid, hit_dirs, hit_scalars[0], hit_normals, hit_scalars[1], hit_scalars[2],
-                       hit_scalars[3])
+                       tx_weight, solid, echo2_params[2:], hit_dirs, hit_scalars[0], hit_normals, hit_scalars[1],
+                       hit_scalars[2], hit_scalars[3], hit_scalars[4])
     if hits == 0:
         return 0
     n_rx = receivers.shape[0]
@@ -394,7 +403,8 @@ def burst_into_store(model_address, data_address, site_xpos, site_xmat, site_ids
         at = start + count
         count += second_bounce(model_address, data_address, geomgroup, max_range, roughness_by_geom, origin,
                                hit_dirs[:hits], hit_scalars[0, :hits], hit_normals[:hits], hit_scalars[1, :hits],
-                               hit_scalars[2, :hits], hit_scalars[3, :hits], rx_pos, rx_axes, receivers, dir_grid,
+                               hit_scalars[2, :hits], hit_scalars[3, :hits], hit_scalars[4, :hits], rx_pos, rx_axes,
+                               receivers, dir_grid,
                                dir_values, wavelength, speed, albedo, reflectivity, transducer_radius, fan_step,
                                start_offset, fire_time, scatter_dirs, echo2_params, sec_buf, sec_geomid,
                                store_receiver[at:], store_time[at:], store_intensity[at:], store_path[at:])
