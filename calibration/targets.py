@@ -22,6 +22,7 @@ from __future__ import annotations
 import tempfile
 from dataclasses import dataclass
 from functools import partial
+from typing import Callable
 from pathlib import Path
 
 import numpy as np
@@ -134,11 +135,23 @@ def friction_trial(params: RobotParams, friction: float, ratio: float = 1.0) -> 
     return fitted, measure_case1_step(fitted)
 
 
-def run_tasks(tasks: dict, engine=None) -> dict:
-    """Independent measurements, on ``engine`` (experiments/engine.py) or here in turn (None)."""
+def run_tasks(tasks: dict, engine=None, progress: Callable[[int, int], None] | None = None) -> dict:
+    """Independent measurements, on ``engine`` (experiments/engine.py) or here in turn (None);
+    ``progress(done, total)`` after each."""
+    total, done = len(tasks), [0]
+
+    def tick(_outcome=None) -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total)
+
     if engine is None:
-        return {key: task() for key, task in tasks.items()}
-    return {outcome.key: outcome.result for outcome in engine.run(tasks)}
+        results = {}
+        for key, task in tasks.items():
+            results[key] = task()
+            tick()
+        return results
+    return {outcome.key: outcome.result for outcome in engine.run(tasks, on_done=tick)}
 
 
 def stops_short(step: StepFigures) -> bool:
@@ -155,14 +168,14 @@ def choose_friction(trials: dict[tuple[float, float], StepFigures]) -> tuple[flo
     return min(pool, key=lambda key: (abs(pool[key].overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT), key[1], key[0]))
 
 
-def fit_gearbox_friction(params: RobotParams, engine=None, grid_nm=FRICTION_GRID_NM,
-                         ratios=BREAKAWAY_RATIOS) -> tuple[RobotParams, StepFigures]:
+def fit_gearbox_friction(params: RobotParams, engine=None, grid_nm=FRICTION_GRID_NM, ratios=BREAKAWAY_RATIOS,
+                         progress: Callable[[int, int], None] | None = None) -> tuple[RobotParams, StepFigures]:
     """The gearbox's sliding friction and breakaway ratio (with K and R refitted to the plant at
     each) that give the case-1 step the robot's overshoot and a final value short of the command
     (choose_friction); every grid point is an independent trial, on ``engine`` when one is given.
     Returns the fitted parameters and their step's figures."""
     keys = [(f, r) for r in ratios for f in grid_nm]
-    done = run_tasks({f"{f:g}/{r:g}": partial(friction_trial, params, f, r) for f, r in keys}, engine)
+    done = run_tasks({f"{f:g}/{r:g}": partial(friction_trial, params, f, r) for f, r in keys}, engine, progress)
     results = {(f, r): done[f"{f:g}/{r:g}"] for f, r in keys}
     return results[choose_friction({key: step for key, (_, step) in results.items()})]
 
@@ -207,12 +220,14 @@ def _magnetometer_figures():
         return magnetometer_sweep(ExperimentContext(out_dir=Path(tmp), rerun=False, progress=False))
 
 
-def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=None) -> tuple[list[TargetResult], dict]:
+def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=None,
+              progress: Callable[[int, int], None] | None = None) -> tuple[list[TargetResult], dict]:
     """Run the fits (or only measure, ``fit=False``) and compare every target; the independent
-    trials and measurements run on ``engine`` when one is given (the same figures either way)."""
+    trials and measurements run on ``engine`` when one is given (the same figures either way);
+    ``progress(done, total)`` follows the friction grid."""
     fitted_values: dict = {}
     if fit:
-        params, step = fit_gearbox_friction(params, engine)
+        params, step = fit_gearbox_friction(params, engine, progress=progress)
         speed, t_m = measure_plant(params)
         c = drive_motor_constants(params)
         fitted_values["drive.gearbox_friction_nm"] = params.drive.gearbox_friction_nm

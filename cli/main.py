@@ -184,7 +184,11 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"{'checking' if args.check_only else 'fitting and checking'} the calibration targets on the twin, "
               f"{engine.jobs} trials at a time ...", file=sys.stderr)
-    results, fitted = check_all(fit=not args.check_only, engine=engine)
+    def progress(done: int, total: int) -> None:
+        if not args.quiet and (done == total or done % max(1, total // 10) == 0):
+            print(f"  friction grid: {done}/{total} trials", file=sys.stderr)
+
+    results, fitted = check_all(fit=not args.check_only, engine=engine, progress=progress)
     if args.write:
         write_fitted(fitted)
         print(f"fitted values written to {FITTED_FILE} (the parameter set reads them)", file=sys.stderr)
