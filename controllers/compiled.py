@@ -6,21 +6,61 @@ numba is told before its first compilation to generate for the generic x86-64 ta
 instructions that only some processors have, so no fused multiply-adds the next machine would
 not make) and to keep IEEE arithmetic (no ``fastmath``, the default). ``NUMBA_CPU_NAME`` set by
 the user wins; the cache (``cache=True``) is keyed by the target, so a generic build is reused.
+
+The cache lives in ``.numba_cache/<digest>/`` beside the packages, the digest a hash of every
+module with compiled code: numba checks only a function's own file before loading its cached
+machine code, not the files of the compiled functions it calls, so an edit to a kernel (the
+sonar's, say) would otherwise leave the inner loop running the old one from its cache. A new
+digest compiles afresh (about a minute) and the other digests' folders are removed.
+``NUMBA_CACHE_DIR`` set by the user wins.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import shutil
 import sys
+from pathlib import Path
 
 TARGET_CPU = "generic"
+ROOT = Path(__file__).resolve().parents[1]
+COMPILED_PACKAGES = ("controllers", "twin")  # where the compiled modules live
+CACHE_ROOT = ROOT / ".numba_cache"
+
+
+def source_digest() -> str:
+    """A hash of every module of COMPILED_PACKAGES that uses numba (its path and its text)."""
+    digest = hashlib.sha256()
+    for path in sorted(p for package in COMPILED_PACKAGES for p in (ROOT / package).rglob("*.py")):
+        text = path.read_bytes()
+        if b"numba" in text or b"njit" in text:
+            digest.update(path.relative_to(ROOT).as_posix().encode() + b"\0" + text)
+    return digest.hexdigest()[:16]
+
+
+def _cache_dir() -> str:
+    here = CACHE_ROOT / source_digest()
+    try:
+        here.mkdir(parents=True, exist_ok=True)
+        for other in CACHE_ROOT.iterdir():
+            if other.is_dir() and other != here:
+                shutil.rmtree(other, ignore_errors=True)
+    except OSError:  # a read-only install: numba's own place
+        return ""
+    return str(here)
+
 
 os.environ.setdefault("NUMBA_CPU_NAME", TARGET_CPU)
+if "NUMBA_CACHE_DIR" not in os.environ and (cache := _cache_dir()):
+    os.environ["NUMBA_CACHE_DIR"] = cache
 if "numba" in sys.modules:  # imported before us: its configuration was already read
     from numba.core import config as _config
 
     if _config.CPU_NAME is None:
         _config.CPU_NAME, _config.CPU_FEATURES = TARGET_CPU, ""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        _config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
 
 from numba import njit  # noqa: E402
 

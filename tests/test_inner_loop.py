@@ -3,11 +3,13 @@ tests check, logging never changes a run, bad times are refused, and a short run
 pinned so that a machine (or a numba build) that computes differently fails here."""
 
 import math
+import os
 
 import numba
 import numpy as np
 import pytest
 
+import controllers.compiled as compiled
 from controllers.hctl1100 import FIELDS, HCTL1100, I_LATCHED_ACTUAL
 from controllers.host_api import MotionController
 from twin.sensors.encoders import encoder_counts
@@ -76,7 +78,7 @@ PINNED = {
     "yaw_rad": -0.00636857055068,
     "odometry_x_m": 0.301698622353,
     "odometry_y_m": 0.0808361431864,
-    "first_ranges_m": [1.53607114448, 1.63145572448, 1.15933636448, 0.807305504482, 0.533503724482, 0.818971244482],
+    "first_ranges_m": [1.53607114448, 1.63351438448, 1.15933636448, 0.807305504482, 0.533503724482, 0.819657464482],
 }
 
 
@@ -124,3 +126,21 @@ def test_the_chip_period_must_be_a_whole_number_of_physics_steps():
     assert chip_sample_steps(0.001024) == 2 and chip_sample_steps(0.002048) == 1
     with pytest.raises(ValueError, match="does not divide the chips' sample period"):
         chip_sample_steps(0.0015)
+
+
+def test_the_compiled_cache_is_keyed_by_every_compiled_module(tmp_path, monkeypatch):
+    """numba checks only a function's own file before loading it from its cache, so the cache's
+    folder is named by a hash of every compiled module: an edit to a kernel the loop calls moves
+    the loop to a fresh folder instead of leaving it on the old machine code."""
+    assert os.environ["NUMBA_CACHE_DIR"].endswith(compiled.source_digest())
+    for package in compiled.COMPILED_PACKAGES:
+        (tmp_path / package).mkdir()
+    kernel = tmp_path / "twin" / "kernel.py"
+    kernel.write_text("from controllers.compiled import njit\n")
+    (tmp_path / "twin" / "plain.py").write_text("x = 1\n")
+    monkeypatch.setattr(compiled, "ROOT", tmp_path)
+    before = compiled.source_digest()
+    (tmp_path / "twin" / "plain.py").write_text("x = 2\n")
+    assert compiled.source_digest() == before  # a module without compiled code does not count
+    kernel.write_text("from controllers.compiled import njit\n# edited\n")
+    assert compiled.source_digest() != before
