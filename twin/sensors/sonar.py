@@ -280,7 +280,8 @@ class SonarArray:
         p = params
         scatter = scatter_pattern(p.second_bounce_rays)
         alone = (self._threshold_value / float(self.gain(np.array([p.gain_ramp_end_s]))[0])) ** 2
-        echo2 = np.concatenate([[p.second_bounce_floor * alone, 0.75 * math.sqrt(2 * math.pi / max(1, len(scatter)))],
+        # a pattern ray stands for 2 pi / n of the hemisphere: a cone of half-angle sqrt(2 / n)
+        echo2 = np.concatenate([[p.second_bounce_floor * alone, math.sqrt(2.0 / max(1, len(scatter)))],
                                 self.rays.scatter_share])
         self._secondary_scratch = (np.zeros(7 * len(scatter) + 3), np.zeros(max(1, len(scatter)), dtype=np.int32))
         self.arrivals_per_ray_and_receiver = 1 + len(scatter)

@@ -102,7 +102,8 @@ def second_bounce(model_address, data_address, geomgroup, max_range, roughness_b
     ``share`` is positive, carrying that many rays' power (the fan's middle elevation stands for
     its three: the pattern hardly differs a few centimetres up or down, and it costs a third).
     ``echo2_params``: the weakest arrival kept (weaker ones cannot reach the threshold), the
-    acceptance of a specular second surface for the pattern's rays, then each ray's share.
+    acceptance of a specular second surface for the pattern's rays (the half-angle of the cone
+    each ray stands for), then each ray's share.
     Returns how many were written."""
     n_hits = dirs.shape[0]
     n_rx = rx_pos.shape[0]
