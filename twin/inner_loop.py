@@ -4,8 +4,9 @@ and MuJoCo's own step, in one compiled function (issue 12).
 Per physics step of ``dt``: at every ``CHIP_SAMPLE_STEPS``-th step the two HCTL-1100s sample
 their encoders (the chips' own compiled :func:`controllers.hctl1100.sample_chip`), the host's
 encoder-interrupt condition and the bumpers' microswitches are tested; then the H-bridge and DC
-motor (with the gearbox's Stribeck relief), the steering stepper and the head stepper give their torques (the compiled kernels of
-``controllers/``), and ``mj_step`` advances the physics, called straight from compiled code.
+motor (with the gearbox's Stribeck relief), the steering stepper and the head stepper give their
+torques (the compiled kernels of ``controllers/``), and ``mj_step`` advances the physics, called
+straight from compiled code.
 MuJoCo's warning counters are checked after every step. The host's encoder interrupt (every 8
 pulses, twin/host.py) runs here too, compiled.
 

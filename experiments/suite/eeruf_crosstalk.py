@@ -143,7 +143,7 @@ def moving_readings(context: ExperimentContext, period_s: float, compensate: boo
     twin.run_for(0.8)
     twin.eeruf.start(None)
     twin.run_for(seconds)
-    return [(float(x), bool(v)) for r in rounds[2:] for v, x in zip(r.valid, r.ranges_m) if x is not None]
+    return judged_readings(rounds)
 
 
 def room(surface: str):
@@ -162,8 +162,13 @@ def standing_rejection(context: ExperimentContext, surface: str, period_s: float
     twin.round_listeners.append(rounds.append)
     twin.eeruf.start(None)
     twin.run_for(STANDING_PERIODS * period_s)
-    return fraction_rejected([(float(x), bool(v)) for r in rounds[2:] for v, x in zip(r.valid, r.ranges_m)
-                              if x is not None])
+    return fraction_rejected(judged_readings(rounds))
+
+
+def judged_readings(rounds: list) -> list[tuple[float, bool]]:
+    """Every reading of the rounds EERUF judged (the first two only fill its history): its range
+    and whether it was accepted."""
+    return [(float(x), bool(v)) for r in rounds[2:] for v, x in zip(r.valid, r.ranges_m) if x is not None]
 
 
 def fraction_rejected(judged: list[tuple[float, bool]]) -> float | None:

@@ -24,6 +24,39 @@ def _interp(x: float, grid: np.ndarray, values: np.ndarray) -> float:
 
 
 @njit(cache=True)
+def _toward_receiver(px, py, pz, rx_pos, rx_axes, j, dir_grid, dir_values):
+    """From a reflecting point to receiver ``j``: the unit vector, the distance and the
+    receiver's directivity that way (0.0: the receiver cannot hear the point)."""
+    ux, uy, uz = rx_pos[j, 0] - px, rx_pos[j, 1] - py, rx_pos[j, 2] - pz
+    r_rx = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if r_rx < 1e-9:
+        return 0.0, 0.0, 0.0, r_rx, 0.0
+    ux, uy, uz = ux / r_rx, uy / r_rx, uz / r_rx
+    c_rx = -(ux * rx_axes[j, 0] + uy * rx_axes[j, 1] + uz * rx_axes[j, 2])
+    if c_rx > 1.0:
+        c_rx = 1.0
+    if c_rx <= 0.0:
+        return ux, uy, uz, r_rx, 0.0
+    theta_rx = math.acos(c_rx)
+    if theta_rx >= 0.5 * math.pi:
+        return ux, uy, uz, r_rx, 0.0
+    return ux, uy, uz, r_rx, _interp(theta_rx, dir_grid, dir_values)
+
+
+@njit(cache=True)
+def _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min) -> bool:
+    """Whether the mirrored ray (fx, fy, fz) points at the receiver, seen along (ux, uy, uz) at
+    ``r_rx``, within its aperture or ``accept_min`` (the rays' spacing)."""
+    c_miss = ux * fx + uy * fy + uz * fz
+    if c_miss > 1.0:
+        c_miss = 1.0
+    accept = transducer_radius / r_rx
+    if accept < accept_min:
+        accept = accept_min
+    return math.acos(c_miss) < accept
+
+
+@njit(cache=True)
 def burst_kernel(origin, dirs, dist, normals, roughness, tx_weight, solid, rx_pos, rx_axes, rx_index,
                  dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius, fan_step,
                  start_offset, fire_time, out_receiver, out_time, out_intensity, out_path):
@@ -31,7 +64,6 @@ def burst_kernel(origin, dirs, dist, normals, roughness, tx_weight, solid, rx_po
     n_hits = dirs.shape[0]
     n_rx = rx_pos.shape[0]
     count = 0
-    half_pi = 0.5 * math.pi
     for h in range(n_hits):
         dx, dy, dz = dirs[h, 0], dirs[h, 1], dirs[h, 2]
         nx, ny, nz = normals[h, 0], normals[h, 1], normals[h, 2]
@@ -47,20 +79,7 @@ def burst_kernel(origin, dirs, dist, normals, roughness, tx_weight, solid, rx_po
             dn = dx * nx + dy * ny + dz * nz
             fx, fy, fz = dx - 2.0 * dn * nx, dy - 2.0 * dn * ny, dz - 2.0 * dn * nz
         for j in range(n_rx):
-            ux, uy, uz = rx_pos[j, 0] - px, rx_pos[j, 1] - py, rx_pos[j, 2] - pz
-            r_rx = math.sqrt(ux * ux + uy * uy + uz * uz)
-            if r_rx < 1e-9:
-                continue
-            ux, uy, uz = ux / r_rx, uy / r_rx, uz / r_rx
-            c_rx = -(ux * rx_axes[j, 0] + uy * rx_axes[j, 1] + uz * rx_axes[j, 2])
-            if c_rx > 1.0:
-                c_rx = 1.0
-            if c_rx <= 0.0:
-                continue
-            theta_rx = math.acos(c_rx)
-            if theta_rx >= half_pi:
-                continue
-            d_rx = _interp(theta_rx, dir_grid, dir_values)
+            ux, uy, uz, r_rx, d_rx = _toward_receiver(px, py, pz, rx_pos, rx_axes, j, dir_grid, dir_values)
             if d_rx <= 0.0:
                 continue
             path = r_in + r_rx
@@ -71,14 +90,7 @@ def burst_kernel(origin, dirs, dist, normals, roughness, tx_weight, solid, rx_po
                 r_eff = r_rx if r_rx > 0.01 else 0.01
                 inten = tx_weight[h] * d_rx * albedo / math.pi * cos_out * solid[h] / (r_eff * r_eff)
             else:
-                c_miss = ux * fx + uy * fy + uz * fz
-                if c_miss > 1.0:
-                    c_miss = 1.0
-                miss = math.acos(c_miss)
-                accept = transducer_radius / r_rx
-                if accept < 0.75 * fan_step:
-                    accept = 0.75 * fan_step
-                if miss >= accept:
+                if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, 0.75 * fan_step):
                     continue
                 inten = tx_weight[h] * d_rx * reflectivity / (path * path)
             out_receiver[count] = rx_index[j]
@@ -115,7 +127,6 @@ def second_bounce(model_address, data_address, geomgroup, max_range, roughness_b
     snormal = sec_buf[4 * n_scatter:7 * n_scatter]
     o2 = sec_buf[7 * n_scatter:7 * n_scatter + 3]
     count = 0
-    half_pi = 0.5 * math.pi
     for h in range(n_hits):
         dx, dy, dz = dirs[h, 0], dirs[h, 1], dirs[h, 2]
         nx, ny, nz = normals[h, 0], normals[h, 1], normals[h, 2]
@@ -178,20 +189,7 @@ def second_bounce(model_address, data_address, geomgroup, max_range, roughness_b
                 vn = vx * mx + vy * my + vz * mz
                 fx, fy, fz = vx - 2.0 * vn * mx, vy - 2.0 * vn * my, vz - 2.0 * vn * mz
             for j in range(n_rx):
-                ux, uy, uz = rx_pos[j, 0] - qx, rx_pos[j, 1] - qy, rx_pos[j, 2] - qz
-                r_rx = math.sqrt(ux * ux + uy * uy + uz * uz)
-                if r_rx < 1e-9:
-                    continue
-                ux, uy, uz = ux / r_rx, uy / r_rx, uz / r_rx
-                c_rx = -(ux * rx_axes[j, 0] + uy * rx_axes[j, 1] + uz * rx_axes[j, 2])
-                if c_rx > 1.0:
-                    c_rx = 1.0
-                if c_rx <= 0.0:
-                    continue
-                theta_rx = math.acos(c_rx)
-                if theta_rx >= half_pi:
-                    continue
-                d_rx = _interp(theta_rx, dir_grid, dir_values)
+                ux, uy, uz, r_rx, d_rx = _toward_receiver(qx, qy, qz, rx_pos, rx_axes, j, dir_grid, dir_values)
                 if d_rx <= 0.0:
                     continue
                 if rough2:
@@ -201,13 +199,7 @@ def second_bounce(model_address, data_address, geomgroup, max_range, roughness_b
                     r_eff = r_rx if r_rx > 0.01 else 0.01
                     inten = carried * d_rx * albedo / math.pi * cos_out / (r_eff * r_eff)
                 else:
-                    c_miss = ux * fx + uy * fy + uz * fz
-                    if c_miss > 1.0:
-                        c_miss = 1.0
-                    accept = transducer_radius / r_rx
-                    if accept < accept_min:
-                        accept = accept_min
-                    if math.acos(c_miss) >= accept:
+                    if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min):
                         continue
                     reach = source_distance + r2 + r_rx
                     inten = source * d_rx * reflectivity / (reach * reach)
