@@ -6,6 +6,13 @@ the covered part of its sectors' area; the map's is the mean over its nodes. The
 of a node points at its sector with the most uncovered area (the robot's "greatest free
 segment", quantised to the eight sensor directions).
 
+A direction in which a node has had no echo (navigation/topomap.py) is no sector at all: a sensor
+whose module timed out cannot tell a surface too oblique or too close to echo from free space
+to the module's reach, and read as free it pulls the coverage vector into whatever it missed
+(CHOSEN; measured on the twin: the circle room's passage nodes storing the 10.5 m reach toward
+the object a metre away held the robot there, and a rectangle run whose nodes stored it toward
+a wall inside the long mode's 40 cm minimum range bumped that wall 65 times).
+
 The sectors are integrated on a polar grid (area elements r dr dtheta); "within delta of some
 node" is a query of a uniform spatial hash with delta-sized cells, so one element costs O(1) on
 average and a node O(samples): the map's coverage is O(N), an update O(1) per node touched.
@@ -64,7 +71,7 @@ def node_coverage(topomap: TopoMap, node_id: int, index: NodeIndex | None = None
                   half_angle: float = BEAM_HALF_ANGLE_RAD) -> tuple[float, list[float]]:
     """(coverage in [0, 1], uncovered area of each sector within the node's surroundings, m^2).
 
-    The coverage is over the whole sectors (§5.3). The uncovered areas that steer the coverage
+    The coverage is over the whole sectors (§5.3) of the directions with an echo (module doc). The uncovered areas that steer the coverage
     vector count only the node's surroundings, out to SURROUNDINGS_DELTAS x delta (CHOSEN: the
     thesis's vector points at the part of a node's surroundings least covered; over whole
     sectors the longest view across the room always wins and the robot shuttles back and forth).
@@ -74,8 +81,8 @@ def node_coverage(topomap: TopoMap, node_id: int, index: NodeIndex | None = None
     covered_area, total_area = 0.0, 0.0
     uncovered = [0.0] * SENSORS
     reach = SURROUNDINGS_DELTAS * topomap.delta_m
-    for k, r in enumerate(node.ranges_m):
-        if r <= 0:
+    for k, (r, echoed) in enumerate(zip(node.ranges_m, node.echoed)):
+        if r <= 0 or not echoed:
             continue
         direction = 2 * math.pi * k / SENSORS
         for dx, dy, area in _sector_elements(r, direction, half_angle):

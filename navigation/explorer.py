@@ -60,13 +60,15 @@ class Explorer:
     # ------------------------------------------------------------------ sensing
 
     def step(self, time_s: float, x: float, y: float, ranges: list[float | None], valid: list[bool] | None = None,
-             head_angle_rad: float = 0.0, power: float = 1.0, field_oe: list[float] | None = None) -> DriveDemand:
+             head_angle_rad: float = 0.0, power: float = 1.0, field_oe: list[float] | None = None,
+             echoed: list[bool] | None = None) -> DriveDemand:
         """One round: update the map (with the magnetic field, in the odometric frame, where the
-        robot reads one), choose the demand."""
+        robot reads one, and which ranges stand on an echo, where the sensing tells: all when
+        None), choose the demand."""
         self.time_s = time_s
         full = [r for r in ranges]
         if all(r is not None for r in full):
-            made = self.map.update(x, y, full, field_oe)
+            made = self.map.update(x, y, full, field_oe, echoed)
             if made is not None or not self.vectors:
                 self.coverage, self.vectors = map_coverage(self.map)
         self._recent.append((x, y))

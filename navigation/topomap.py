@@ -8,18 +8,26 @@ triangles, grown from the robot's own samples (its odometric position and sensor
   the spec adapts towards the raw readings) the readings are first referred to the node's
   position, r_k + (p - p_node) . u_k, as the correction and the network error refer them, so
   that a node's data converge on what is seen at the node, not on its cell's average.
+* Echoes: each of a node's ranges is flagged ``echoed``: whether it stands on an echo. A sensor
+  whose module timed out (no echo, §7.3: the range timer's no-echo interrupt) says nothing of
+  the distance in its direction, so a sample without an echo leaves the node's value alone, and
+  a node's first echo in a direction replaces its no-echo value (as a new node takes its first
+  values). A no-echo value holds the module's reach, so readers that ignore the flag see what
+  the module reads. The coverage (navigation/coverage.py) counts only echoed directions.
 * Growth: beyond delta from the nearest node, a new node with the current values, linked to the
   nearest node and to that node's neighbour closest to the new node: a new triangle.
 * Link on traverse: passing from node A to node B not linked, link them and complete a triangle
   with C, the neighbour of A closest to B (up to two new links).
 
 Files (save/load): JSON, ``{"format": "durham-topomap", "version": 2, "delta_m": ..., "epsilon":
-..., "refer_to_node": bool (new in version 2; false when absent), "arena": ..., "nodes": [{"id", "x_m", "y_m", "ranges_m": [8], "field": [h_x, h_y] or null,
-"visits"}], "links": [[a, b], ...], "triangles": [[a, b, c], ...]}``, written atomically.
+..., "refer_to_node": bool (new in version 2; false when absent), "arena": ..., "nodes": [{"id", "x_m", "y_m", "ranges_m": [8], "echoed": [8 bools] (new in version 3;
+all true when absent), "field": [h_x, h_y] or null, "visits"}], "links": [[a, b], ...], "triangles": [[a, b, c],
+...]}``, written atomically.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import numbers
@@ -28,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 FORMAT = "durham-topomap"
-VERSION = 2
+VERSION = 3
 SENSORS = 8
 
 
@@ -58,6 +66,8 @@ class Node:
     ranges_m: list[float]
     field: list[float] | None = None  # magnetic field (h_x, h_y), Oe, where the robot has a magnetometer
     visits: int = 0
+    # per range: whether it stands on an echo (module doc); dataclasses.field, as `field` names a member here
+    echoed: list[bool] = dataclasses.field(default_factory=lambda: [True] * SENSORS)
 
     def distance_to(self, x: float, y: float) -> float:
         return math.hypot(self.x_m - x, self.y_m - y)
@@ -89,12 +99,14 @@ class TopoMap:
     def neighbours(self, node: int) -> list[int]:
         return [b if a == node else a for a, b in self.links if node in (a, b)]
 
-    def _new_node(self, x: float, y: float, ranges: list[float], field_oe: list[float] | None) -> int:
+    def _new_node(self, x: float, y: float, ranges: list[float], field_oe: list[float] | None,
+                  echoed: list[bool] | None = None) -> int:
         if len(ranges) != SENSORS:
             raise ValueError(f"a sensor vector has {SENSORS} ranges, got {len(ranges)}")
         node_id = max(self.nodes, default=-1) + 1
         self.nodes[node_id] = Node(node_id, float(x), float(y), [float(r) for r in ranges],
-                                   None if field_oe is None else [float(v) for v in field_oe])
+                                   None if field_oe is None else [float(v) for v in field_oe],
+                                   echoed=_echo_flags(echoed))
         return node_id
 
     def link(self, a: int, b: int) -> bool:
@@ -121,7 +133,8 @@ class TopoMap:
         if {_edge(a, b), _edge(b, c), _edge(a, c)} <= self.links:
             self.triangles.add(tuple(sorted((a, b, c))))
 
-    def start(self, x: float, y: float, ranges: list[float], field_oe: list[float] | None = None) -> None:
+    def start(self, x: float, y: float, ranges: list[float], field_oe: list[float] | None = None,
+              echoed: list[bool] | None = None) -> None:
         """Three nodes on an equilateral triangle (side delta) centred on the start, linked, holding
         the start's readings (referred to each node with ``refer_to_node``)."""
         if self.nodes:
@@ -131,7 +144,7 @@ class TopoMap:
         for a in (math.pi / 2, math.pi / 2 + 2 * math.pi / 3, math.pi / 2 + 4 * math.pi / 3):
             nx, ny = x + radius * math.cos(a), y + radius * math.sin(a)
             held = _distances(shifted_ranges(ranges, x - nx, y - ny)) if self.refer_to_node else ranges
-            ids.append(self._new_node(nx, ny, held, field_oe))
+            ids.append(self._new_node(nx, ny, held, field_oe, echoed))
         for i in range(3):
             self.link(ids[i], ids[(i + 1) % 3])
         self._close_triangles(*ids)
@@ -161,23 +174,26 @@ class TopoMap:
 
     # -------------------------------------------------------------------- growth
 
-    def update(self, x: float, y: float, ranges: list[float], field_oe: list[float] | None = None) -> int | None:
+    def update(self, x: float, y: float, ranges: list[float], field_oe: list[float] | None = None,
+               echoed: list[bool] | None = None) -> int | None:
         """One sample at the estimated position (x, y); returns the id of a node made, if any.
-        A position or range that is not a finite number (a range is also at least 0) is refused:
+        ``echoed`` flags the ranges that stand on an echo (all, when None; the module doc). A
+        position or range that is not a finite number (a range is also at least 0) is refused:
         it would poison the map and could not be saved as JSON."""
         _check_sample(x, y, ranges, field_oe)
+        echoed = _echo_flags(echoed)
         if not self.nodes:
-            self.start(x, y, ranges, field_oe)
+            self.start(x, y, ranges, field_oe, echoed)
             return None
         nearest = self.nearest(x, y)
         made = None
         if self.nodes[nearest].distance_to(x, y) > self.delta_m:
-            made = self._grow(nearest, x, y, ranges, field_oe)
+            made = self._grow(nearest, x, y, ranges, field_oe, echoed)
             nearest = made
         else:
             n = self.nodes[nearest]
             referred = _distances(shifted_ranges(ranges, x - n.x_m, y - n.y_m)) if self.refer_to_node else ranges
-            self._adapt(nearest, referred, field_oe)
+            self._adapt(nearest, referred, field_oe, echoed)
         if self.current is not None and nearest != self.current and made is None:
             self._link_on_traverse(self.current, nearest)
         if nearest != self.current:
@@ -185,14 +201,19 @@ class TopoMap:
         self.current = nearest
         return made
 
-    def _adapt(self, node: int, ranges: list[float], field_oe: list[float] | None) -> None:
+    def _adapt(self, node: int, ranges: list[float], field_oe: list[float] | None, echoed: list[bool]) -> None:
+        """Move the node's data towards the sample by epsilon; a direction without an echo is
+        left alone, and a node's first echo in a direction replaces its no-echo value."""
         n, e = self.nodes[node], self.epsilon
-        n.ranges_m = [old + e * (new - old) for old, new in zip(n.ranges_m, ranges)]
+        n.ranges_m = [old if not heard else old + e * (new - old) if had else float(new)
+                      for old, new, heard, had in zip(n.ranges_m, ranges, echoed, n.echoed)]
+        n.echoed = [had or heard for had, heard in zip(n.echoed, echoed)]
         if field_oe is not None and n.field is not None:
             n.field = [old + e * (new - old) for old, new in zip(n.field, field_oe)]
 
-    def _grow(self, nearest: int, x: float, y: float, ranges: list[float], field_oe: list[float] | None) -> int:
-        new = self._new_node(x, y, ranges, field_oe)
+    def _grow(self, nearest: int, x: float, y: float, ranges: list[float], field_oe: list[float] | None,
+              echoed: list[bool]) -> int:
+        new = self._new_node(x, y, ranges, field_oe, echoed)
         self.link(new, nearest)
         candidates = self.neighbours(nearest)
         candidates = [c for c in candidates if c != new]
@@ -236,8 +257,8 @@ class TopoMap:
     def to_dict(self) -> dict:
         return {"format": FORMAT, "version": VERSION, "delta_m": self.delta_m, "epsilon": self.epsilon,
                 "refer_to_node": self.refer_to_node, "arena": self.arena,
-                "nodes": [{"id": n.id, "x_m": n.x_m, "y_m": n.y_m, "ranges_m": n.ranges_m, "field": n.field,
-                           "visits": n.visits} for n in sorted(self.nodes.values(), key=lambda n: n.id)],
+                "nodes": [{"id": n.id, "x_m": n.x_m, "y_m": n.y_m, "ranges_m": n.ranges_m,
+                           "echoed": n.echoed, "field": n.field, "visits": n.visits} for n in sorted(self.nodes.values(), key=lambda n: n.id)],
                 "links": sorted([list(e) for e in self.links]),
                 "triangles": sorted([list(t) for t in self.triangles])}
 
@@ -306,6 +327,10 @@ class TopoMap:
             ranges = [_number(r, f"a range of node {node_id}") for r in ranges]
             if any(r < 0 for r in ranges):
                 raise ValueError(f"node {node_id} has a negative range")
+            echoed = n.get("echoed", [True] * SENSORS)
+            if (not isinstance(echoed, list) or len(echoed) != SENSORS
+                    or not all(isinstance(flag, bool) for flag in echoed)):
+                raise ValueError(f"node {node_id}'s echoed must list {SENSORS} true/false flags")
             field = n.get("field")
             if field is not None:
                 if not isinstance(field, list) or len(field) != 2:
@@ -315,7 +340,7 @@ class TopoMap:
             if visits < 0:
                 raise ValueError(f"node {node_id}'s visits must be at least 0")
             m.nodes[node_id] = Node(node_id, _number(n["x_m"], f"node {node_id}'s x_m"),
-                                    _number(n["y_m"], f"node {node_id}'s y_m"), ranges, field, visits)
+                                    _number(n["y_m"], f"node {node_id}'s y_m"), ranges, field, visits, echoed)
         m.links = {_edge(*(_node_id(v, "a link") for v in _tuple(e, 2, "a link"))) for e in data["links"]}
         m.triangles = {tuple(sorted(_node_id(v, "a triangle") for v in _tuple(t, 3, "a triangle")))
                        for t in data["triangles"]}
@@ -348,6 +373,15 @@ def _tuple(value, size: int, what: str) -> list:
 def _node_id(value, what: str) -> int:
     """A node id in a link or triangle (that the node exists, TopoMap.check tells)."""
     return _whole(value, f"{what}'s node id")
+
+
+def _echo_flags(echoed: list[bool] | None) -> list[bool]:
+    """A sample's echo flags, all True when it gives none."""
+    if echoed is None:
+        return [True] * SENSORS
+    if len(echoed) != SENSORS:
+        raise ValueError(f"a sensor vector has {SENSORS} echo flags, got {len(echoed)}")
+    return [bool(flag) for flag in echoed]
 
 
 def _check_sample(x: float, y: float, ranges, field_oe) -> None:

@@ -36,7 +36,9 @@ def test_a_sensor_that_never_echoes_is_taken_as_blind_close_after_the_patience()
     got = [ranges.update(reading, valid) for _ in range(NO_ECHO_PATIENCE_ROUNDS)]
     assert all(g is None for g in got[:-1])
     assert got[-1] == [1.0] * 7 + [NO_ECHO_RANGE_M]
+    assert ranges.echoed == [True] * 7 + [False]  # the fill is flagged: the map does not read it as free
     assert ranges.update([2.0] * 8, [True] * 8) == [2.0] * 8  # a real reading replaces the fill
+    assert ranges.echoed == [True] * 8
 
 
 def test_an_old_reading_moves_with_the_odometry():
@@ -58,7 +60,7 @@ def test_a_reading_carried_too_far_is_dropped_for_no_echo():
     ranges = LastValidRanges()
     ranges.update([1.0] * 8, [True] * 8, 0.0, 0.0)
     got = ranges.update([None] * 8, [False] * 8, CARRY_LIMIT_M + 0.05, 0.0)
-    assert got == [NO_ECHO_RANGE_M] * 8
+    assert got == [NO_ECHO_RANGE_M] * 8 and ranges.echoed == [False] * 8
     assert ranges.update([0.5] + [None] * 7, [True] + [False] * 7, CARRY_LIMIT_M + 0.05, 0.0)[0] == 0.5
 
 

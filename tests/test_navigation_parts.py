@@ -35,6 +35,23 @@ def test_coverage_vector_points_at_the_greatest_free_sector():
     assert c2 > c and uncovered2[4] < uncovered[4]
 
 
+def test_a_direction_without_an_echo_neither_covers_nor_draws_the_coverage_vector():
+    """A long value stored where no echo came (3 m west) would be the greatest free sector;
+    flagged as no echo, the vector points at the longest echoed view (north)."""
+    ranges = [0.3] * 8
+    ranges[2], ranges[4] = 1.0, 3.0
+    heard = lone_node(ranges)
+    c_heard, uncovered_heard = node_coverage(heard, 0)
+    assert coverage_vector(uncovered_heard) == pytest.approx((-1.0, 0.0), abs=1e-9)
+    unheard = lone_node(ranges)
+    unheard.nodes[0].echoed[4] = False
+    c, uncovered = node_coverage(unheard, 0)
+    assert coverage_vector(uncovered) == pytest.approx((0.0, 1.0), abs=1e-9)
+    assert uncovered[4] == 0.0 and c > c_heard  # the unknown sector's area counts nowhere
+    unheard.nodes[0].echoed = [False] * 8
+    assert node_coverage(unheard, 0) == (1.0, [0.0] * 8)  # nothing known: nothing to cover
+
+
 def test_map_coverage_rises_as_nodes_are_added():
     rng = np.random.default_rng(0)
     m = TopoMap(delta_m=0.4)

@@ -45,6 +45,23 @@ def test_the_nearest_node_adapts_by_epsilon_and_never_moves():
     assert (m.nodes[node].x_m, m.nodes[node].y_m) == (x, y)
 
 
+def test_a_sample_without_an_echo_leaves_the_node_alone_and_a_first_echo_replaces_the_reach():
+    m = TopoMap(delta_m=0.5, epsilon=0.1)
+    heard = [True] * 7 + [False]
+    m.update(0.0, 0.0, [1.0] * 7 + [10.5], echoed=heard)
+    node = m.nodes[m.current]
+    assert node.echoed == heard and node.ranges_m[7] == 10.5
+    m.update(0.0, 0.0, [2.0] * 7 + [10.5], echoed=[False] * 8)  # no echo anywhere: nothing moves
+    assert node.ranges_m == [1.0] * 7 + [10.5]
+    m.update(0.0, 0.0, [2.0] * 8)  # echoes everywhere: adapt by epsilon, and take sensor 7's first
+    assert node.ranges_m[:7] == pytest.approx([1.1] * 7) and node.ranges_m[7] == 2.0
+    assert node.echoed == [True] * 8
+    made = m.update(2.0, 0.0, [1.0] * 8, echoed=[False] + [True] * 7)  # a new node keeps its sample's flags
+    assert m.nodes[made].echoed == [False] + [True] * 7
+    with pytest.raises(ValueError, match="8 echo flags"):
+        m.update(0.0, 0.0, [1.0] * 8, echoed=[True] * 7)
+
+
 def test_link_on_traverse_links_two_unlinked_nodes_and_completes_a_triangle():
     m = TopoMap(delta_m=1.0, epsilon=0.0)
     for n, (x, y) in enumerate([(0, 0), (1, 0), (0.5, 0.87), (2, 0), (1.5, 0.87)]):
@@ -138,6 +155,18 @@ def test_save_and_load_round_trip_and_refuse_bad_files(tmp_path):
     broken.write_text(path.read_text()[:200])
     with pytest.raises(MapFileError, match="corrupted"):
         TopoMap.load(broken)
+    data = json.loads(path.read_text())
+    for n in data["nodes"]:
+        del n["echoed"]  # a version-2 file: every range stood on an echo
+    data["version"] = 2
+    older = tmp_path / "older.json"
+    older.write_text(json.dumps(data))
+    assert all(n.echoed == [True] * 8 for n in TopoMap.load(older).nodes.values())
+    data["nodes"][0]["echoed"] = [1] * 8
+    flags = tmp_path / "flags.json"
+    flags.write_text(json.dumps(data))
+    with pytest.raises(MapFileError, match="echoed must list 8 true/false flags"):
+        TopoMap.load(flags)
     data = json.loads(path.read_text())
     data["links"].append([0, 999])
     dangling = tmp_path / "dangling.json"

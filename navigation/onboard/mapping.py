@@ -59,7 +59,7 @@ class BehaviourMapper(ChipBehaviour):
         # the ranges are what a node stores; the field in the chassis frame is the odometric
         # frame's: the mapping never turns theta
         demand = self.explorer.step(sv.time_s, sv.x_m, sv.y_m, ranges, sv.valid, sv.sensor_heading_rad,
-                                    field_oe=self.field.latest)
+                                    field_oe=self.field.latest, echoed=list(self.ranges.echoed))
         if collided:
             self.direction, self.back_off = away_from_bumper(sv), BACK_OFF_ROUNDS
         elif self.back_off > 0:
