@@ -58,9 +58,34 @@ def run_distributions(out_dir: Path, jobs: int | None, progress: bool = True, se
     return out
 
 
-def distributions_section(results, sweeps: dict) -> list[str]:
-    """The report's section: per experiment, the headline figures over the seeds beside the
-    default run, and the parameter that moves each most."""
+def distribution_figures(sweeps: dict) -> dict[str, dict]:
+    """Per experiment: how many runs completed, and for each headline figure its value at seed 0,
+    its median, quartiles and extremes over the seeds, and the parameter with the largest
+    |Spearman rho| over the hypercube (None where the figure is constant or too few points
+    completed). This dict goes into summary.json (the README's table) and the report."""
+    out = {}
+    for name, (seed_plan, seed_rows, cube_plan, cube_rows) in sweeps.items():
+        complete = [r for r in seed_rows if r["status"] == "complete"]
+        cube_complete = [r for r in cube_rows if r["status"] == "complete"]
+        default = next((r for r in seed_rows if r["seed"] == 0), {})
+        figures = {}
+        for metric in (m for m in numeric_metrics(seed_rows, seed_plan) if _headline(m)):
+            values = np.array([r[metric] for r in complete], dtype=float)
+            q25, median, q75 = np.percentile(values, [25, 50, 75])
+            seed0 = default.get(metric)
+            parameter, rho = _most(metric, cube_complete)
+            figures[metric] = {"seed_0": float(seed0) if isinstance(seed0, (int, float)) else None,
+                               "median": float(median), "q25": float(q25), "q75": float(q75),
+                               "min": float(values.min()), "max": float(values.max()),
+                               "moved_most_by": parameter, "rho": rho}
+        out[name] = {"seeded_runs": len(seed_rows), "seeded_complete": len(complete),
+                     "hypercube_runs": len(cube_rows), "hypercube_complete": len(cube_complete), "figures": figures}
+    return out
+
+
+def distributions_section(figures: dict[str, dict]) -> list[str]:
+    """The report's section from :func:`distribution_figures`: per experiment, the headline
+    figures over the seeds beside the default run, and the parameter that moves each most."""
     lines = ["## Chapter 8 as distributions (`twin reproduce --full`)", "",
              f"Each Chapter 8 experiment over {FULL_SEEDS} seeds at the calibrated parameters, and over "
              f"{HYPERCUBE_SAMPLES} points of a Latin hypercube of the unknowns that drive odometric drift: "
@@ -68,40 +93,45 @@ def distributions_section(results, sweeps: dict) -> list[str]:
              + ". Spearman's rank correlation over the hypercube says which moves a figure most "
              "(|rho| near 1: strongly; with this few points, below about 0.6 is noise; a tuple range is ranked "
              "by its largest element). The floor's spin and rolling resistance stay the tile's.", ""]
-    for name, (seed_plan, seed_rows, cube_plan, cube_rows) in sweeps.items():
-        metrics = [m for m in numeric_metrics(seed_rows, seed_plan) if _headline(m)]
-        default = {k: v for k, v in next((r for r in seed_rows if r["seed"] == 0), {}).items()}
-        complete = [r for r in seed_rows if r["status"] == "complete"]
+    for name, found in figures.items():
         lines += [f"### {SUITE[name].title}", "",
-                  f"{len(complete)} of {len(seed_rows)} seeded runs complete; folder `distributions/{name}/`.", "",
+                  f"{found['seeded_complete']} of {found['seeded_runs']} seeded runs and "
+                  f"{found['hypercube_complete']} of {found['hypercube_runs']} hypercube runs complete; "
+                  f"folder `distributions/{name}/`.", "",
                   "| figure | seed 0 | median | interquartile range | min | max | moved most by (rho) |",
                   "| --- | --- | --- | --- | --- | --- | --- |"]
-        cube_complete = [r for r in cube_rows if r["status"] == "complete"]
-        for metric in metrics:
-            values = np.array([r[metric] for r in complete], dtype=float)
-            q25, median, q75 = np.percentile(values, [25, 50, 75])
-            seed0 = default.get(metric)
-            seed0 = f"{seed0:.4g}" if isinstance(seed0, (int, float)) else "-"
-            lines.append(f"| {metric} | {seed0} | {median:.4g} | {q25:.4g} to {q75:.4g} | "
-                         f"{values.min():.4g} | {values.max():.4g} | {_most(metric, cube_complete)} |")
+        for metric, v in found["figures"].items():
+            seed0 = "-" if v["seed_0"] is None else f"{v['seed_0']:.4g}"
+            lines.append(f"| {metric} | {seed0} | {v['median']:.4g} | {v['q25']:.4g} to {v['q75']:.4g} | "
+                         f"{v['min']:.4g} | {v['max']:.4g} | {moved_most_text(v)} |")
         lines += ["", f"![{name} over seeds](distributions/{name}/seeds/summary.png)", ""]
     return lines
+
+
+def moved_most_text(figure: dict) -> str:
+    """A figure's "moved most by" cell: the parameter and its rho, or why there is none."""
+    if figure["moved_most_by"] is None:
+        return "none (constant)" if figure["rho"] == 0.0 else "-"
+    return f"`{figure['moved_most_by']}` ({figure['rho']:+.2f})"
 
 
 def _fmt(bound) -> str:
     return "(" + ", ".join(f"{v:g}" for v in bound) + ")" if isinstance(bound, tuple) else f"{bound:g}"
 
 
-def _most(metric: str, rows: list[dict]) -> str:
-    """The parameter with the largest |Spearman rho| against ``metric`` over the hypercube."""
+def _most(metric: str, rows: list[dict]) -> tuple[str | None, float | None]:
+    """The parameter with the largest |Spearman rho| against ``metric`` over the hypercube, and
+    that rho; (None, 0.0) for a constant figure, (None, None) with under 4 complete points."""
     if len(rows) < 4:
-        return "-"
+        return None, None
     y = np.array([r.get(metric, np.nan) for r in rows], dtype=float)
-    if not np.all(np.isfinite(y)) or np.ptp(y) == 0:
-        return "none (constant)"
-    best = ("-", 0.0)
+    if not np.all(np.isfinite(y)):
+        return None, None
+    if np.ptp(y) == 0:
+        return None, 0.0
+    best: tuple[str | None, float | None] = (None, None)
     for path in PARAMETER_RANGES:
         rho = spearmanr([range_position(r[path]) for r in rows], y).statistic
-        if np.isfinite(rho) and abs(rho) > abs(best[1]):
+        if np.isfinite(rho) and abs(rho) > abs(best[1] or 0.0):
             best = (path, float(rho))
-    return f"`{best[0]}` ({best[1]:+.2f})"
+    return best

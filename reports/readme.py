@@ -23,6 +23,7 @@ from typing import Callable
 from experiments.visits import STALL_S
 from model import thesis
 from model.params import DEFAULT_PARAMS
+from reports.distributions import moved_most_text
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -303,6 +304,39 @@ def chapter_8_table(f: Figures) -> list[str]:
     return _table(("experiment", "thesis", "twin"), rows)
 
 
+# the figures of each Chapter 8 experiment the README's distribution table shows (the report has all)
+DISTRIBUTED_FIGURES = ("nodes", "coverage", "collisions", "mapping_collisions", "links_added", "final_true_error_m",
+                       "visits_to_settle", "without_correction.visits", "without_correction.max_estimated_error_m",
+                       "without_correction.max_true_error_m", "with_correction.visits",
+                       "with_correction.max_estimated_error_m", "with_correction.max_true_error_m")
+
+
+def _figure_value(name: str, value: float) -> str:
+    """A distributed figure as the README shows it: distances in cm, coverage to 2 places."""
+    if name.endswith("_m"):
+        return f"{100 * value:.1f} cm"
+    return f"{value:.2f}" if name == "coverage" else f"{value:g}"
+
+
+def chapter_8_distributions_table(f: Figures) -> list[str]:
+    found = f.summary.get("distributions")
+    header = ("experiment", "figure", "seed 0", "median", "interquartile range", "min to max", "moved most by (rho)")
+    if not found:
+        return _table(header, [("-", "not in this summary: `twin reproduce --full` writes it", "-", "-", "-", "-", "-")])
+    rows = []
+    for name, d in found.items():
+        label = f"{name} ({d['seeded_complete']}/{d['seeded_runs']} seeds, {d['hypercube_complete']}/{d['hypercube_runs']} points)"
+        for figure in DISTRIBUTED_FIGURES:
+            v = d["figures"].get(figure)
+            if v is None:
+                continue
+            show = lambda x: "-" if x is None else _figure_value(figure, x)  # noqa: E731
+            rows.append((label, figure, show(v["seed_0"]), show(v["median"]), f"{show(v['q25'])} to {show(v['q75'])}",
+                         f"{show(v['min'])} to {show(v['max'])}", moved_most_text(v)))
+            label = ""
+    return _table(header, rows)
+
+
 TABLES: dict[str, Callable[[Figures], list[str]]] = {
     "provenance": lambda f: provenance_line(f.summary),
     "model": model_table,
@@ -312,6 +346,7 @@ TABLES: dict[str, Callable[[Figures], list[str]]] = {
     "chapters-4-5": chapters_4_5_table,
     "compare-2d-twin": compare_table,
     "chapter-8": chapter_8_table,
+    "chapter-8-distributions": chapter_8_distributions_table,
 }
 
 

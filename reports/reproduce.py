@@ -29,7 +29,7 @@ from model.arenas import ARENAS
 from model.scene import load_scene
 from model.summary import format_summary, scene_summary
 from reports.chapters import calibration_check_section, chapter_section, experiments_of
-from reports.distributions import distributions_section, run_distributions
+from reports.distributions import distribution_figures, distributions_section, run_distributions
 from reports.summary import build_summary, write_summary
 from twin.bench import as_rows, benchmark
 from twin.render import render_frame, save_png
@@ -133,9 +133,11 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
             if chapter == 7:  # the calibration check opens the hardware tests
                 section[2:2] = calibration_check_section(*calibration)
             lines += section
+    distributions = None
     if full and 8 in chapters:
         _progress(progress, "Chapter 8 as distributions (--full): sweeps over seeds and parameters")
-        lines += distributions_section(results, run_distributions(out_dir, jobs, progress))
+        distributions = distribution_figures(run_distributions(out_dir, jobs, progress))
+        lines += distributions_section(distributions)
     lines += chapter_section(results, None)
     lines += [
         "## Speed", "",
@@ -147,7 +149,8 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
     report = out_dir / "report.md"
     report.write_text("\n".join(lines))
     write_summary(out_dir / "summary.json", build_summary(results, experiments_for(chapters), summary, design,
-                                                          calibration, quick, jobs, time.perf_counter() - start))
+                                                          calibration, quick, jobs, time.perf_counter() - start,
+                                                          distributions))
     _progress(progress, "speed of the twin (twin bench)")
     write_speed(out_dir, benchmark(1.0) if quick else benchmark())
     print(format_summary(summary))

@@ -17,10 +17,12 @@ SUMMARY_VERSION = 1
 
 
 def build_summary(results: Results, names: list[str], model: dict, design: dict,
-                  calibration: tuple[list[TargetResult], dict] | None, quick: bool, jobs: int, wall_s: float) -> dict:
+                  calibration: tuple[list[TargetResult], dict] | None, quick: bool, jobs: int, wall_s: float,
+                  distributions: dict | None = None) -> dict:
     """The summary; ``wall_s`` (the experiments' and the report's wall time with ``jobs`` at a
-    time) is the one clock in it, with ``written_utc``."""
-    return {
+    time) is the one clock in it, with ``written_utc``. ``distributions``: `--full`'s figures
+    over seeds and parameters (reports/distributions.distribution_figures), where it ran."""
+    summary = {
         "summary_version": SUMMARY_VERSION,
         "written_utc": now_utc(),
         "provenance": provenance(),
@@ -32,6 +34,9 @@ def build_summary(results: Results, names: list[str], model: dict, design: dict,
             for r in calibration[0]},
         "experiments": {name: flat_figures(results.metrics(name)) for name in names},
     }
+    if distributions is not None:
+        summary["distributions"] = distributions
+    return summary
 
 
 def write_summary(path: Path, summary: dict) -> None:

@@ -47,3 +47,20 @@ def test_the_check_command_exits_1_on_a_stale_readme(tmp_path, summary):
     assert readme.main(["--check", "--readme", str(stale)]) == 1
     assert readme.main(["--readme", str(stale)]) == 0  # rewritten from the summary
     assert readme.main(["--check", "--readme", str(stale)]) == 0
+
+
+def test_the_distribution_table_shows_full_s_figures_and_says_when_they_are_missing(summary):
+    """Without `--full` the table says so; with it, each shown figure's median and spread (cm
+    for distances), and the parameter that moves it, from summary["distributions"]."""
+    bare = {k: v for k, v in summary.items() if k != "distributions"}
+    assert "`twin reproduce --full` writes it" in "\n".join(readme.chapter_8_distributions_table(readme.Figures(bare)))
+    figure = {"seed_0": 0.05, "median": 0.04, "q25": 0.03, "q75": 0.06, "min": 0.01, "max": 0.09,
+              "moved_most_by": "tyre_friction", "rho": -0.71}
+    full = dict(bare, distributions={"resync-both": {
+        "seeded_runs": 16, "seeded_complete": 15, "hypercube_runs": 12, "hypercube_complete": 12,
+        "figures": {"final_true_error_m": figure, "visits_to_settle": dict(figure, moved_most_by=None, rho=0.0),
+                    "not_shown": figure}}})
+    rows = readme.chapter_8_distributions_table(readme.Figures(full))[2:]
+    assert rows == ["| resync-both (15/16 seeds, 12/12 points) | final_true_error_m | 5.0 cm | 4.0 cm | 3.0 cm to 6.0 cm "
+                    "| 1.0 cm to 9.0 cm | `tyre_friction` (-0.71) |",
+                    "|  | visits_to_settle | 0.05 | 0.04 | 0.03 to 0.06 | 0.01 to 0.09 | none (constant) |"]

@@ -206,16 +206,23 @@ def test_make_engine_names_its_backends():
 
 def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
     """`twin reproduce --full`'s section, on two quick seeds and a 4-point hypercube of one experiment."""
-    from reports.distributions import PARAMETER_RANGES, distributions_section, run_distributions
+    from reports.distributions import PARAMETER_RANGES, distribution_figures, distributions_section, run_distributions
 
     sweeps = run_distributions(tmp_path, jobs=2, progress=False, seeds=2, samples=4, names=["resync-translation"],
                                quick=True)
     plan, rows, cube, cube_rows = sweeps["resync-translation"]
     assert len(rows) == 2 and len(cube_rows) == 4 and all(r["status"] == "complete" for r in rows + cube_rows)
     assert {p for p in cube.swept} == set(PARAMETER_RANGES)
-    lines = distributions_section(None, sweeps)
+    figures = distribution_figures(sweeps)["resync-translation"]
+    assert figures["seeded_complete"] == 2 and figures["hypercube_complete"] == 4
+    error = figures["figures"]["final_true_error_m"]
+    values = sorted(r["final_true_error_m"] for r in rows)
+    assert error["min"] == values[0] and error["max"] == values[1] and error["median"] == pytest.approx(sum(values) / 2)
+    assert error["seed_0"] == next(r["final_true_error_m"] for r in rows if r["seed"] == 0)
+    assert error["moved_most_by"] in PARAMETER_RANGES and -1 <= error["rho"] <= 1
+    lines = distributions_section(distribution_figures(sweeps))
     table = [line for line in lines if line.startswith("| final_true_error_m |")]
-    assert table and table[0].count("|") == 8
+    assert table and table[0].count("|") == 8 and f"`{error['moved_most_by']}`" in table[0]
     assert (tmp_path / "distributions" / "resync-translation" / "seeds" / "summary.md").exists()
 
 
