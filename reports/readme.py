@@ -1,10 +1,11 @@
 """The README's result tables, rendered from a `twin reproduce` run's ``summary.json``.
 
 Every number in these tables comes from the summary (the committed copy is
-``results/summary.json``); the thesis's column comes from model/thesis.py; the words are here.
+``results/summary.json``), the Chapter 8 distributions from `twin reproduce --full`'s
+``results/distributions.json``; the thesis's column comes from model/thesis.py; the words are here.
 In the README each table stands between ``<!-- table: NAME -->`` and ``<!-- end table -->``.
 
-    python -m reports.readme            # rewrite the README's tables from results/summary.json
+    python -m reports.readme            # rewrite the README's tables from results/*.json
     python -m reports.readme --check    # exit 1 (and say which) if a table differs
 
 tests/test_readme.py runs the check, so a README edited by hand, or a summary changed without
@@ -28,14 +29,17 @@ from reports.distributions import moved_most_text
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 SUMMARY = ROOT / "results" / "summary.json"
+DISTRIBUTIONS = ROOT / "results" / "distributions.json"  # `twin reproduce --full`'s, where it has run
 BLOCK = re.compile(r"(<!-- table: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- end table -->)", re.S)
 
 
 class Figures:
-    """Reads a summary: ``e(name, path)`` an experiment's figure, ``target(name)`` a calibration row."""
+    """Reads a summary: ``e(name, path)`` an experiment's figure, ``target(name)`` a calibration row;
+    ``full``: `twin reproduce --full`'s distributions.json, or None."""
 
-    def __init__(self, summary: dict):
+    def __init__(self, summary: dict, full: dict | None = None):
         self.summary = summary
+        self.full = full
 
     def e(self, experiment: str, path: str):
         try:
@@ -319,12 +323,18 @@ def _figure_value(name: str, value: float) -> str:
 
 
 def chapter_8_distributions_table(f: Figures) -> list[str]:
-    found = f.summary.get("distributions")
     header = ("experiment", "figure", "seed 0", "median", "interquartile range", "min to max", "moved most by (rho)")
-    if not found:
-        return _table(header, [("-", "not in this summary: `twin reproduce --full` writes it", "-", "-", "-", "-", "-")])
+    if f.full is None:
+        return _table(header, [("-", "no results/distributions.json: `twin reproduce --full` writes it",
+                                "-", "-", "-", "-", "-")])
+    p, run = f.full["provenance"], f.full["run"]
+    commit = (p.get("git_commit") or "no git")[:10] + (" (with local changes)" if p.get("git_dirty") else "")
+    hours, minutes = divmod(round(run["wall_s"] / 60), 60)
+    lines = [f"From `twin reproduce --full` at commit {commit}, {f.full['written_utc'][:10]}: {run['seeds']} seeds "
+             f"and {run['hypercube_samples']} hypercube points per experiment; the whole run took {hours} h "
+             f"{minutes:02d} min with {run['jobs']} at a time (`results/distributions.json`).", ""]
     rows = []
-    for name, d in found.items():
+    for name, d in f.full["distributions"].items():
         label = f"{name} ({d['seeded_complete']}/{d['seeded_runs']} seeds, {d['hypercube_complete']}/{d['hypercube_runs']} points)"
         for figure in DISTRIBUTED_FIGURES:
             v = d["figures"].get(figure)
@@ -334,7 +344,7 @@ def chapter_8_distributions_table(f: Figures) -> list[str]:
             rows.append((label, figure, show(v["seed_0"]), show(v["median"]), f"{show(v['q25'])} to {show(v['q75'])}",
                          f"{show(v['min'])} to {show(v['max'])}", moved_most_text(v)))
             label = ""
-    return _table(header, rows)
+    return lines + _table(header, rows)
 
 
 TABLES: dict[str, Callable[[Figures], list[str]]] = {
@@ -350,17 +360,17 @@ TABLES: dict[str, Callable[[Figures], list[str]]] = {
 }
 
 
-def render(readme: str, summary: dict) -> str:
-    """The README with every table block rendered from ``summary``."""
-    figures = Figures(summary)
+def render(readme: str, summary: dict, full: dict | None = None) -> str:
+    """The README with every table block rendered from ``summary`` (and `--full`'s ``full``)."""
+    figures = Figures(summary, full)
     unknown = [m["name"] for m in BLOCK.finditer(readme) if m["name"] not in TABLES]
     if unknown:
         raise KeyError(f"the README names tables no renderer knows: {unknown}; known: {', '.join(TABLES)}")
     return BLOCK.sub(lambda m: m.group(1) + "\n".join(TABLES[m["name"]](figures)) + "\n" + m.group(4), readme)
 
 
-def differing_tables(readme: str, summary: dict) -> list[str]:
-    rendered = {m["name"]: m["body"] for m in BLOCK.finditer(render(readme, summary))}
+def differing_tables(readme: str, summary: dict, full: dict | None = None) -> list[str]:
+    rendered = {m["name"]: m["body"] for m in BLOCK.finditer(render(readme, summary, full))}
     return [m["name"] for m in BLOCK.finditer(readme) if m["body"] != rendered[m["name"]]]
 
 
@@ -368,22 +378,25 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m reports.readme", description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="exit 1 if a table differs from the summary")
     parser.add_argument("--summary", type=Path, default=SUMMARY)
+    parser.add_argument("--distributions", type=Path, default=DISTRIBUTIONS,
+                        help="`twin reproduce --full`'s distributions.json (its table says so where it is missing)")
     parser.add_argument("--readme", type=Path, default=README)
     args = parser.parse_args(argv)
     try:
         summary = json.loads(args.summary.read_text())
+        full = json.loads(args.distributions.read_text()) if args.distributions.exists() else None
     except (OSError, ValueError) as error:
-        print(f"reports.readme: error: cannot read {args.summary}: {error}", file=sys.stderr)
+        print(f"reports.readme: error: cannot read {args.summary} or {args.distributions}: {error}", file=sys.stderr)
         return 2
     readme = args.readme.read_text()
     if args.check:
-        differing = differing_tables(readme, summary)
+        differing = differing_tables(readme, summary, full)
         if differing:
             print(f"reports.readme: the README's tables {differing} differ from {args.summary}; "
                   "run `python -m reports.readme`", file=sys.stderr)
             return 1
         return 0
-    args.readme.write_text(render(readme, summary))
+    args.readme.write_text(render(readme, summary, full))
     return 0
 
 

@@ -30,7 +30,7 @@ from model.scene import load_scene
 from model.summary import format_summary, scene_summary
 from reports.chapters import calibration_check_section, chapter_section, experiments_of
 from reports.distributions import distribution_figures, distributions_section, run_distributions
-from reports.summary import build_summary, write_summary
+from reports.summary import build_distributions, build_summary, write_summary
 from twin.bench import as_rows, benchmark
 from twin.render import render_frame, save_png
 
@@ -66,7 +66,8 @@ def run_experiments(results: Results, chapters: tuple[int, ...], jobs: int) -> t
 def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = AVAILABLE_CHAPTERS,
               quick: bool = False, jobs: int | None = None, full: bool = False) -> Path:
     """Write ``report.md`` (the model, the design model, the chapters asked for, the demo),
-    ``summary.json`` (every headline figure, with the commit, date and machine),
+    ``summary.json`` (every headline figure, with the commit, date and machine; its time is the
+    main job's, without `--full`'s distributions), with ``full`` ``distributions.json``,
     ``model_summary.json``, the renders and ``speed.md`` into ``out_dir``; ``jobs`` runs at a
     time (default: the machine's cores)."""
     unknown = sorted(set(chapters) - set(AVAILABLE_CHAPTERS))
@@ -133,10 +134,12 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
             if chapter == 7:  # the calibration check opens the hardware tests
                 section[2:2] = calibration_check_section(*calibration)
             lines += section
-    distributions = None
+    distributions, distributions_s = None, 0.0
     if full and 8 in chapters:
         _progress(progress, "Chapter 8 as distributions (--full): sweeps over seeds and parameters")
+        began = time.perf_counter()
         distributions = distribution_figures(run_distributions(out_dir, jobs, progress))
+        distributions_s = time.perf_counter() - began
         lines += distributions_section(distributions)
     lines += chapter_section(results, None)
     lines += [
@@ -149,8 +152,11 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
     report = out_dir / "report.md"
     report.write_text("\n".join(lines))
     write_summary(out_dir / "summary.json", build_summary(results, experiments_for(chapters), summary, design,
-                                                          calibration, quick, jobs, time.perf_counter() - start,
-                                                          distributions))
+                                                          calibration, quick, jobs,
+                                                          time.perf_counter() - start - distributions_s))
+    if distributions is not None:
+        write_summary(out_dir / "distributions.json",
+                      build_distributions(distributions, jobs, time.perf_counter() - start))
     _progress(progress, "speed of the twin (twin bench)")
     write_speed(out_dir, benchmark(1.0) if quick else benchmark())
     print(format_summary(summary))

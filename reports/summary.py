@@ -12,17 +12,16 @@ from experiments.output import now_utc
 from experiments.provenance import provenance
 from experiments.registry import flat_figures
 from experiments.runner import Results
+from reports.distributions import FULL_SEEDS, HYPERCUBE_SAMPLES
 
 SUMMARY_VERSION = 1
 
 
 def build_summary(results: Results, names: list[str], model: dict, design: dict,
-                  calibration: tuple[list[TargetResult], dict] | None, quick: bool, jobs: int, wall_s: float,
-                  distributions: dict | None = None) -> dict:
+                  calibration: tuple[list[TargetResult], dict] | None, quick: bool, jobs: int, wall_s: float) -> dict:
     """The summary; ``wall_s`` (the experiments' and the report's wall time with ``jobs`` at a
-    time) is the one clock in it, with ``written_utc``. ``distributions``: `--full`'s figures
-    over seeds and parameters (reports/distributions.distribution_figures), where it ran."""
-    summary = {
+    time) is the one clock in it, with ``written_utc``."""
+    return {
         "summary_version": SUMMARY_VERSION,
         "written_utc": now_utc(),
         "provenance": provenance(),
@@ -34,9 +33,22 @@ def build_summary(results: Results, names: list[str], model: dict, design: dict,
             for r in calibration[0]},
         "experiments": {name: flat_figures(results.metrics(name)) for name in names},
     }
-    if distributions is not None:
-        summary["distributions"] = distributions
-    return summary
+
+
+def build_distributions(figures: dict, jobs: int, wall_s: float, written_utc: str | None = None,
+                        source: dict | None = None) -> dict:
+    """``distributions.json``: `twin reproduce --full`'s Chapter 8 distributions
+    (reports/distributions.distribution_figures) with where they came from. Kept apart from
+    ``summary.json`` so that the main job's provenance keeps its own time; ``wall_s`` is the whole
+    `--full` run's (experiments, distributions, report). ``source``: the provenance, where the
+    figures are read back from an older `--full` summary rather than measured now."""
+    return {
+        "summary_version": SUMMARY_VERSION,
+        "written_utc": written_utc or now_utc(),
+        "provenance": source or provenance(),
+        "run": {"seeds": FULL_SEEDS, "hypercube_samples": HYPERCUBE_SAMPLES, "jobs": jobs, "wall_s": round(wall_s, 1)},
+        "distributions": figures,
+    }
 
 
 def write_summary(path: Path, summary: dict) -> None:

@@ -14,18 +14,23 @@ def summary():
     return json.loads(readme.SUMMARY.read_text())
 
 
-def test_the_readmes_tables_are_what_the_summary_renders(summary):
+@pytest.fixture(scope="module")
+def full():
+    return json.loads(readme.DISTRIBUTIONS.read_text()) if readme.DISTRIBUTIONS.exists() else None
+
+
+def test_the_readmes_tables_are_what_the_summary_renders(summary, full):
     text = readme.README.read_text()
     names = [m["name"] for m in readme.BLOCK.finditer(text)]
     assert set(names) == set(readme.TABLES), "every renderer has its table in the README and no other"
-    assert readme.differing_tables(text, summary) == []
+    assert readme.differing_tables(text, summary, full) == []
 
 
-def test_the_check_sees_a_changed_figure(summary):
+def test_the_check_sees_a_changed_figure(summary, full):
     """A different run (one figure changed) renders a different table: the check would fail."""
     changed = copy.deepcopy(summary)
     changed["experiments"]["step-response"]["cases.1.overshoot_pct"] += 1.0
-    assert readme.differing_tables(readme.README.read_text(), changed) == ["chapter-7"]
+    assert readme.differing_tables(readme.README.read_text(), changed, full) == ["chapter-7"]
 
 
 def test_the_summary_is_from_a_full_run_of_every_chapter(summary):
@@ -41,7 +46,7 @@ def test_an_unknown_table_is_an_error():
         readme.render("<!-- table: nonsense -->\n<!-- end table -->", {"experiments": {}})
 
 
-def test_the_check_command_exits_1_on_a_stale_readme(tmp_path, summary):
+def test_the_check_command_exits_1_on_a_stale_readme(tmp_path):
     stale = tmp_path / "README.md"
     stale.write_text(readme.README.read_text().replace("<!-- end table -->", "| stale |\n<!-- end table -->", 1))
     assert readme.main(["--check", "--readme", str(stale)]) == 1
@@ -50,17 +55,21 @@ def test_the_check_command_exits_1_on_a_stale_readme(tmp_path, summary):
 
 
 def test_the_distribution_table_shows_full_s_figures_and_says_when_they_are_missing(summary):
-    """Without `--full` the table says so; with it, each shown figure's median and spread (cm
-    for distances), and the parameter that moves it, from summary["distributions"]."""
-    bare = {k: v for k, v in summary.items() if k != "distributions"}
-    assert "`twin reproduce --full` writes it" in "\n".join(readme.chapter_8_distributions_table(readme.Figures(bare)))
+    """Without `--full`'s file the table says so; with it, where it came from, each shown
+    figure's median and spread (cm for distances), and the parameter that moves it."""
+    assert "`twin reproduce --full` writes it" in "\n".join(readme.chapter_8_distributions_table(readme.Figures(summary)))
     figure = {"seed_0": 0.05, "median": 0.04, "q25": 0.03, "q75": 0.06, "min": 0.01, "max": 0.09,
               "moved_most_by": "tyre_friction", "rho": -0.71}
-    full = dict(bare, distributions={"resync-both": {
-        "seeded_runs": 16, "seeded_complete": 15, "hypercube_runs": 12, "hypercube_complete": 12,
-        "figures": {"final_true_error_m": figure, "visits_to_settle": dict(figure, moved_most_by=None, rho=0.0),
-                    "not_shown": figure}}})
-    rows = readme.chapter_8_distributions_table(readme.Figures(full))[2:]
+    full = {"written_utc": "2026-12-16T23:00:00+00:00", "provenance": {"git_commit": "0123456789abcdef", "git_dirty": False},
+            "run": {"seeds": 16, "hypercube_samples": 12, "jobs": 2, "wall_s": 5430.0},
+            "distributions": {"resync-both": {
+                "seeded_runs": 16, "seeded_complete": 15, "hypercube_runs": 12, "hypercube_complete": 12,
+                "figures": {"final_true_error_m": figure, "visits_to_settle": dict(figure, moved_most_by=None, rho=0.0),
+                            "not_shown": figure}}}}
+    lines = readme.chapter_8_distributions_table(readme.Figures(summary, full))
+    assert lines[0].startswith("From `twin reproduce --full` at commit 0123456789, 2026-12-16: 16 seeds")
+    assert "took 1 h 30 min with 2 at a time" in lines[0]
+    rows = lines[4:]
     assert rows == ["| resync-both (15/16 seeds, 12/12 points) | final_true_error_m | 5.0 cm | 4.0 cm | 3.0 cm to 6.0 cm "
                     "| 1.0 cm to 9.0 cm | `tyre_friction` (-0.71) |",
                     "|  | visits_to_settle | 0.05 | 0.04 | 0.03 to 0.06 | 0.01 to 0.09 | none (constant) |"]
