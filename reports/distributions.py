@@ -10,6 +10,7 @@ Nothing is fitted here: the parameters are the calibrated ones, the ranges are s
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,16 @@ def run_distributions(out_dir: Path, jobs: int | None, progress: bool = True, se
     return out
 
 
+def runs_wall_s(out_dir: Path, names: list[str]) -> float:
+    """The distributions' cost: the sum of their runs' own wall clocks (each run's metrics.json),
+    the same whether this invocation ran them or resumed them from an earlier one."""
+    total = 0.0
+    for name in names:
+        for metrics in (out_dir / "distributions" / name).glob("*/runs/*/metrics.json"):
+            total += float(json.loads(metrics.read_text()).get("run", {}).get("wall_s", 0.0))
+    return total
+
+
 def distribution_figures(sweeps: dict) -> dict[str, dict]:
     """Per experiment: how many runs completed, and for each headline figure its value at seed 0,
     its median, quartiles and extremes over the seeds, and the parameter with the largest
@@ -79,8 +90,30 @@ def distribution_figures(sweeps: dict) -> dict[str, dict]:
                                "min": float(values.min()), "max": float(values.max()),
                                "moved_most_by": parameter, "rho": rho}
         out[name] = {"seeded_runs": len(seed_rows), "seeded_complete": len(complete),
-                     "hypercube_runs": len(cube_rows), "hypercube_complete": len(cube_complete), "figures": figures}
+                     "hypercube_runs": len(cube_rows), "hypercube_complete": len(cube_complete), "figures": figures,
+                     "collisions": collision_figures(complete, default)}
     return out
+
+
+def collision_figures(complete: list[dict], default: dict) -> dict[str, dict]:
+    """The visit of a run's first collision is a figure only where the run had one: per such
+    figure, how many runs had a collision, the visit at seed 0 (None: none), and the median and
+    extremes of the visit over the runs that had one (None where none had)."""
+    out = {}
+    for metric in sorted({k for r in complete for k in r if k.endswith("collision_visit")}):
+        visits = [r[metric] for r in complete if isinstance(r.get(metric), (int, float))]
+        out[metric] = {"runs_with": len(visits), "runs": len(complete), "seed_0": default.get(metric),
+                       "median": float(np.median(visits)) if visits else None,
+                       "min": min(visits) if visits else None, "max": max(visits) if visits else None}
+    return out
+
+
+def collision_text(c: dict) -> str:
+    """One collision figure in words."""
+    if not c["runs_with"]:
+        return f"no collision in {c['runs']} runs"
+    return (f"a collision in {c['runs_with']} of {c['runs']} runs, at visit {c['median']:g} (median; "
+            f"{c['min']} to {c['max']})")
 
 
 def distributions_section(figures: dict[str, dict]) -> list[str]:
@@ -104,6 +137,10 @@ def distributions_section(figures: dict[str, dict]) -> list[str]:
             seed0 = "-" if v["seed_0"] is None else f"{v['seed_0']:.4g}"
             lines.append(f"| {metric} | {seed0} | {v['median']:.4g} | {v['q25']:.4g} to {v['q75']:.4g} | "
                          f"{v['min']:.4g} | {v['max']:.4g} | {moved_most_text(v)} |")
+        if found.get("collisions"):
+            lines += [""] + [f"- {metric}: {collision_text(c)}; seed 0: "
+                             + ("none" if c["seed_0"] is None else f"visit {c['seed_0']}")
+                             for metric, c in found["collisions"].items()]
         lines += ["", f"![{name} over seeds](distributions/{name}/seeds/summary.png)", ""]
     return lines
 

@@ -24,7 +24,7 @@ from typing import Callable
 from experiments.visits import STALL_S
 from model import thesis
 from model.params import DEFAULT_PARAMS
-from reports.distributions import moved_most_text
+from reports.distributions import collision_text, moved_most_text
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -322,6 +322,11 @@ def _figure_value(name: str, value: float) -> str:
     return f"{value:.2f}" if name == "coverage" else f"{value:g}"
 
 
+def _hours(seconds: float) -> str:
+    hours, minutes = divmod(round(seconds / 60), 60)
+    return f"{hours} h {minutes:02d} min"
+
+
 def chapter_8_distributions_table(f: Figures) -> list[str]:
     header = ("experiment", "figure", "seed 0", "median", "interquartile range", "min to max", "moved most by (rho)")
     if f.full is None:
@@ -329,10 +334,10 @@ def chapter_8_distributions_table(f: Figures) -> list[str]:
                                 "-", "-", "-", "-", "-")])
     p, run = f.full["provenance"], f.full["run"]
     commit = (p.get("git_commit") or "no git")[:10] + (" (with local changes)" if p.get("git_dirty") else "")
-    hours, minutes = divmod(round(run["wall_s"] / 60), 60)
     lines = [f"From `twin reproduce --full` at commit {commit}, {f.full['written_utc'][:10]}: {run['seeds']} seeds "
-             f"and {run['hypercube_samples']} hypercube points per experiment; the whole run took {hours} h "
-             f"{minutes:02d} min with {run['jobs']} at a time (`results/distributions.json`).", ""]
+             f"and {run['hypercube_samples']} hypercube points per experiment, {run['runs']} runs whose own clocks "
+             f"add up to {_hours(run['runs_wall_s'])}, about {_hours(run['runs_wall_s'] / run['jobs'])} with "
+             f"{run['jobs']} at a time (`results/distributions.json`).", ""]
     rows = []
     for name, d in f.full["distributions"].items():
         label = f"{name} ({d['seeded_complete']}/{d['seeded_runs']} seeds, {d['hypercube_complete']}/{d['hypercube_runs']} points)"
@@ -343,6 +348,10 @@ def chapter_8_distributions_table(f: Figures) -> list[str]:
             show = lambda x: "-" if x is None else _figure_value(figure, x)  # noqa: E731
             rows.append((label, figure, show(v["seed_0"]), show(v["median"]), f"{show(v['q25'])} to {show(v['q75'])}",
                          f"{show(v['min'])} to {show(v['max'])}", moved_most_text(v)))
+            label = ""
+        for figure, c in d.get("collisions", {}).items():
+            rows.append((label, figure, "none" if c["seed_0"] is None else f"visit {c['seed_0']}",
+                         collision_text(c), "-", "-", "-"))
             label = ""
     return lines + _table(header, rows)
 

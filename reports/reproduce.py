@@ -29,7 +29,7 @@ from model.arenas import ARENAS
 from model.scene import load_scene
 from model.summary import format_summary, scene_summary
 from reports.chapters import calibration_check_section, chapter_section, experiments_of
-from reports.distributions import distribution_figures, distributions_section, run_distributions
+from reports.distributions import distribution_figures, distributions_section, run_distributions, runs_wall_s
 from reports.summary import build_distributions, build_summary, write_summary
 from twin.bench import as_rows, benchmark
 from twin.render import render_frame, save_png
@@ -140,6 +140,7 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
         began = time.perf_counter()
         distributions = distribution_figures(run_distributions(out_dir, jobs, progress))
         distributions_s = time.perf_counter() - began
+        cost_s = runs_wall_s(out_dir, list(distributions))
         lines += distributions_section(distributions)
     lines += chapter_section(results, None)
     lines += [
@@ -155,8 +156,7 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
                                                           calibration, quick, jobs,
                                                           time.perf_counter() - start - distributions_s))
     if distributions is not None:
-        write_summary(out_dir / "distributions.json",
-                      build_distributions(distributions, jobs, time.perf_counter() - start))
+        write_summary(out_dir / "distributions.json", build_distributions(distributions, jobs, cost_s))
     _progress(progress, "speed of the twin (twin bench)")
     write_speed(out_dir, benchmark(1.0) if quick else benchmark())
     print(format_summary(summary))

@@ -35,18 +35,19 @@ def build_summary(results: Results, names: list[str], model: dict, design: dict,
     }
 
 
-def build_distributions(figures: dict, jobs: int, wall_s: float, written_utc: str | None = None,
-                        source: dict | None = None) -> dict:
+def build_distributions(figures: dict, jobs: int, runs_wall_s: float) -> dict:
     """``distributions.json``: `twin reproduce --full`'s Chapter 8 distributions
-    (reports/distributions.distribution_figures) with where they came from. Kept apart from
-    ``summary.json`` so that the main job's provenance keeps its own time; ``wall_s`` is the whole
-    `--full` run's (experiments, distributions, report). ``source``: the provenance, where the
-    figures are read back from an older `--full` summary rather than measured now."""
+    (reports/distributions.distribution_figures) with where they came from, kept apart from
+    ``summary.json`` so that the main job's provenance keeps its own time. ``runs_wall_s``: the
+    sum of the distributions' runs' own clocks (reports/distributions.runs_wall_s), which a
+    resumed sweep keeps, where this invocation's clock would not."""
     return {
         "summary_version": SUMMARY_VERSION,
-        "written_utc": written_utc or now_utc(),
-        "provenance": source or provenance(),
-        "run": {"seeds": FULL_SEEDS, "hypercube_samples": HYPERCUBE_SAMPLES, "jobs": jobs, "wall_s": round(wall_s, 1)},
+        "written_utc": now_utc(),
+        "provenance": provenance(),
+        "run": {"seeds": FULL_SEEDS, "hypercube_samples": HYPERCUBE_SAMPLES, "jobs": jobs,
+                "runs": sum(d["seeded_runs"] + d["hypercube_runs"] for d in figures.values()),
+                "runs_wall_s": round(runs_wall_s, 1)},
         "distributions": figures,
     }
 
