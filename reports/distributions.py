@@ -148,7 +148,7 @@ def distributions_section(figures: dict[str, dict]) -> list[str]:
 def moved_most_text(figure: dict) -> str:
     """A figure's "moved most by" cell: the parameter and its rho, or why there is none."""
     if figure["moved_most_by"] is None:
-        return "none (constant)" if figure["rho"] == 0.0 else "-"
+        return "none (constant over the hypercube)" if figure["rho"] == 0.0 else "-"
     return f"`{figure['moved_most_by']}` ({figure['rho']:+.2f})"
 
 

@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
+from experiments.registry import SUITE
 from experiments.visits import STALL_S
 from model import thesis
 from model.params import DEFAULT_PARAMS
@@ -322,6 +323,12 @@ def _figure_value(name: str, value: float) -> str:
     return f"{value:.2f}" if name == "coverage" else f"{value:g}"
 
 
+def _suite_order(name: str) -> tuple[int, str]:
+    """Chapter 8's experiments in the suite's order (the file's keys are sorted)."""
+    names = SUITE.names(8)
+    return (names.index(name), name) if name in names else (len(names), name)
+
+
 def _hours(seconds: float) -> str:
     hours, minutes = divmod(round(seconds / 60), 60)
     return f"{hours} h {minutes:02d} min"
@@ -339,7 +346,8 @@ def chapter_8_distributions_table(f: Figures) -> list[str]:
              f"add up to {_hours(run['runs_wall_s'])}, about {_hours(run['runs_wall_s'] / run['jobs'])} with "
              f"{run['jobs']} at a time (`results/distributions.json`).", ""]
     rows = []
-    for name, d in f.full["distributions"].items():
+    found = f.full["distributions"]
+    for name, d in sorted(found.items(), key=lambda item: _suite_order(item[0])):
         label = f"{name} ({d['seeded_complete']}/{d['seeded_runs']} seeds, {d['hypercube_complete']}/{d['hypercube_runs']} points)"
         for figure in DISTRIBUTED_FIGURES:
             v = d["figures"].get(figure)

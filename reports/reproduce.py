@@ -152,11 +152,14 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
     lines += ["## Model summary", "", "```", format_summary(summary), "```", ""]
     report = out_dir / "report.md"
     report.write_text("\n".join(lines))
-    write_summary(out_dir / "summary.json", build_summary(results, experiments_for(chapters), summary, design,
-                                                          calibration, quick, jobs,
-                                                          time.perf_counter() - start - distributions_s))
+    # both documents built before either is written: writing one changes a tracked file, which
+    # the other's provenance would read as local changes
+    documents = {"summary.json": build_summary(results, experiments_for(chapters), summary, design, calibration,
+                                               quick, jobs, time.perf_counter() - start - distributions_s)}
     if distributions is not None:
-        write_summary(out_dir / "distributions.json", build_distributions(distributions, jobs, cost_s))
+        documents["distributions.json"] = build_distributions(distributions, jobs, cost_s)
+    for file, document in documents.items():
+        write_summary(out_dir / file, document)
     _progress(progress, "speed of the twin (twin bench)")
     write_speed(out_dir, benchmark(1.0) if quick else benchmark())
     print(format_summary(summary))

@@ -74,6 +74,6 @@ def test_the_distribution_table_shows_full_s_figures_and_says_when_they_are_miss
     rows = lines[4:]
     assert rows == ["| resync-both (15/16 seeds, 12/12 points) | final_true_error_m | 5.0 cm | 4.0 cm | 3.0 cm to 6.0 cm "
                     "| 1.0 cm to 9.0 cm | `tyre_friction` (-0.71) |",
-                    "|  | visits_to_settle | 0.05 | 0.04 | 0.03 to 0.06 | 0.01 to 0.09 | none (constant) |",
+                    "|  | visits_to_settle | 0.05 | 0.04 | 0.03 to 0.06 | 0.01 to 0.09 | none (constant over the hypercube) |",
                     "|  | without_correction.collision_visit | none | a collision in 3 of 15 runs, at visit 40 (median; "
                     "12 to 51) | - | - | - |"]
