@@ -59,14 +59,17 @@ def run_distributions(out_dir: Path, jobs: int | None, progress: bool = True, se
     return out
 
 
-def runs_wall_s(out_dir: Path, names: list[str]) -> float:
-    """The distributions' cost: the sum of their runs' own wall clocks (each run's metrics.json),
-    the same whether this invocation ran them or resumed them from an earlier one."""
-    total = 0.0
+def runs_record(out_dir: Path, names: list[str]) -> tuple[float, list[str]]:
+    """The distributions' cost and origin from their runs' own metrics.json: the sum of their
+    wall clocks, and the commits they ran at (with "+local changes" where dirty); the same
+    whether this invocation ran them or resumed them from an earlier one."""
+    total, commits = 0.0, set()
     for name in names:
         for metrics in (out_dir / "distributions" / name).glob("*/runs/*/metrics.json"):
-            total += float(json.loads(metrics.read_text()).get("run", {}).get("wall_s", 0.0))
-    return total
+            run = json.loads(metrics.read_text()).get("run", {})
+            total += float(run.get("wall_s", 0.0))
+            commits.add(str(run.get("git_commit"))[:10] + ("+local changes" if run.get("git_dirty") else ""))
+    return total, sorted(commits)
 
 
 def distribution_figures(sweeps: dict) -> dict[str, dict]:

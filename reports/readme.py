@@ -342,7 +342,8 @@ def chapter_8_distributions_table(f: Figures) -> list[str]:
     p, run = f.full["provenance"], f.full["run"]
     commit = (p.get("git_commit") or "no git")[:10] + (" (with local changes)" if p.get("git_dirty") else "")
     lines = [f"From `twin reproduce --full` at commit {commit}, {f.full['written_utc'][:10]}: {run['seeds']} seeds "
-             f"and {run['hypercube_samples']} hypercube points per experiment, {run['runs']} runs whose own clocks "
+             f"and {run['hypercube_samples']} hypercube points per experiment, {run['runs']} runs (made at "
+             f"{', '.join(run['runs_commits'])}) whose own clocks "
              f"add up to {_hours(run['runs_wall_s'])}, about {_hours(run['runs_wall_s'] / run['jobs'])} with "
              f"{run['jobs']} at a time (`results/distributions.json`).", ""]
     rows = []

@@ -29,7 +29,7 @@ from model.arenas import ARENAS
 from model.scene import load_scene
 from model.summary import format_summary, scene_summary
 from reports.chapters import calibration_check_section, chapter_section, experiments_of
-from reports.distributions import distribution_figures, distributions_section, run_distributions, runs_wall_s
+from reports.distributions import distribution_figures, distributions_section, run_distributions, runs_record
 from reports.summary import build_distributions, build_summary, write_summary
 from twin.bench import as_rows, benchmark
 from twin.render import render_frame, save_png
@@ -140,7 +140,7 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
         began = time.perf_counter()
         distributions = distribution_figures(run_distributions(out_dir, jobs, progress))
         distributions_s = time.perf_counter() - began
-        cost_s = runs_wall_s(out_dir, list(distributions))
+        cost_s, commits = runs_record(out_dir, list(distributions))
         lines += distributions_section(distributions)
     lines += chapter_section(results, None)
     lines += [
@@ -157,7 +157,7 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
     documents = {"summary.json": build_summary(results, experiments_for(chapters), summary, design, calibration,
                                                quick, jobs, time.perf_counter() - start - distributions_s)}
     if distributions is not None:
-        documents["distributions.json"] = build_distributions(distributions, jobs, cost_s)
+        documents["distributions.json"] = build_distributions(distributions, jobs, cost_s, commits)
     for file, document in documents.items():
         write_summary(out_dir / file, document)
     _progress(progress, "speed of the twin (twin bench)")

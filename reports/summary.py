@@ -35,19 +35,20 @@ def build_summary(results: Results, names: list[str], model: dict, design: dict,
     }
 
 
-def build_distributions(figures: dict, jobs: int, runs_wall_s: float) -> dict:
+def build_distributions(figures: dict, jobs: int, runs_wall_s: float, runs_commits: list[str]) -> dict:
     """``distributions.json``: `twin reproduce --full`'s Chapter 8 distributions
     (reports/distributions.distribution_figures) with where they came from, kept apart from
     ``summary.json`` so that the main job's provenance keeps its own time. ``runs_wall_s``: the
-    sum of the distributions' runs' own clocks (reports/distributions.runs_wall_s), which a
-    resumed sweep keeps, where this invocation's clock would not."""
+    sum of the distributions' runs' own clocks, and ``runs_commits`` the commits they ran at
+    (reports/distributions.runs_record), which a resumed sweep keeps, where this invocation's
+    clock and commit would not."""
     return {
         "summary_version": SUMMARY_VERSION,
         "written_utc": now_utc(),
         "provenance": provenance(),
         "run": {"seeds": FULL_SEEDS, "hypercube_samples": HYPERCUBE_SAMPLES, "jobs": jobs,
                 "runs": sum(d["seeded_runs"] + d["hypercube_runs"] for d in figures.values()),
-                "runs_wall_s": round(runs_wall_s, 1)},
+                "runs_wall_s": round(runs_wall_s, 1), "runs_commits": runs_commits},
         "distributions": figures,
     }
 

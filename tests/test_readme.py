@@ -61,7 +61,8 @@ def test_the_distribution_table_shows_full_s_figures_and_says_when_they_are_miss
     figure = {"seed_0": 0.05, "median": 0.04, "q25": 0.03, "q75": 0.06, "min": 0.01, "max": 0.09,
               "moved_most_by": "tyre_friction", "rho": -0.71}
     full = {"written_utc": "2026-12-16T23:00:00+00:00", "provenance": {"git_commit": "0123456789abcdef", "git_dirty": False},
-            "run": {"seeds": 16, "hypercube_samples": 12, "jobs": 2, "runs": 28, "runs_wall_s": 10860.0},
+            "run": {"seeds": 16, "hypercube_samples": 12, "jobs": 2, "runs": 28, "runs_wall_s": 10860.0,
+                    "runs_commits": ["fedcba9876"]},
             "distributions": {"resync-both": {
                 "seeded_runs": 16, "seeded_complete": 15, "hypercube_runs": 12, "hypercube_complete": 12,
                 "figures": {"final_true_error_m": figure, "visits_to_settle": dict(figure, moved_most_by=None, rho=0.0),
@@ -70,7 +71,8 @@ def test_the_distribution_table_shows_full_s_figures_and_says_when_they_are_miss
                                                                       "median": 40.0, "min": 12, "max": 51}}}}}
     lines = readme.chapter_8_distributions_table(readme.Figures(summary, full))
     assert lines[0].startswith("From `twin reproduce --full` at commit 0123456789, 2026-12-16: 16 seeds")
-    assert "28 runs whose own clocks add up to 3 h 01 min, about 1 h 30 min with 2 at a time" in lines[0]
+    assert ("28 runs (made at fedcba9876) whose own clocks add up to 3 h 01 min, about 1 h 30 min with 2 at a time"
+            in lines[0])
     rows = lines[4:]
     assert rows == ["| resync-both (15/16 seeds, 12/12 points) | final_true_error_m | 5.0 cm | 4.0 cm | 3.0 cm to 6.0 cm "
                     "| 1.0 cm to 9.0 cm | `tyre_friction` (-0.71) |",

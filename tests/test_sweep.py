@@ -207,7 +207,7 @@ def test_make_engine_names_its_backends():
 def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
     """`twin reproduce --full`'s section, on two quick seeds and a 4-point hypercube of one experiment."""
     from reports.distributions import (PARAMETER_RANGES, distribution_figures, distributions_section, run_distributions,
-                                       runs_wall_s)
+                                       runs_record)
     from reports.summary import build_distributions
 
     sweeps = run_distributions(tmp_path, jobs=2, progress=False, seeds=2, samples=4, names=["resync-translation"],
@@ -227,11 +227,13 @@ def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
     runs = [{"a.collision_visit": None}, {"a.collision_visit": 7}, {"a.collision_visit": 3}]
     assert collision_figures(runs, runs[0]) == {"a.collision_visit": {
         "runs_with": 2, "runs": 3, "seed_0": None, "median": 5.0, "min": 3, "max": 7}}
-    cost = runs_wall_s(tmp_path, ["resync-translation"])
-    each = [json.loads(p.read_text())["run"]["wall_s"] for p in tmp_path.glob("distributions/*/*/runs/*/metrics.json")]
-    assert len(each) == 6 and cost == pytest.approx(sum(each)) and cost > 0
-    document = build_distributions(distribution_figures(sweeps), jobs=2, runs_wall_s=12.34)
-    assert document["run"] == {"seeds": 16, "hypercube_samples": 12, "jobs": 2, "runs": 6, "runs_wall_s": 12.3}
+    cost, commits = runs_record(tmp_path, ["resync-translation"])
+    each = [json.loads(p.read_text())["run"] for p in tmp_path.glob("distributions/*/*/runs/*/metrics.json")]
+    assert len(each) == 6 and cost == pytest.approx(sum(r["wall_s"] for r in each)) and cost > 0
+    assert len(commits) == 1 and commits[0].startswith(each[0]["git_commit"][:10])
+    document = build_distributions(distribution_figures(sweeps), jobs=2, runs_wall_s=12.34, runs_commits=commits)
+    assert document["run"] == {"seeds": 16, "hypercube_samples": 12, "jobs": 2, "runs": 6, "runs_wall_s": 12.3,
+                               "runs_commits": commits}
     assert document["provenance"]["git_commit"] and document["distributions"]["resync-translation"] == figures
     lines = distributions_section(distribution_figures(sweeps))
     table = [line for line in lines if line.startswith("| final_true_error_m |")]
