@@ -71,10 +71,11 @@ def node_coverage(topomap: TopoMap, node_id: int, index: NodeIndex | None = None
                   half_angle: float = BEAM_HALF_ANGLE_RAD) -> tuple[float, list[float]]:
     """(coverage in [0, 1], uncovered area of each sector within the node's surroundings, m^2).
 
-    The coverage is over the whole sectors (§5.3) of the directions with an echo (module doc). The uncovered areas that steer the coverage
-    vector count only the node's surroundings, out to SURROUNDINGS_DELTAS x delta (CHOSEN: the
-    thesis's vector points at the part of a node's surroundings least covered; over whole
-    sectors the longest view across the room always wins and the robot shuttles back and forth).
+    The coverage is over the whole sectors (§5.3) of the directions with an echo (module doc).
+    The uncovered areas that steer the coverage vector count only the node's surroundings, out
+    to SURROUNDINGS_DELTAS x delta (CHOSEN: the thesis's vector points at the part of a node's
+    surroundings least covered; over whole sectors the longest view across the room always wins
+    and the robot shuttles back and forth).
     """
     index = index or NodeIndex(topomap)
     node = topomap.nodes[node_id]

@@ -19,10 +19,11 @@ triangles, grown from the robot's own samples (its odometric position and sensor
 * Link on traverse: passing from node A to node B not linked, link them and complete a triangle
   with C, the neighbour of A closest to B (up to two new links).
 
-Files (save/load): JSON, ``{"format": "durham-topomap", "version": 2, "delta_m": ..., "epsilon":
-..., "refer_to_node": bool (new in version 2; false when absent), "arena": ..., "nodes": [{"id", "x_m", "y_m", "ranges_m": [8], "echoed": [8 bools] (new in version 3;
-all true when absent), "field": [h_x, h_y] or null, "visits"}], "links": [[a, b], ...], "triangles": [[a, b, c],
-...]}``, written atomically.
+Files (save/load): JSON, ``{"format": "durham-topomap", "version": 3, "delta_m": ..., "epsilon":
+..., "refer_to_node": bool (new in version 2; false when absent), "arena": ..., "nodes": [{"id",
+"x_m", "y_m", "ranges_m": [8], "echoed": [8 bools] (new in version 3; all true when absent),
+"field": [h_x, h_y] or null, "visits"}], "links": [[a, b], ...], "triangles": [[a, b, c], ...]}``,
+written atomically; versions 1 to 3 are read.
 """
 
 from __future__ import annotations
@@ -257,8 +258,9 @@ class TopoMap:
     def to_dict(self) -> dict:
         return {"format": FORMAT, "version": VERSION, "delta_m": self.delta_m, "epsilon": self.epsilon,
                 "refer_to_node": self.refer_to_node, "arena": self.arena,
-                "nodes": [{"id": n.id, "x_m": n.x_m, "y_m": n.y_m, "ranges_m": n.ranges_m,
-                           "echoed": n.echoed, "field": n.field, "visits": n.visits} for n in sorted(self.nodes.values(), key=lambda n: n.id)],
+                "nodes": [{"id": n.id, "x_m": n.x_m, "y_m": n.y_m, "ranges_m": n.ranges_m, "echoed": n.echoed,
+                           "field": n.field, "visits": n.visits}
+                          for n in sorted(self.nodes.values(), key=lambda n: n.id)],
                 "links": sorted([list(e) for e in self.links]),
                 "triangles": sorted([list(t) for t in self.triangles])}
 

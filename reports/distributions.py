@@ -76,7 +76,8 @@ def distribution_figures(sweeps: dict) -> dict[str, dict]:
     """Per experiment: how many runs completed, and for each headline figure its value at seed 0,
     its median, quartiles and extremes over the seeds, and the parameter with the largest
     |Spearman rho| over the hypercube (None where the figure is constant or too few points
-    completed). This dict goes into summary.json (the README's table) and the report."""
+    completed); and the first collision's visit (:func:`collision_figures`). This dict goes into
+    distributions.json (the README's table) and the report."""
     out = {}
     for name, (seed_plan, seed_rows, cube_plan, cube_rows) in sweeps.items():
         complete = [r for r in seed_rows if r["status"] == "complete"]
@@ -111,6 +112,11 @@ def collision_figures(complete: list[dict], default: dict) -> dict[str, dict]:
     return out
 
 
+def seed_0_visit_text(c: dict) -> str:
+    """A collision figure's seed-0 value in words."""
+    return "none" if c["seed_0"] is None else f"visit {c['seed_0']}"
+
+
 def collision_text(c: dict) -> str:
     """One collision figure in words."""
     if not c["runs_with"]:
@@ -141,8 +147,7 @@ def distributions_section(figures: dict[str, dict]) -> list[str]:
             lines.append(f"| {metric} | {seed0} | {v['median']:.4g} | {v['q25']:.4g} to {v['q75']:.4g} | "
                          f"{v['min']:.4g} | {v['max']:.4g} | {moved_most_text(v)} |")
         if found.get("collisions"):
-            lines += [""] + [f"- {metric}: {collision_text(c)}; seed 0: "
-                             + ("none" if c["seed_0"] is None else f"visit {c['seed_0']}")
+            lines += [""] + [f"- {metric}: {collision_text(c)}; seed 0: {seed_0_visit_text(c)}"
                              for metric, c in found["collisions"].items()]
         lines += ["", f"![{name} over seeds](distributions/{name}/seeds/summary.png)", ""]
     return lines

@@ -25,7 +25,7 @@ from experiments.registry import SUITE
 from experiments.visits import STALL_S
 from model import thesis
 from model.params import DEFAULT_PARAMS
-from reports.distributions import collision_text, moved_most_text
+from reports.distributions import collision_text, moved_most_text, seed_0_visit_text
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -349,7 +349,8 @@ def chapter_8_distributions_table(f: Figures) -> list[str]:
     rows = []
     found = f.full["distributions"]
     for name, d in sorted(found.items(), key=lambda item: _suite_order(item[0])):
-        label = f"{name} ({d['seeded_complete']}/{d['seeded_runs']} seeds, {d['hypercube_complete']}/{d['hypercube_runs']} points)"
+        label = (f"{name} ({d['seeded_complete']}/{d['seeded_runs']} seeds, "
+                 f"{d['hypercube_complete']}/{d['hypercube_runs']} points)")
         for figure in DISTRIBUTED_FIGURES:
             v = d["figures"].get(figure)
             if v is None:
@@ -359,8 +360,7 @@ def chapter_8_distributions_table(f: Figures) -> list[str]:
                          f"{show(v['min'])} to {show(v['max'])}", moved_most_text(v)))
             label = ""
         for figure, c in d.get("collisions", {}).items():
-            rows.append((label, figure, "none" if c["seed_0"] is None else f"visit {c['seed_0']}",
-                         collision_text(c), "-", "-", "-"))
+            rows.append((label, figure, seed_0_visit_text(c), collision_text(c), "-", "-", "-"))
             label = ""
     return lines + _table(header, rows)
 
