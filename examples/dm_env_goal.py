@@ -8,13 +8,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from envs.dm import SynchroDriveEnv  # noqa: E402
+from envs.dm import SynchroDriveEnv
 
 
 def policy(observation: dict) -> np.ndarray:

@@ -8,11 +8,8 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-from twin.api import SynchroDrive  # noqa: E402
+from twin.api import SynchroDrive
 
 
 def main() -> None:

@@ -9,17 +9,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import gymnasium
+import numpy as np
+import rerun as rr
 
-import gymnasium  # noqa: E402
-import numpy as np  # noqa: E402
-import rerun as rr  # noqa: E402
-
-import envs.gym  # noqa: E402,F401  (registers SynchroDrive/*)
-from twin.recording import Recorder  # noqa: E402
+import envs.gym  # noqa: F401  (registers SynchroDrive/*)
+from twin.recording import Recorder
 
 LEG_S = 6.0  # CHOSEN: each leg of the sweep, before the wheels turn a quarter
 

@@ -1,8 +1,11 @@
-"""The examples under examples/ run as a user would run them (short variants where they take a length)."""
+"""The examples under examples/ and the README's Python blocks run as a user would run them: in a
+fresh interpreter with MUJOCO_GL unset (the model layer chooses the GL backend), short variants
+where they take a length."""
 
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,12 +15,34 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def run_example(name: str, *args: str, cwd: Path) -> str:
-    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
-    done = subprocess.run([sys.executable, str(ROOT / "examples" / name), *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=600)
+def as_a_user(*args: str, cwd: Path) -> str:
+    """Run ``python ARGS`` in a fresh interpreter without MUJOCO_GL (as a user's shell has it)."""
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    env["PYTHONPATH"] = str(ROOT)
+    done = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     return done.stdout
+
+
+def run_example(name: str, *args: str, cwd: Path) -> str:
+    return as_a_user(str(ROOT / "examples" / name), *args, cwd=cwd)
+
+
+def readme_python_blocks() -> list[str]:
+    return re.findall(r"^```python\n(.*?)^```", (ROOT / "README.md").read_text(), flags=re.S | re.M)
+
+
+def test_the_readme_has_the_python_blocks_this_file_runs():
+    blocks = readme_python_blocks()
+    assert len(blocks) == 3
+    assert any("env.render()" in block for block in blocks)
+
+
+@pytest.mark.parametrize("index", range(3))
+def test_every_python_block_of_the_readme_runs_with_mujoco_gl_unset(tmp_path, index):
+    block = readme_python_blocks()[index]
+    (tmp_path / "block.py").write_text(block)
+    as_a_user("block.py", cwd=tmp_path)
 
 
 def test_every_example_is_run_here():

@@ -1,4 +1,4 @@
-"""Off-screen rendering of a scene to a PNG (headless: MUJOCO_GL=egl by default)."""
+"""Off-screen rendering of a scene to a PNG (headless: MuJoCo's GL backend is chosen in ``model/gl.py``)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 from PIL import Image
 
-import twin
+from model import gl
 from model.checks import whole_number
 from model.scene import Scene
 
@@ -26,8 +26,8 @@ def render_frame(scene: Scene, data: mujoco.MjData | None = None, width: int = 9
     """
     if view not in VIEWS:
         raise ValueError(f"unknown view {view!r}; known views: {', '.join(VIEWS)}")
-    if twin.GL_PROBLEM is not None:
-        raise RenderError(twin.GL_PROBLEM)
+    if gl.GL_PROBLEM is not None:
+        raise RenderError(gl.GL_PROBLEM)
     for name, size in (("width", width), ("height", height)):
         if not whole_number(size) or size < 1:
             raise ValueError(f"image {name} must be a whole number of pixels, at least 1, got {size!r}")
@@ -54,6 +54,9 @@ def render_frame(scene: Scene, data: mujoco.MjData | None = None, width: int = 9
                 renderer.update_scene(data, camera=camera, scene_option=option)
                 return renderer.render().copy()
     except Exception as error:  # no OpenGL: a missing EGL/OSMesa library or display
+        late = gl.late_import_problem()
+        if late is not None:
+            raise RenderError(late) from error
         raise RenderError(f"off-screen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
                           f"{str(error).strip().splitlines()[-1] if str(error).strip() else type(error).__name__}") \
             from error
