@@ -2,14 +2,28 @@
 
 As in MuJoCo Menagerie, ``robot.xml`` loads and steps on its own (the twin's options and the
 floor's steering friction inside it), and each scene file is its arena with
-``<include file="robot.xml"/>`` and a ``home`` keyframe placing the robot at the arena's start
-(without it the robot sits at the origin)."""
+``<include file="robot.xml"/>`` and a ``home`` keyframe.
+
+An included robot sits where ``robot.xml`` puts it, at the origin, so each scene file places its
+arena in the robot's start frame instead: the arena is moved (and turned) so that the arena's start
+pose is the origin. ``MjData`` made from the file then starts at the start pose, clear of the arena
+(Menagerie's test steps a scene from its default pose, not from a keyframe). The scene's world is
+therefore the start frame, not the arena-centred frame of the twin (``Twin.truth``): a point
+``p`` of the twin's arena is at ``R(-yaw) (p - start)`` in the file. The only difference between
+the default pose and ``home`` is the belts' as-built misalignment of wheels 2 and 3 (spec
+robot.md; 0.24 and 0.48 degrees), which the keyframe carries: a hinge's default angle is its
+reference angle, and moving the reference would change what every steering angle means."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
-from model.arenas import ARENAS, get_floor
+import mujoco
+import numpy as np
+
+from model.arenas import ARENAS, Arena, get_floor
+from model.geometry import quat_mul, yaw_quat
 from model.mjcf import robot_spec
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.robot import describe_robot
@@ -46,11 +60,31 @@ def export_model(out_dir: Path, params: RobotParams = DEFAULT_PARAMS, floor: str
 
 
 def scene_xml(arena: str, floor: str, params: RobotParams = DEFAULT_PARAMS) -> str:
-    """An arena's file including ``robot.xml``, with the ``home`` keyframe of the compiled scene."""
+    """An arena's file including ``robot.xml``, in the robot's start frame, with the ``home``
+    keyframe of the compiled scene (the twin's home, moved into that frame)."""
     scene = load_scene(arena, floor, params)
     spec = arena_spec(scene.arena, scene.floor, wheel_contact_solref(params), list(params.simulation.wheel_contact_solimp))
+    _move_into_start_frame(spec, scene.arena)
     xml = spec.to_xml()
     head = xml.index(">", xml.index("<mujoco")) + 1
-    home = " ".join(f"{v:.17g}" for v in home_qpos(scene.model, scene.description, scene.arena))
+    home = home_qpos(scene.model, scene.description, scene.arena)
+    root = scene.model.joint("root").qposadr[0]
+    home[root:root + 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    text = " ".join(f"{v:.17g}" for v in home)
     return (xml[:head] + '\n  <include file="robot.xml"/>\n' + xml[head:].replace(
-        "</mujoco>", f'  <keyframe>\n    <key name="home" qpos="{home}"/>\n  </keyframe>\n</mujoco>'))
+        "</mujoco>", f'  <keyframe>\n    <key name="home" qpos="{text}"/>\n  </keyframe>\n</mujoco>'))
+
+
+def _move_into_start_frame(spec: mujoco.MjSpec, arena: Arena) -> None:
+    """Move every geom and light of the arena so that its start pose becomes the origin."""
+    x, y, yaw = arena.start_pose
+    cos, sin = math.cos(-yaw), math.sin(-yaw)
+    turn = yaw_quat(-yaw)
+    for element in list(spec.worldbody.geoms) + list(spec.worldbody.lights):
+        px, py, pz = (float(v) for v in element.pos)
+        element.pos = [cos * (px - x) - sin * (py - y), sin * (px - x) + cos * (py - y), pz]
+        if hasattr(element, "quat"):
+            element.quat = list(quat_mul(turn, tuple(float(v) for v in element.quat)))
+        else:
+            dx, dy, dz = (float(v) for v in element.dir)
+            element.dir = np.array([cos * dx - sin * dy, sin * dx + cos * dy, dz])

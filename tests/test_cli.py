@@ -11,6 +11,8 @@ import pytest
 import yourdfpy
 
 from cli.main import main
+from model.arenas import ARENAS
+from model.scene import load_scene
 
 
 def run_twin(*args: str) -> subprocess.CompletedProcess:
@@ -58,7 +60,9 @@ def test_export_writes_loadable_mjcf_scenes_and_urdf(tmp_path, capsys):
     assert (exported.nbody, exported.njnt, exported.neq, exported.ntendon, exported.nu, exported.nsensor) == (
         reference.nbody, reference.njnt, reference.neq, reference.ntendon, reference.nu, reference.nsensor)
     assert exported.body_mass.sum() == pytest.approx(reference.body_mass.sum())
-    np.testing.assert_allclose(exported.key("home").qpos, reference.key("home").qpos)
+    home, reference_home = exported.key("home").qpos, reference.key("home").qpos
+    np.testing.assert_allclose(home[7:], reference_home[7:])  # the wheels' misalignment as the twin's
+    np.testing.assert_allclose(home[:7], [0, 0, 0, 1, 0, 0, 0])  # the file's world is the start frame
     text = (tmp_path / "scene_rectangle.xml").read_text()
     assert '<include file="robot.xml"/>' in text and 'name="chassis"' not in text  # Menagerie's layout
     np.testing.assert_allclose(exported.dof_frictionloss, reference.dof_frictionloss, rtol=1e-5)  # MJCF prints 6 digits
@@ -73,25 +77,60 @@ def test_export_writes_loadable_mjcf_scenes_and_urdf(tmp_path, capsys):
     assert "chassis" in urdf.link_map
 
 
-def test_every_exported_file_loads_and_steps_a_second_under_random_controls_without_warnings(tmp_path):
+def halton_controls(model: mujoco.MjModel, data: mujoco.MjData, i: int) -> None:
+    """MuJoCo Menagerie's test/model_test.py: controls across each range from a Halton sequence."""
+    for j in range(model.nu):
+        low, high = model.actuator_ctrlrange[j] if model.actuator_ctrllimited[j] else (-1.0, 1.0)
+        data.ctrl[j] = 0.5 * (low + high) + 0.5 * (high - low) * (2 * mujoco.mju_Halton(i, j + 2) - 1)
+
+
+def test_every_exported_file_steps_a_second_from_its_default_pose_without_warnings(tmp_path):
+    """Menagerie's model test as it stands: MjData made from the file (no keyframe), a second of
+    pseudorandom controls, no MuJoCo warning."""
     assert main(["model", "export", "--out", str(tmp_path)]) == 0
-    rng = np.random.default_rng(0)
     files = sorted(tmp_path.glob("*.xml"))
     assert len(files) >= 5
     for path in files:
         model = mujoco.MjModel.from_xml_path(str(path))
         assert model.opt.timestep == pytest.approx(0.001024), path.name  # options inside each file
         data = mujoco.MjData(model)
-        if model.nkey:
-            mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
-        low, high = model.actuator_ctrlrange.T
-        for step in range(round(1.0 / model.opt.timestep)):
-            if step % 50 == 0:
-                data.ctrl[:] = rng.uniform(low, high)
+        i = 0
+        while data.time < 1.0:
+            halton_controls(model, data, i)
             mujoco.mj_step(model, data)
+            i += 1
         warnings = {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(data.warning) if w.number}
         assert not warnings, (path.name, warnings)
         assert np.all(np.isfinite(data.qpos)), path.name
+
+
+TYRE_CONTACTS = {"wheel_contact_1", "wheel_contact_2", "wheel_contact_3", "odometry_contact"}
+
+
+def contacts_at_default_pose(model: mujoco.MjModel) -> list[tuple[str, str, float]]:
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return [(model.geom(c.geom1).name, model.geom(c.geom2).name, float(c.dist)) for c in data.contact[:data.ncon]]
+
+
+def test_no_exported_scene_starts_in_contact_with_its_arena(tmp_path):
+    """At qpos0 only the tyres touch the floor, and not into it: the robot starts at its start pose."""
+    assert main(["model", "export", "--out", str(tmp_path)]) == 0
+    scenes = sorted(tmp_path.glob("scene*.xml"))
+    assert len(scenes) == len(ARENAS)
+    for path in scenes:
+        model = mujoco.MjModel.from_xml_path(str(path))
+        np.testing.assert_allclose(model.qpos0[:7], model.key("home").qpos[:7], err_msg=path.name)
+        contacts = contacts_at_default_pose(model)
+        assert {(a, b) for a, b, _ in contacts} == {("floor", tyre) for tyre in TYRE_CONTACTS}, path.name
+        assert min(dist for _, _, dist in contacts) > -1e-4, path.name
+
+
+@pytest.mark.parametrize("arena", list(ARENAS))
+def test_the_twins_own_scenes_start_clear_of_their_arena(arena):
+    contacts = contacts_at_default_pose(load_scene(arena, "tile").model)
+    assert {(a, b) for a, b, _ in contacts} == {("floor", tyre) for tyre in TYRE_CONTACTS}
+    assert min(dist for _, _, dist in contacts) > -1e-4
 
 
 def test_render_writes_a_png_that_shows_the_robot(tmp_path):
