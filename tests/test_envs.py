@@ -15,7 +15,7 @@ from gymnasium.utils.env_checker import check_env
 
 import envs.gym  # noqa: F401  (registers the ids)
 from envs.dm import ROBOT_OBSERVATIONS, SynchroDriveEnv
-from envs.tasks import GOAL_RADIUS_M
+from envs.tasks import GOAL_RADIUS_M, Score
 
 
 class TestReachGoalWithDmEnvsMixin(test_utils.EnvironmentTestMixin, absltest.TestCase):
@@ -38,6 +38,58 @@ def test_gymnasium_checker_passes(env_id):
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8 and frame.std() > 5.0
+
+
+@pytest.mark.parametrize("env_id", sorted(envs.gym.NORMALIZED_IDS))
+@pytest.mark.filterwarnings("error")  # with actions in [-1, 1] the checker has nothing to warn of
+def test_gymnasium_checker_passes_the_normalized_ids_without_a_warning(env_id):
+    env = gymnasium.make(env_id, render_mode="rgb_array")
+    check_env(env.unwrapped, skip_render_check=False)
+    assert env.action_space.low.tolist() == [-1.0] * 3 and env.action_space.high.tolist() == [1.0] * 3
+
+
+def test_a_normalized_action_spans_the_si_range():
+    si = gymnasium.make("SynchroDrive/ReachGoal-v0").unwrapped
+    normalized = gymnasium.make("SynchroDrive/ReachGoalNormalized-v0").unwrapped
+    np.testing.assert_allclose(normalized.si_action([1, 1, 1]), si.action_space.high, rtol=1e-6)
+    np.testing.assert_allclose(normalized.si_action([-1, -1, -1]), si.action_space.low, rtol=1e-6)
+    np.testing.assert_allclose(normalized.si_action([0, 0, 0]), [0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(normalized.si_action([0.5, 0, 0]), [0.15, 0, 0])
+
+
+@pytest.mark.parametrize("env_id", sorted(envs.gym.IDS) + sorted(envs.gym.NORMALIZED_IDS))
+def test_each_id_has_its_episode_length(env_id):
+    task = (envs.gym.IDS | envs.gym.NORMALIZED_IDS)[env_id]
+    from envs.tasks import TASKS
+    from envs.dm import CONTROL_PERIOD_S
+
+    assert gymnasium.spec(env_id).max_episode_steps == round(TASKS[task].time_limit_s / CONTROL_PERIOD_S)
+
+
+def test_the_docstring_tables_name_every_action_and_observation():
+    doc = envs.gym.__doc__
+    env = gymnasium.make("SynchroDrive/ReachGoal-v0").unwrapped
+    lines = doc.splitlines()
+    for name, space in env.observation_space.spaces.items():
+        assert any(f"``{name}``" in line and str(space.shape) in line for line in lines), name
+    for index in range(env.action_space.shape[0]):
+        assert any(line.startswith(f"{index}    ") for line in lines), index
+    for env_id in envs.gym.IDS | envs.gym.NORMALIZED_IDS:
+        assert f"``{env_id}``" in doc
+
+
+def test_a_step_after_the_episode_ended_asks_for_a_reset():
+    env = gymnasium.make("SynchroDrive/ReachGoal-v0").unwrapped
+    with pytest.raises(gymnasium.error.ResetNeeded, match="call reset"):
+        env.step(env.action_space.sample())  # before the first reset
+    env.reset(seed=0)
+    env._env.task.score = lambda truth_xy, new_bumps: Score(0.0, True)  # the task ends the episode now
+    *_, terminated, truncated, _ = env.step(np.zeros(3, dtype=np.float32))
+    assert terminated and not truncated
+    with pytest.raises(gymnasium.error.ResetNeeded, match="call reset"):
+        env.step(np.zeros(3, dtype=np.float32))
+    env.reset(seed=0)
+    env.step(np.zeros(3, dtype=np.float32))  # a new episode steps again
 
 
 def test_a_seed_repeats_its_episode_and_another_differs():
