@@ -7,11 +7,14 @@ instructions that only some processors have, so no fused multiply-adds the next 
 not make) and to keep IEEE arithmetic (no ``fastmath``, the default). ``NUMBA_CPU_NAME`` set by
 the user wins; the cache (``cache=True``) is keyed by the target, so a generic build is reused.
 
-The cache lives in ``.numba_cache/<digest>/`` beside the packages, the digest a hash of every
-module with compiled code: numba checks only a function's own file before loading its cached
-machine code, not the files of the compiled functions it calls, so an edit to a kernel (the
-sonar's, say) would otherwise leave the inner loop running the old one from its cache. A new
-digest compiles afresh (about a minute) and the other digests' folders are removed.
+The cache lives in the user's cache folder, ``$XDG_CACHE_HOME/durham-synchro-twin/numba/<digest>/``
+(``~/.cache/...`` where XDG_CACHE_HOME is unset), never beside the packages, so an installed
+package is never written to. The digest is a hash of every module with compiled code: numba
+checks only a function's own file before loading its cached machine code, not the files of the
+compiled functions it calls, so an edit to a kernel (the sonar's, say) would otherwise leave the
+inner loop running the old one from its cache. A new digest compiles afresh (about a minute; one
+line on stderr says so before it starts, and ``scripts/setup_env.sh`` does it once at set-up);
+the cache keeps the KEPT_DIGESTS most recently used digests (several checkouts share it).
 ``NUMBA_CACHE_DIR`` set by the user wins.
 """
 
@@ -26,7 +29,15 @@ from pathlib import Path
 TARGET_CPU = "generic"
 ROOT = Path(__file__).resolve().parents[1]
 COMPILED_PACKAGES = ("controllers", "twin")  # where the compiled modules live
-CACHE_ROOT = ROOT / ".numba_cache"
+KEPT_DIGESTS = 4  # CHOSEN: a few checkouts or branches at once keep their compiled code
+CACHE_WAS_COLD = False  # whether this process found no compiled code for this digest (twin/warmup.py)
+COLD_CACHE_NOTE = "compiling the twin's numba kernels once for this version of the code (about a minute) ..."
+
+
+def cache_root() -> Path:
+    """The user's cache folder for the compiled code (XDG's base-directory convention)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "durham-synchro-twin" / "numba"
 
 
 def source_digest() -> str:
@@ -40,14 +51,23 @@ def source_digest() -> str:
 
 
 def _cache_dir() -> str:
-    here = CACHE_ROOT / source_digest()
+    """This code's cache folder, made and marked as just used; older digests beyond
+    KEPT_DIGESTS removed. Empty where the cache cannot be written (numba's own place then)."""
+    root = cache_root()
+    here = root / source_digest()
     try:
+        cold = not any(here.rglob("*.nbi"))
         here.mkdir(parents=True, exist_ok=True)
-        for other in CACHE_ROOT.iterdir():
-            if other.is_dir() and other != here:
-                shutil.rmtree(other, ignore_errors=True)
-    except OSError:  # a read-only install: numba's own place
+        os.utime(here)
+        others = sorted((p for p in root.iterdir() if p.is_dir() and p != here), key=lambda p: p.stat().st_mtime)
+        for old in others[:max(0, len(others) - (KEPT_DIGESTS - 1))]:
+            shutil.rmtree(old, ignore_errors=True)
+    except OSError:
         return ""
+    if cold:
+        print(COLD_CACHE_NOTE, file=sys.stderr, flush=True)
+    global CACHE_WAS_COLD
+    CACHE_WAS_COLD = cold
     return str(here)
 
 

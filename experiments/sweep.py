@@ -7,8 +7,9 @@ normal run folder: run.json, metrics.json with its provenance, plots); a rerun s
 whose folder holds a complete run of the same spec, so an interrupted sweep goes on where it
 stopped. A run that fails is recorded with its error and does not stop the others.
 
-Written into OUT: ``runs.csv`` and ``runs.parquet`` (one row per run: the spec, its status and
-every scalar figure of its result), ``summary.md`` (each figure's median, interquartile range
+Written into OUT: ``runs.csv`` (one row per run: the spec, its status and every scalar figure of
+its result) and the same table as ``runs.parquet`` where pyarrow is installed (the ``parquet``
+extra; without it one line says so), ``summary.md`` (each figure's median, interquartile range
 and extremes per parameter value), ``plots/`` (per figure: a box and strip per parameter value
 beside its histogram) and ``summary.png`` (every figure that varies, a box and a dot per run, together).
 """
@@ -306,11 +307,12 @@ def _columns(rows: list[dict[str, Any]], plan: SweepPlan) -> list[str]:
     return fixed + extra_spec + metrics
 
 
-def write_tables(out_dir: Path, rows: list[dict[str, Any]], plan: SweepPlan) -> None:
-    """``runs.csv`` and ``runs.parquet``: one row per run, the same columns in both."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+PARQUET_MISSING = "runs.parquet not written: it needs pyarrow, the parquet extra (pip install '.[parquet]')"
 
+
+def write_tables(out_dir: Path, rows: list[dict[str, Any]], plan: SweepPlan) -> None:
+    """``runs.csv``, and ``runs.parquet`` where pyarrow is installed: one row per run, the same
+    columns in both (a stale parquet copy is removed where it cannot be rewritten)."""
     columns = _columns(rows, plan)
     tmp = out_dir / "runs.csv.tmp"
     with open(tmp, "w", newline="") as f:
@@ -319,6 +321,13 @@ def write_tables(out_dir: Path, rows: list[dict[str, Any]], plan: SweepPlan) -> 
         for row in rows:
             writer.writerow({c: row.get(c, "") for c in columns})
     tmp.replace(out_dir / "runs.csv")
+    try:
+        import pyarrow as pa  # optional: the parquet extra
+        import pyarrow.parquet as pq
+    except ImportError:
+        (out_dir / "runs.parquet").unlink(missing_ok=True)
+        print(PARQUET_MISSING, file=sys.stderr)
+        return
     table = pa.Table.from_pylist([{c: row.get(c) for c in columns} for row in rows])
     pq.write_table(table, out_dir / "runs.parquet.tmp")
     (out_dir / "runs.parquet.tmp").replace(out_dir / "runs.parquet")
@@ -370,7 +379,7 @@ def write_summary(path: Path, rows: list[dict[str, Any]], plan: SweepPlan) -> No
     lines = [f"# Sweep of `{plan.experiment}`{' (quick)' if plan.quick else ''}", "",
              f"{len(rows)} runs: {len(rows) - len(failed)} complete, {len(failed)} failed. Seeds: "
              f"{', '.join(str(s) for s in sorted({r['seed'] for r in rows}))}. Swept: "
-             f"{', '.join(plan.swept) or 'the seed only'}. One row per run in `runs.csv` and `runs.parquet`.", ""]
+             f"{', '.join(plan.swept) or 'the seed only'}. One row per run in `runs.csv` (and `runs.parquet` with the parquet extra).", ""]
     for swept, groups in _groups(rows, plan):
         lines += [f"## By {swept}", "", "| figure | " + swept + " | runs | median | interquartile range | min | max |",
                   "| --- | --- | --- | --- | --- | --- | --- |"]

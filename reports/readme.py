@@ -8,6 +8,9 @@ In the README each table stands between ``<!-- table: NAME -->`` and ``<!-- end 
     python -m reports.readme            # rewrite the README's tables from results/*.json
     python -m reports.readme --check    # exit 1 (and say which) if a table differs
 
+Both read and write the checkout in the current folder (``README.md``, ``results/``), not the
+folder the package was installed into; run them from the project's checkout, or name the files.
+
 tests/test_readme.py runs the check, so a README edited by hand, or a summary changed without
 its tables, fails the test suite.
 """
@@ -27,10 +30,9 @@ from model import thesis
 from model.params import DEFAULT_PARAMS
 from reports.distributions import collision_text, moved_most_text, seed_0_visit_text
 
-ROOT = Path(__file__).resolve().parent.parent
-README = ROOT / "README.md"
-SUMMARY = ROOT / "results" / "summary.json"
-DISTRIBUTIONS = ROOT / "results" / "distributions.json"  # `twin reproduce --full`'s, where it has run
+README = Path("README.md")  # relative to the checkout it is run in
+SUMMARY = Path("results") / "summary.json"
+DISTRIBUTIONS = Path("results") / "distributions.json"  # `twin reproduce --full`'s, where it has run
 BLOCK = re.compile(r"(<!-- table: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- end table -->)", re.S)
 
 
@@ -404,9 +406,15 @@ def main(argv: list[str] | None = None) -> int:
         summary = json.loads(args.summary.read_text())
         full = json.loads(args.distributions.read_text()) if args.distributions.exists() else None
     except (OSError, ValueError) as error:
-        print(f"reports.readme: error: cannot read {args.summary} or {args.distributions}: {error}", file=sys.stderr)
+        print(f"reports.readme: error: cannot read {args.summary} or {args.distributions}: {error} (run it from "
+              "the project's checkout, or name the files)", file=sys.stderr)
         return 2
-    readme = args.readme.read_text()
+    try:
+        readme = args.readme.read_text()
+    except OSError as error:
+        print(f"reports.readme: error: cannot read {args.readme} ({error.strerror}): run it from the project's "
+              "checkout or name the file with --readme", file=sys.stderr)
+        return 2
     if args.check:
         differing = differing_tables(readme, summary, full)
         if differing:
