@@ -168,3 +168,46 @@ def test_view_refuses_what_is_not_a_recording(tmp_path, capsys):
     assert "no recording at" in capsys.readouterr().err
     assert main(["view", str(tmp_path / "notes.txt")]) == 2
     assert "ends in .rrd" in capsys.readouterr().err
+
+
+def test_the_command_registry_names_exactly_the_command_modules():
+    from pathlib import Path
+
+    from cli.commands import COMMANDS
+
+    folder = Path(__file__).resolve().parent.parent / "cli" / "commands"
+    assert set(COMMANDS) == {p.stem for p in folder.glob("*.py")} - {"__init__"}
+
+
+HEAVY = ("numba", "mujoco", "scipy", "control", "matplotlib", "rerun")
+
+
+@pytest.mark.parametrize("argv", [["--version"], ["--help"]])
+def test_help_and_version_start_at_once_without_the_commands_stacks(argv):
+    """`twin --help` and `--version` import no command's stack (issue 26: they took 3-4 s)."""
+    import time
+
+    script = ("import sys\nfrom cli.main import main\ntry:\n    main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
+              f"print(sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r}))")
+    done = subprocess.run([sys.executable, "-c", script, *argv], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip().endswith("[]"), done.stdout[-300:]
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        assert run_twin(*argv).returncode == 0
+        times.append(time.perf_counter() - start)
+    assert min(times) < 1.0, times  # 0.2-0.4 s on the 2-core machine; loose for a loaded one
+
+
+@pytest.mark.parametrize("delay_s", [0.5, 1.5])
+def test_ctrl_c_while_the_command_loads_is_one_line_and_exit_130(tmp_path, delay_s):
+    import signal
+    import time
+
+    process = subprocess.Popen([sys.executable, "-m", "cli", "run", "drive-square", "--quick", "--out",
+                                str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay_s)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130 and "Traceback" not in err, err[-2000:]
+    assert err.strip().splitlines()[-1].startswith("twin: stopped by SIGINT"), err

@@ -30,8 +30,8 @@ def test_the_import_contracts_are_kept(monkeypatch):
     assert importlinter_cli.lint_imports(config_filename=str(ROOT / "pyproject.toml")) == importlinter_cli.EXIT_STATUS_SUCCESS
 
 
-def _imports(path: Path):
-    tree = ast.parse(path.read_text())
+def _imports(path: Path, tree: ast.AST | None = None):
+    tree = tree or ast.parse(path.read_text())
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             yield node, [a.name for a in node.names]
@@ -45,10 +45,40 @@ def test_no_project_import_hides_in_a_function():
     hidden = []
     for package in PACKAGES:
         for path in (ROOT / package).rglob("*.py"):
-            for node, names in _imports(path):
-                if node.col_offset > 0 and any(n.split(".")[0] in PACKAGES for n in names):
+            tree = ast.parse(path.read_text())
+            in_functions = {id(inner) for node in ast.walk(tree)
+                            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+                            for inner in ast.walk(node)}
+            for node, names in _imports(path, tree):
+                if id(node) in in_functions and any(n.split(".")[0] in PACKAGES for n in names):
                     hidden.append(f"{path.relative_to(ROOT)}:{node.lineno} {names}")
     assert not hidden, hidden
+
+
+BY_NAME_ALLOWED = {
+    "cli/main.py",  # the command line loads the one command that runs (cli/README.md)
+    "experiments/registry.py",  # the suite's modules register themselves when first asked for
+}
+
+
+def _imports_by_name(path: Path):
+    """Calls of ``importlib.import_module`` or ``__import__`` in ``path`` (line numbers)."""
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call):
+            name = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", "")
+            if name in ("import_module", "__import__"):
+                yield node.lineno
+
+
+def test_only_the_command_line_imports_by_name():
+    """An import by name is invisible to import-linter, so it is allowed where it loads modules
+    of its own package only: the command line's loader, which imports the module of the command
+    that runs (cli/commands/, the top layer) so that `twin --help` and `--version` need none of
+    the commands' stacks, and the experiment registry, which imports its suite. The modules they
+    load import what they need at their top, where the contracts see it."""
+    found = {str(path.relative_to(ROOT)) for package in PACKAGES for path in (ROOT / package).rglob("*.py")
+             if any(_imports_by_name(path))}
+    assert found == BY_NAME_ALLOWED, found
 
 
 def test_the_contract_fails_on_an_upward_import(tmp_path, monkeypatch):
