@@ -4,7 +4,7 @@
     twin model export --out DIR
     twin render --out frame.png [--arena NAME] [--floor NAME] [--view robot|arena]
     twin design [--json] [--root-locus FILE.png]
-    twin calibrate [--json] [--check-only | --write]
+    twin calibrate [--json] [--check-only | --write [FILE]]
     twin list
     twin run EXPERIMENT [--out DIR] [--seed N] [--no-rerun] [--quick] [--force] [--set PATH=VALUE]...
     twin sweep EXPERIMENT [--seeds 0:8] [--set PATH=V1,V2]... [--sample PATH=LOW:HIGH --samples N]

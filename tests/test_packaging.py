@@ -97,3 +97,23 @@ def test_write_without_a_file_changes_only_a_source_checkout(monkeypatch):
     monkeypatch.setattr(fitted, "source_checkout", lambda: None)  # as installed into site-packages
     with pytest.raises(fitted.FittedFileError, match=r"name a file \(--write FILE\) and use it with TWIN_FITTED_FILE"):
         fitted.default_write_path()
+
+
+def test_calibrate_write_goes_to_a_named_file_and_refuses_the_installed_package_before_fitting(
+        tmp_path, monkeypatch, capsys):
+    import cli.commands.calibrate as calibrate
+    import model.fitted as fitted
+    from cli.main import main
+
+    fits = []
+    monkeypatch.setattr(calibrate, "check_all", lambda **kwargs: fits.append(kwargs) or ([], dict(fitted.FITTED)))
+    monkeypatch.setattr(calibrate, "format_results", lambda results, values: "targets")
+    mine = tmp_path / "mine.json"
+    assert main(["calibrate", "--quiet", "--write", str(mine)]) == 0
+    assert fitted.load_fitted(mine) == fitted.FITTED and len(fits) == 1
+    assert f"TWIN_FITTED_FILE={mine}" in capsys.readouterr().err
+    monkeypatch.setattr(fitted, "source_checkout", lambda: None)  # as installed into site-packages
+    assert main(["calibrate", "--quiet", "--write"]) == 2
+    assert "name a file (--write FILE)" in capsys.readouterr().err
+    assert main(["calibrate", "--quiet", "--write", str(tmp_path / "no" / "such" / "folder.json")]) == 2
+    assert len(fits) == 1  # refused before any fit ran
