@@ -68,6 +68,7 @@ class FloorType:
 
 
 MIN_CONTACT_SPIN_FRICTION = 1e-5  # MuJoCo's smallest friction coefficient (mjMINMU)
+FLOOR_CLASS = "floor"  # the default class of the floor's geoms (and of the floor's bumps)
 
 
 FLOOR_TYPES: dict[str, FloorType] = {
@@ -251,7 +252,7 @@ def arena_spec(arena: Arena, floor: FloorType, wheel_solref: list[float], wheel_
     spec.modelname = f"arena_{arena.name}"
     spec.nuser_geom = N_USER_GEOM
     spec.compiler.degree = False
-    floor_class = _surface_default(spec, "floor", floor)
+    floor_class = _surface_default(spec, FLOOR_CLASS, floor)
     floor_class.geom.solref = wheel_solref
     floor_class.geom.solimp = wheel_solimp
     wall_class = _surface_default(spec, "wall", FLOOR_TYPES["smooth"])

@@ -404,6 +404,9 @@ class ControllerParams:
                  "ControllerParams.sample_timer", "the chip's sample timer register takes 15..255")
 
 
+SPIN_RESISTANCE_PLACES = ("shafts", "contact")
+
+
 @dataclass(frozen=True)
 class SimulationParams:
     """Numerical settings of the physics (feasibility study, issue 2)."""
@@ -418,9 +421,23 @@ class SimulationParams:
     # (0.99) made the light sprung odometry wheel chatter off the floor.
     wheel_contact_solref_timeconst_steps: float = 2.0
     wheel_contact_solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    # Where the tyres' spin (scrub) resistance acts (issue 24's feasibility study,
+    # benchmarks/spin_contact_study.py): "shafts", Coulomb friction on the steering shafts at the
+    # static wheel load (the model as calibrated); "contact", MuJoCo's torsional friction at each
+    # tyre-floor contact, following that contact's normal force, its reaction on the floor.
+    spin_resistance: str = "shafts"
+    # MuJoCo's ratio of frictional to normal constraint impedance (its default 1; higher makes
+    # friction stiffer, elliptic cones only) and its no-slip post-iterations (default 0).
+    contact_impratio: float = 1.0
+    noslip_iterations: int = 0
 
     def validate(self) -> None:
-        _positive(self, "timestep_s", "coupling_timeconst_steps", "wheel_contact_solref_timeconst_steps")
+        _positive(self, "timestep_s", "coupling_timeconst_steps", "wheel_contact_solref_timeconst_steps",
+                  "contact_impratio")
+        _require(self.spin_resistance in SPIN_RESISTANCE_PLACES, "SimulationParams.spin_resistance",
+                 f"one of {', '.join(SPIN_RESISTANCE_PLACES)}")
+        _require(isinstance(self.noslip_iterations, int) and 0 <= self.noslip_iterations <= 100,
+                 "SimulationParams.noslip_iterations", "a whole number from 0 to 100")
         _require(self.coupling_timeconst_steps >= 2.0, "SimulationParams.coupling_timeconst_steps",
                  "MuJoCo needs a constraint time constant of at least two timesteps")
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from model.arenas import Arena, FloorType, arena_spec, get_arena, get_floor
+from model.arenas import FLOOR_CLASS, Arena, FloorType, arena_spec, get_arena, get_floor
 from model.description import RobotDescription
 from model.geometry import yaw_quat
 from model.mjcf import robot_spec, wheel_contact_solref
@@ -56,6 +56,8 @@ def set_options(spec: mujoco.MjSpec, params: RobotParams) -> None:
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     opt.iterations = 50
     opt.ls_iterations = 20
+    opt.impratio = params.simulation.contact_impratio
+    opt.noslip_iterations = params.simulation.noslip_iterations
     spec.visual.global_.offwidth = OFFSCREEN_WIDTH
     spec.visual.global_.offheight = OFFSCREEN_HEIGHT
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
@@ -102,14 +104,24 @@ def spin_friction_torque_nm(params: RobotParams, floor: FloorType) -> float:
 
 
 def apply_spin_friction(spec: mujoco.MjSpec, params: RobotParams, floor: FloorType) -> None:
-    """The tyres' scrub resistance to steering, as Coulomb friction on the steering shafts.
+    """The tyres' scrub resistance to steering, where ``params.simulation.spin_resistance`` puts it.
 
-    MuJoCo's torsional contact friction (condim 4) at this size (0.14 N m per wheel on tile)
-    stick-slips against the elastic belts and lifts the wheels off the floor (3 degrees of
-    chassis yaw per steering turn, contacts lost), at any timestep; lumping it into the
-    shafts keeps the same torque the stepper must supply without the chatter. The load is the
-    static one: the lumped torque does not follow load transfer (model card, simplifications).
+    ``"shafts"`` (the model as calibrated): Coulomb friction on the steering shafts at the static
+    wheel load. MuJoCo's torsional contact friction (condim 4) at this size (0.14 N m per wheel
+    on tile) stick-slipped against the elastic belts in an earlier attempt and lifted the wheels
+    (3 degrees of chassis yaw per steering turn, contacts lost); lumping it into the shafts keeps
+    the torque the stepper must supply without the chatter, but the torque then acts inside the
+    robot and does not follow load transfer (model card, simplifications).
+
+    ``"contact"``: the floor's spin coefficient as MuJoCo's torsional friction at every contact of
+    a floor-class geom (condim 4, or 6 with rolling resistance), so each tyre's resistance follows
+    its own normal force and reacts on the floor; the steering shafts keep no friction (their
+    bearings' is not modelled). Issue 24's feasibility study compares the two
+    (benchmarks/spin_contact_study.py).
     """
+    if params.simulation.spin_resistance == "contact":
+        _spin_friction_at_the_contacts(spec, floor)
+        return
     torque = spin_friction_torque_nm(params, floor)
     # as stiff as the contacts: MuJoCo's default (0.02 s) lets a Coulomb joint creep well below its limit
     solref = [params.simulation.wheel_contact_solref_timeconst_steps * params.simulation.timestep_s, 1.0]
@@ -118,6 +130,15 @@ def apply_spin_friction(spec: mujoco.MjSpec, params: RobotParams, floor: FloorTy
         joint = spec.joint(name)
         joint.frictionloss = limit
         joint.solref_friction = solref
+
+
+def _spin_friction_at_the_contacts(spec: mujoco.MjSpec, floor: FloorType) -> None:
+    """Torsional (and rolling) friction on every floor-class geom: the floor decides each tyre
+    contact's parameters (it has priority over the robot's geoms)."""
+    for geom in spec.geoms:
+        if geom.classname.name == FLOOR_CLASS:
+            geom.condim = 6 if floor.friction[2] > 0 else 4
+            geom.friction = list(floor.friction)
 
 
 def build_scene_spec(params: RobotParams, arena: Arena, floor: FloorType,

@@ -1,0 +1,160 @@
+"""Feasibility study of the tyres' spin resistance at the floor contact (issue 24, item 1).
+
+The robot on the open floor, its chips in the loop, turns its wheels through the issue's seven
+steering moves (0 -> 90, 180, 90, 0, 120, 240, 0 degrees), each run until the steering chip has
+settled, on each floor, with the spin resistance where ``simulation.spin_resistance`` puts it:
+on the steering shafts (the model as calibrated) or at each tyre-floor contact as MuJoCo's
+torsional friction, with MuJoCo's frictional impedance ratio and no-slip iterations varied.
+
+Per floor and variant, measured at every physics step of the moves:
+- the frame's yaw change over each move (degrees; the issue's measure of gyration);
+- lost contacts: steps at which a drive wheel has no contact with the floor (and, apart, the
+  sprung odometry wheel);
+- chatter: reversals of a drive wheel's spin about the vertical while its steering is not being
+  commanded to reverse (per wheel per second of moving);
+- the smallest normal force on a drive wheel during the moves (N; the static share is about 13 N);
+- MuJoCo warnings (the run stops at the first);
+- the steering torque at the stepper on a 90-degree turn (the calibration's own measure,
+  calibration/targets.py; the tile's target is 57 mNm, spec §6.3);
+- the cost: wall time per physics step, relative to the shafts' variant on the same floor.
+
+    python benchmarks/spin_contact_study.py [--floors smooth,tile,carpet] [--variants NAME,...]
+
+Prints a Markdown table; every number from this run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import mujoco
+import numpy as np
+
+from calibration.targets import measure_steering_torque
+from model.arenas import get_floor
+from model.params import DEFAULT_PARAMS, RobotParams
+from twin.runtime import Twin, TwinConfig, TwinNumericalError
+
+MOVES_DEG = (90.0, 180.0, 90.0, 0.0, 120.0, 240.0, 0.0)  # the issue's seven steering moves, from 0
+SETTLE_TIMEOUT_S = 6.0
+TYRES = ("wheel_contact_1", "wheel_contact_2", "wheel_contact_3", "odometry_contact")
+VARIANTS = {
+    "shafts": {"spin_resistance": "shafts"},
+    "contact": {"spin_resistance": "contact"},
+    "contact-impratio10": {"spin_resistance": "contact", "contact_impratio": 10.0},
+    "contact-noslip10": {"spin_resistance": "contact", "noslip_iterations": 10},
+}
+
+
+def variant_params(name: str) -> RobotParams:
+    return DEFAULT_PARAMS.with_changes(simulation=VARIANTS[name])
+
+
+class ContactWatch:
+    """Per physics step: which tyres touch the floor, the drive wheels' normal forces and spin."""
+
+    def __init__(self, twin: Twin):
+        self.twin, model = twin, twin.model
+        self.floor = model.geom("floor").id
+        self.tyres = [model.geom(name).id for name in TYRES]
+        self.wheels = [model.body(f"wheel_{k}").id for k in range(1, 4)]
+        self.lost_steps = 0  # a drive wheel off the floor
+        self.odometry_lost_steps = 0
+        self.min_normal_n = math.inf
+        self.reversals = 0
+        self.moving_s = 0.0
+        self._last_sign = [0, 0, 0]
+        self._force = np.zeros(6)
+
+    def sample(self) -> None:
+        model, data = self.twin.model, self.twin.data
+        normal = {g: 0.0 for g in self.tyres}
+        for i in range(data.ncon):
+            contact = data.contact[i]
+            pair = {contact.geom1, contact.geom2}
+            if self.floor in pair:
+                tyre = (pair - {self.floor}).pop()
+                if tyre in normal:
+                    mujoco.mj_contactForce(model, data, i, self._force)
+                    normal[tyre] += float(self._force[0])
+        if any(normal[g] <= 0.0 for g in self.tyres[:3]):
+            self.lost_steps += 1
+        if normal[self.tyres[3]] <= 0.0:
+            self.odometry_lost_steps += 1
+        self.min_normal_n = min(self.min_normal_n, *(normal[g] for g in self.tyres[:3]))
+        for k, body in enumerate(self.wheels):
+            spin = float(data.cvel[body][2])  # angular velocity about the world's vertical
+            sign = 0 if abs(spin) < 1e-3 else (1 if spin > 0 else -1)
+            if sign and self._last_sign[k] and sign != self._last_sign[k]:
+                self.reversals += 1
+            if sign:
+                self._last_sign[k] = sign
+        self.moving_s += model.opt.timestep
+
+
+def steering_moves(params: RobotParams, floor: str) -> dict:
+    """The seven moves on ``floor``: yaw per move, lost contacts, chatter, the least normal force,
+    the first warning and the wall time per physics step."""
+    twin = Twin(TwinConfig(arena="open", floor=floor, seed=0), params)
+    watch = ContactWatch(twin)
+    twin.run_for(0.2)
+    yaws, warning, steps = [], None, 0
+    start = time.perf_counter()
+    try:
+        for target in MOVES_DEG:
+            before = float(twin.truth.yaw)
+            twin.steering.move_to(round(target * params.steering.counts_per_wheel_degree))
+            chip, since = twin.steer_chip, None
+            end = twin.time_s + SETTLE_TIMEOUT_S
+            while twin.time_s < end:
+                twin.step()
+                steps += 1
+                watch.sample()
+                if abs(chip.command - chip.actual_position) <= 2:
+                    since = twin.time_s if since is None else since
+                    if twin.time_s - since >= 0.2:
+                        break
+                else:
+                    since = None
+            yaws.append(math.degrees(math.remainder(float(twin.truth.yaw) - before, 2 * math.pi)))
+    except TwinNumericalError as error:
+        warning = str(error)
+    wall = time.perf_counter() - start
+    return {"yaw_deg": yaws, "lost_steps": watch.lost_steps, "odometry_lost_steps": watch.odometry_lost_steps,
+            "steps": steps,
+            "reversals_per_wheel_s": watch.reversals / 3 / max(watch.moving_s, 1e-9),
+            "min_normal_n": watch.min_normal_n, "warning": warning, "us_per_step": 1e6 * wall / max(steps, 1)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--floors", default="smooth,tile,carpet")
+    parser.add_argument("--variants", default=",".join(VARIANTS))
+    args = parser.parse_args(argv)
+    floors, variants = args.floors.split(","), args.variants.split(",")
+    unknown = [v for v in variants if v not in VARIANTS]
+    if unknown:
+        parser.error(f"unknown variants {unknown}; known: {', '.join(VARIANTS)}")
+    print("| floor | spin resistance | frame yaw per move (deg) | steps with a drive wheel off (odometry wheel off) "
+          "| spin reversals per wheel-second "
+          "| least drive-wheel normal force (N) | steering torque (mNm) | us per step (ratio) | warning |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for floor in floors:
+        baseline = None
+        for name in variants:
+            params = variant_params(name)
+            moves = steering_moves(params, floor)
+            torque = measure_steering_torque(params, get_floor(floor))
+            baseline = baseline or moves["us_per_step"]
+            yaws = ", ".join(f"{y:+.3f}" for y in moves["yaw_deg"])
+            print(f"| {floor} | {name} | {yaws} | {moves['lost_steps']} ({moves['odometry_lost_steps']}) of {moves['steps']} | "
+                  f"{moves['reversals_per_wheel_s']:.1f} | {moves['min_normal_n']:.1f} | {1000 * torque:.1f} | "
+                  f"{moves['us_per_step']:.0f} ({moves['us_per_step'] / baseline:.2f}) | {moves['warning'] or 'none'} |",
+                  flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
