@@ -12,7 +12,8 @@ Per floor and variant, measured at every physics step of the moves:
   sprung odometry wheel);
 - chatter: reversals of a drive wheel's spin about the vertical while its steering is not being
   commanded to reverse (per wheel per second of moving);
-- the smallest normal force on a drive wheel during the moves (N; the static share is about 13 N);
+- the smallest normal force on a drive wheel during the moves (N; the static share is about 13 N),
+  and the median rise of a drive wheel above its rest height (mm; the tyres sink 0.02-0.04 mm);
 - MuJoCo warnings (the run stops at the first);
 - the steering torque at the stepper on a 90-degree turn (the calibration's own measure,
   calibration/targets.py; the tile's target is 57 mNm, spec §6.3);
@@ -63,6 +64,8 @@ class ContactWatch:
         self.lost_steps = 0  # a drive wheel off the floor
         self.odometry_lost_steps = 0
         self.min_normal_n = math.inf
+        self.rest_z = [float(twin.data.xpos[b][2]) for b in self.wheels]
+        self.hops_m: list[float] = []  # per step, the largest rise of a drive wheel above its rest height
         self.reversals = 0
         self.moving_s = 0.0
         self._last_sign = [0, 0, 0]
@@ -84,6 +87,7 @@ class ContactWatch:
         if normal[self.tyres[3]] <= 0.0:
             self.odometry_lost_steps += 1
         self.min_normal_n = min(self.min_normal_n, *(normal[g] for g in self.tyres[:3]))
+        self.hops_m.append(max(float(data.xpos[b][2]) - z for b, z in zip(self.wheels, self.rest_z)))
         for k, body in enumerate(self.wheels):
             spin = float(data.cvel[body][2])  # angular velocity about the world's vertical
             sign = 0 if abs(spin) < 1e-3 else (1 if spin > 0 else -1)
@@ -98,8 +102,8 @@ def steering_moves(params: RobotParams, floor: str) -> dict:
     """The seven moves on ``floor``: yaw per move, lost contacts, chatter, the least normal force,
     the first warning and the wall time per physics step."""
     twin = Twin(TwinConfig(arena="open", floor=floor, seed=0), params)
-    watch = ContactWatch(twin)
     twin.run_for(0.2)
+    watch = ContactWatch(twin)
     yaws, warning, steps = [], None, 0
     start = time.perf_counter()
     try:
@@ -125,7 +129,7 @@ def steering_moves(params: RobotParams, floor: str) -> dict:
     return {"yaw_deg": yaws, "lost_steps": watch.lost_steps, "odometry_lost_steps": watch.odometry_lost_steps,
             "steps": steps,
             "reversals_per_wheel_s": watch.reversals / 3 / max(watch.moving_s, 1e-9),
-            "min_normal_n": watch.min_normal_n, "warning": warning, "us_per_step": 1e6 * wall / max(steps, 1)}
+            "min_normal_n": watch.min_normal_n, "median_hop_mm": 1000 * float(np.median(watch.hops_m)), "warning": warning, "us_per_step": 1e6 * wall / max(steps, 1)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -139,8 +143,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown variants {unknown}; known: {', '.join(VARIANTS)}")
     print("| floor | spin resistance | frame yaw per move (deg) | steps with a drive wheel off (odometry wheel off) "
           "| spin reversals per wheel-second "
-          "| least drive-wheel normal force (N) | steering torque (mNm) | us per step (ratio) | warning |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "| least drive-wheel normal force (N) | median rise of a drive wheel (mm) | steering torque (mNm) "
+          "| us per step (ratio) | warning |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for floor in floors:
         baseline = None
         for name in variants:
@@ -150,7 +155,8 @@ def main(argv: list[str] | None = None) -> int:
             baseline = baseline or moves["us_per_step"]
             yaws = ", ".join(f"{y:+.3f}" for y in moves["yaw_deg"])
             print(f"| {floor} | {name} | {yaws} | {moves['lost_steps']} ({moves['odometry_lost_steps']}) of {moves['steps']} | "
-                  f"{moves['reversals_per_wheel_s']:.1f} | {moves['min_normal_n']:.1f} | {1000 * torque:.1f} | "
+                  f"{moves['reversals_per_wheel_s']:.1f} | {moves['min_normal_n']:.1f} | {moves['median_hop_mm']:.3f} | "
+                  f"{1000 * torque:.1f} | "
                   f"{moves['us_per_step']:.0f} ({moves['us_per_step'] / baseline:.2f}) | {moves['warning'] or 'none'} |",
                   flush=True)
     return 0
