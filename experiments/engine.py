@@ -17,6 +17,7 @@ import multiprocessing
 import os
 import signal
 import socket
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping
@@ -24,7 +25,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass
 from typing import Any
 
-from experiments.output import raise_interrupted
+from experiments.output import Interrupted
 
 BACKENDS = ("local", "ray")
 RAY_CONNECT_TIMEOUT_S = 5.0  # CHOSEN: a cluster that does not answer a TCP connection in 5 s is unreachable
@@ -62,11 +63,36 @@ def check_jobs(jobs) -> int:
     return jobs
 
 
+_IN_TASK = False  # in a pool worker: whether a task is running (SIGTERM then stops it cleanly)
+
+
+def _stop_worker(number: int, frame) -> None:
+    """SIGTERM in a pool worker: a run in progress stops cleanly (it marks its folder); an idle
+    worker ends at once, so it takes no queued task."""
+    if _IN_TASK:
+        raise Interrupted(number)
+    os._exit(128 + number)
+
+
 def _worker_started() -> None:
-    """In each pool worker: SIGTERM stops its run cleanly (the run marks its folder); SIGINT, which
-    a terminal sends to the whole group, is left to the parent, which stops the workers itself."""
-    signal.signal(signal.SIGTERM, raise_interrupted)
+    """In each pool worker: SIGTERM stops its run cleanly and ends the worker; SIGINT, which a
+    terminal sends to the whole group, is left to the parent, which stops the workers itself."""
+    signal.signal(signal.SIGTERM, _stop_worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _in_worker(task: Callable[[], Any], keep_going: bool) -> tuple[Any, str | None, float]:
+    """:func:`timed` in a pool worker. A worker whose run was interrupted ends once the run has
+    marked its folder: it starts none of the tasks already queued for it."""
+    global _IN_TASK
+    _IN_TASK = True
+    try:
+        return timed(task, keep_going)
+    except Interrupted as stop:
+        sys.stderr.flush()
+        os._exit(128 + stop.signal_number)
+    finally:
+        _IN_TASK = False
 
 
 def timed(task: Callable[[], Any], keep_going: bool) -> tuple[Any, str | None, float]:
@@ -103,26 +129,28 @@ class LocalEngine:
     def run(self, tasks: Mapping[str, Callable[[], Any]], on_done: Callable[[Outcome], None] | None = None,
             keep_going: bool = False) -> Iterator[Outcome]:
         """Yield each task's :class:`Outcome` as it finishes (after ``on_done``). Without
-        ``keep_going`` a task that raises, or an interruption here, cancels those not yet started,
-        stops the running ones (SIGTERM: each marks its folder) and re-raises."""
+        ``keep_going`` a task that raises, and with it an interruption here (Ctrl-C, SIGTERM),
+        cancels those not yet started, stops the running ones (SIGTERM: each marks its folder,
+        then its worker ends, starting nothing more) and re-raises."""
         if not tasks:
             return
         order = {key: k for k, key in enumerate(tasks)}
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=max(1, min(self.jobs, len(tasks))), mp_context=context,
                                  initializer=_worker_started) as pool:
-            pending: dict[Future, str] = {pool.submit(timed, task, keep_going): key for key, task in tasks.items()}
+            pending: dict[Future, str] = {pool.submit(_in_worker, task, keep_going): key
+                                          for key, task in tasks.items()}
             try:
                 while pending:
                     finished, _ = wait(pending, return_when=FIRST_COMPLETED)
                     for future in sorted(finished, key=lambda f: order[pending[f]]):
                         yield _finished(pending.pop(future), future.result(), on_done)
             except BaseException:
-                for future in pending:
-                    future.cancel()
-                for process in list(getattr(pool, "_processes", {}).values()):
+                workers = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
+                pool.shutdown(wait=False, cancel_futures=True)  # nothing more is handed out
+                for process in workers:
                     if process.is_alive():
-                        process.terminate()
+                        process.terminate()  # each running task marks its folder; each worker then ends
                 raise
 
     def close(self) -> None:

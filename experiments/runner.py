@@ -53,18 +53,20 @@ def comparable_metrics(folder: Path) -> dict:
 def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False, rerun: bool = True,
                    progress: bool = True, force: bool = False, overrides=()):
     """Run one experiment into ``out_dir`` as a transaction (experiments/output.py): the folder
-    appears when the run ends, holding ``run.json`` (how it ended), ``metrics.json`` when it
-    completed, plots and recordings. A recording that cannot be written costs that recording
-    only (``run.json`` says so, the metrics are kept). ``force`` replaces a folder that holds
-    another experiment's results or unknown files. ``overrides`` (``PATH=VALUE`` texts or
-    (path, value) pairs, experiments/spec.py) are checked before anything is written. Returns
-    the experiment's typed result; ``metrics.json`` holds it with its ``run`` block."""
+    appears when the run ends, holding ``run.json`` (how it ended, the files written),
+    ``metrics.json`` when it completed, plots and recordings. A recording that cannot be written
+    costs that recording only (``run.json`` says so, the metrics are kept). ``force`` replaces a
+    folder that holds another experiment's run (never files no run wrote, nor the working
+    directory). A run that does not complete leaves a complete run in ``out_dir`` in place (its
+    own outputs go beside it). ``overrides`` (``PATH=VALUE`` texts or (path, value) pairs,
+    experiments/spec.py) are checked before anything is written. Returns the experiment's typed
+    result; ``metrics.json`` holds it with its ``run`` block."""
     experiment = get_experiment(name)
     check_seed(seed)
     checked = check_overrides(experiment, overrides)
     out_dir = Path(out_dir)
     check_output_folder(out_dir, name, force)
-    staging = Staging(out_dir, name, seed, quick)
+    staging = Staging(out_dir, name, seed, quick, force)
     context = ExperimentContext(staging.path, seed=seed, quick=quick, rerun=rerun, progress=progress,
                                 params=checked.params, overrides=checked)
     spec = RunSpec(name, seed, quick, checked.given)
@@ -75,21 +77,21 @@ def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False,
         recording = _close(context)
         write_json_atomic(staging.path / "error.json", {"experiment": name, "seed": seed, "error": str(error),
                                                         "traceback": traceback.format_exc()})
-        staging.finish("failed", error=str(error), sim_time_s=context.sim_time_s(), recording=recording)
-        raise ExperimentFailed(f"{name}: {error} (partial outputs kept in {out_dir})") from error
+        kept = staging.finish("failed", error=str(error), sim_time_s=context.sim_time_s(), recording=recording)
+        raise ExperimentFailed(f"{name}: {error} (partial outputs kept in {kept})") from error
     except (KeyboardInterrupt, Interrupted) as stop:
         number = stop.signal_number if isinstance(stop, Interrupted) else signal.SIGINT
         recording = _close(context)
-        staging.finish("interrupted", signal=signal.Signals(number).name, sim_time_s=context.sim_time_s(),
-                       recording=recording)
-        raise Interrupted(number, out_dir, context.sim_time_s()) from None
+        kept = staging.finish("interrupted", signal=signal.Signals(number).name, sim_time_s=context.sim_time_s(),
+                              recording=recording)
+        raise Interrupted(number, kept, context.sim_time_s()) from None
     except Exception as error:  # the experiment's own failure: marked, partial outputs kept
         recording = _close(context)
         write_json_atomic(staging.path / "error.json", {"experiment": name, "seed": seed, "error": str(error),
                                                         "traceback": traceback.format_exc()})
-        staging.finish("failed", error=f"{type(error).__name__}: {error}", sim_time_s=context.sim_time_s(),
-                       recording=recording)
-        raise ExperimentFailed(f"{name}: {type(error).__name__}: {error} (partial outputs kept in {out_dir})") \
+        kept = staging.finish("failed", error=f"{type(error).__name__}: {error}", sim_time_s=context.sim_time_s(),
+                              recording=recording)
+        raise ExperimentFailed(f"{name}: {type(error).__name__}: {error} (partial outputs kept in {kept})") \
             from error
     metrics = {**result_to_json(result), "run": run_block(spec, checked, started_utc, time.perf_counter() - start)}
     write_json_atomic(staging.path / "metrics.json", metrics)  # before the recorders close

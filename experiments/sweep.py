@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments.output import MARKER, OutputFolderError, write_json_atomic
+from experiments.output import MARKER, FolderLock, check_not_committed, check_writable, write_json_atomic
 from experiments.registry import flat_figures, get_experiment
 from experiments.runner import read_result, run_experiment
 from experiments.spec import RunSpec, SpecError, check_overrides, parse_assignment
@@ -42,17 +42,22 @@ class SweepError(ValueError):
 
 
 def parse_seeds(text: str) -> list[int]:
-    """``0:32`` (0 to 31), ``5`` or ``0,3,7``."""
+    """``0:32`` (0 to 31), ``5`` or ``0,3,7``; each mistake named (an empty range, a negative or
+    repeated seed)."""
     try:
-        if ":" in text:
-            start, stop = (int(part) for part in text.split(":", 1))
-            seeds = list(range(start, stop))
-        else:
-            seeds = [int(part) for part in text.split(",")]
+        ends = [int(part) for part in text.split(":", 1)] if ":" in text else None
+        seeds = list(range(*ends)) if ends else [int(part) for part in text.split(",")]
     except ValueError:
         raise SweepError(f"--seeds is START:STOP (as 0:32), a seed, or seeds with commas, got {text!r}") from None
-    if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
-        raise SweepError(f"--seeds must give distinct seeds of at least 0, got {text!r}")
+    if ends and ends[1] <= ends[0]:
+        raise SweepError(f"--seeds START:STOP runs the seeds START to STOP - 1, so STOP must be above START, "
+                         f"got {text!r}")
+    negative = [s for s in seeds if s < 0]
+    if negative:
+        raise SweepError(f"--seeds: a seed is a whole number of at least 0, got {negative[0]} in {text!r}")
+    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+    if repeated:
+        raise SweepError(f"--seeds: seed {repeated[0]} is given twice in {text!r}")
     return seeds
 
 
@@ -172,12 +177,12 @@ def plan_sweep(experiment: str, seeds: list[int], grid: dict[str, list[str]] | N
     path otherwise) before anything runs; ``fixed`` overrides (PATH=VALUE) apply to all."""
     registered = get_experiment(experiment)
     grid, ranges = grid or {}, ranges or {}
-    if ranges and not samples:
+    if samples is not None and (isinstance(samples, bool) or samples < 1):
+        raise SweepError(f"--samples is the number of points of the Latin hypercube, at least 1, got {samples}")
+    if ranges and samples is None:
         raise SweepError("--sample needs --samples N (how many points of the Latin hypercube)")
     if samples and not ranges:
         raise SweepError("--samples needs at least one --sample PATH=LOW:HIGH")
-    if samples is not None and (isinstance(samples, bool) or samples < 1):
-        raise SweepError(f"--samples must be at least 1, got {samples}")
     overlap = set(grid) & set(ranges)
     if overlap:
         raise SweepError(f"{sorted(overlap)} both listed (--set) and sampled (--sample)")
@@ -258,10 +263,16 @@ class SweepResult:
 
 
 def run_sweep(plan: SweepPlan, out_dir: Path, engine, progress: bool = True) -> SweepResult:
-    """Run the plan's specs not yet done on ``engine``; write the table, the summary, the plots."""
+    """Run the plan's specs not yet done on ``engine``; write the table, the summary, the plots.
+    One sweep at a time into a folder (a second is refused), never the committed ``results/``."""
     out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise OutputFolderError(f"{out_dir} is a file, not a folder")
+    check_not_committed(out_dir)
+    check_writable(out_dir)
+    with FolderLock(out_dir):
+        return _run_sweep(plan, out_dir, engine, progress)
+
+
+def _run_sweep(plan: SweepPlan, out_dir: Path, engine, progress: bool) -> SweepResult:
     runs = out_dir / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out_dir / "sweep.json", {"experiment": plan.experiment, "quick": plan.quick,

@@ -23,6 +23,7 @@ from pathlib import Path
 from calibration.targets import check_all
 from controllers.design import design_report, format_design, root_locus_figure
 from experiments.engine import default_jobs
+from experiments.output import FolderLock, check_not_committed, check_writable
 from experiments.runner import Results
 from model import thesis
 from model.arenas import ARENAS
@@ -64,12 +65,14 @@ def run_experiments(results: Results, chapters: tuple[int, ...], jobs: int) -> t
 
 
 def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = AVAILABLE_CHAPTERS,
-              quick: bool = False, jobs: int | None = None, full: bool = False) -> Path:
+              quick: bool = False, jobs: int | None = None, full: bool = False,
+              update_committed: bool = False) -> Path:
     """Write ``report.md`` (the model, the design model, the chapters asked for, the demo),
     ``summary.json`` (every headline figure, with the commit, date and machine; its time is the
     main job's, without `--full`'s distributions), with ``full`` ``distributions.json``,
     ``model_summary.json``, the renders and ``speed.md`` into ``out_dir``; ``jobs`` runs at a
-    time (default: the machine's cores)."""
+    time (default: the machine's cores). The source tree's committed ``results/`` only with
+    ``update_committed``; one reproduction at a time into a folder."""
     unknown = sorted(set(chapters) - set(AVAILABLE_CHAPTERS))
     if unknown:
         raise ValueError(f"chapter(s) {unknown} are not reproduced yet; available: "
@@ -77,6 +80,14 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
     jobs = default_jobs() if jobs is None else jobs
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a whole number of at least 1, got {jobs!r}")
+    out_dir = Path(out_dir)
+    check_not_committed(out_dir, update_committed)
+    check_writable(out_dir)
+    with FolderLock(out_dir):
+        return _reproduce(out_dir, progress, chapters, quick, jobs, full)
+
+
+def _reproduce(out_dir: Path, progress: bool, chapters: tuple[int, ...], quick: bool, jobs: int, full: bool) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     steps = 1 + len(ARENAS)  # then the design model, the demo, the benchmark

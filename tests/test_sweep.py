@@ -283,3 +283,36 @@ def test_the_tyre_friction_override_reaches_the_floors_contacts():
     assert Twin(TwinConfig(floor="tile")).model.geom_friction[floor][0] == pytest.approx(0.6)
     with pytest.raises(ValueError, match="tyre_friction must be a positive number"):
         TwinConfig(tyre_friction=0.0)
+
+
+def test_ctrl_c_stops_a_sweep_at_once_and_starts_no_queued_run(tmp_path):
+    """Issue 30: after Ctrl-C the pool's queued runs went on. Now the running ones are marked
+    interrupted, none starts after the signal, and the command ends within seconds."""
+    import datetime
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "sweep"
+    env = dict(os.environ, MUJOCO_GL="egl", PYTHONUNBUFFERED="1")
+    process = subprocess.Popen([sys.executable, "-m", "cli", "sweep", FAST, "--quick", "--seeds", "0:12", "--jobs",
+                                "2", "--quiet", "--out", str(out)], env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 240
+    while not any(not p.parent.name.startswith(".") for p in (out / "runs").glob("*/run.json")):  # one has ended
+        assert time.time() < deadline and process.poll() is None, "the sweep never ran"
+        time.sleep(0.2)
+    signalled = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0)
+    process.send_signal(signal.SIGINT)
+    start = time.perf_counter()
+    _, err = process.communicate(timeout=120)
+    stopped_s = time.perf_counter() - start
+    assert process.returncode == 130 and "Traceback" not in err, err[-2000:]
+    assert err.strip().splitlines()[-1] == "twin: stopped by SIGINT"
+    runs = [json.loads(p.read_text()) for p in (out / "runs").glob("*/run.json")]
+    assert all(r["status"] in ("complete", "interrupted") for r in runs) and not list((out / "runs").glob(".*"))
+    late = [r for r in runs if datetime.datetime.fromisoformat(r["started_utc"]) > signalled]
+    assert not late and len(runs) < 12, runs
+    assert stopped_s < 15.0, stopped_s  # a run stops within a physics step; the workers then end
