@@ -14,6 +14,8 @@ class Parser(argparse.ArgumentParser):
     """argparse, but an unknown choice lists what is known in plain words."""
 
     def error(self, message: str) -> None:  # argparse exits with code 2 as well
+        if message.endswith("expected one argument"):  # argparse takes a value such as -1:3 for an option
+            message += " (a value that starts with '-' goes after '=', as --seeds=-1:3)"
         self.print_usage(sys.stderr)
         print(f"{self.prog}: error: {message}", file=sys.stderr)
         raise SystemExit(EXIT_USAGE)

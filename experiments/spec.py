@@ -11,7 +11,11 @@ Three trees can be overridden, each path checked against its tree before anythin
 
 An unknown path, a value of the wrong type and a value out of its range are each a
 :class:`SpecError` (a ValueError, so the command line makes it a one-line error, exit 2) naming
-the path.
+the path. Out of range is the tree's own check (a negative friction, a sonar period shorter
+than its range timer) and, for every number, OVERRIDE_SPAN: an override stays within a factor
+of 1000 of the value it replaces, so that a typo (1e300 N m of friction, an option of 1e9 s)
+is refused before the run rather than running without end; an experiment's option that is
+positive stays positive.
 """
 
 from __future__ import annotations
@@ -32,6 +36,10 @@ from twin.runtime import TwinConfig
 
 CONFIG_CHOICES = {"floor": tuple(FLOOR_TYPES), "arena": tuple(ARENAS),
                   "drive_case": tuple(c for c in COMPENSATOR_CASES if c != "steering")}
+# CHOSEN: a number may move a factor of 1000 either way from the value it replaces (a value
+# replacing 0 up to 1000 in size): wide enough for every study the project makes (sweeps span a
+# factor of a few), narrow enough that the run stays the same robot and ends (issue 30).
+OVERRIDE_SPAN = 1000.0
 NOT_OVERRIDABLE = {"seed": "the seed is the run's own (--seed, --seeds)", "start_pose": "the experiment places the robot"}
 
 
@@ -134,6 +142,39 @@ def _coerce(path: str, kind: Any, value: Any) -> Any:
     raise SpecError(f"{path} cannot be overridden from the command line (type {kind!r})")
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_number(path: str, value: float, scale: float, non_negative: bool, zero_ok: bool) -> None:
+    if non_negative and value < 0:
+        raise SpecError(f"{path} must be {'at least' if zero_ok else 'more than'} 0, got {value!r}")
+    if value == 0:
+        if not zero_ok:
+            raise SpecError(f"{path} must be more than 0 (the experiment's own is {scale:g}), got {value!r}")
+        return
+    low, high = (scale / OVERRIDE_SPAN, scale * OVERRIDE_SPAN) if scale else (0.0, OVERRIDE_SPAN)
+    if not low <= abs(value) <= high:
+        raise SpecError(f"{path}={value!r} is out of range: an override stays within a factor of {OVERRIDE_SPAN:g} of "
+                        f"the value it replaces ({scale:g}), so {low:g} to {high:g} in size")
+
+
+def check_span(path: str, value: Any, reference: Any, zero_ok: bool = True) -> None:
+    """``value`` (a number, or a tuple of them) against the value it replaces: the same sign
+    where that is not negative, zero only if ``zero_ok`` (or the reference is zero), and in
+    size within OVERRIDE_SPAN of it (a tuple against its largest element). Names and flags
+    pass; so does a value replacing None (nothing to compare with)."""
+    values = value if isinstance(value, tuple) else (value,)
+    references = reference if isinstance(reference, tuple) else (reference,)
+    references = tuple(r for r in references if _is_number(r))
+    if not references or not all(_is_number(v) for v in values):
+        return
+    scale = max(abs(r) for r in references)
+    zero_ok = zero_ok or any(r == 0 for r in references)
+    for number in values:
+        _check_number(path, number, scale, all(r >= 0 for r in references), zero_ok)
+
+
 def _field_type(cls: type, name: str, path: str) -> Any:
     hints = typing.get_type_hints(cls)
     if name not in hints or name not in {f.name for f in dataclasses.fields(cls)}:
@@ -147,9 +188,11 @@ def _check_param(params: RobotParams, path: str, value: Any) -> RobotParams:
     current = getattr(params, group)
     typed = _coerce(path, _field_type(type(current), name, path), value)
     try:
-        return params.with_changes(**{group: {name: typed}})
+        changed = params.with_changes(**{group: {name: typed}})  # the parameter set's own checks first
     except ParameterError as error:
         raise SpecError(f"{path}={value}: {error}") from None
+    check_span(path, typed, getattr(current, name))
+    return changed
 
 
 def _check_config(path: str, value: Any) -> Any:
@@ -165,6 +208,7 @@ def _check_config(path: str, value: Any) -> Any:
             dataclasses.replace(kind(), **{rest: typed})
         except (TypeError, ValueError) as error:
             raise SpecError(f"{path}={value}: {error}") from None
+        check_span(path, typed, getattr(kind(), rest))
         return typed
     if dataclasses.is_dataclass(kind):
         raise SpecError(f"{path} is a group: override one of its fields ({head}.FIELD)")
@@ -175,6 +219,7 @@ def _check_config(path: str, value: Any) -> Any:
         TwinConfig(**{head: typed})  # the configuration's own checks (tyre_friction > 0)
     except (TypeError, ValueError) as error:
         raise SpecError(f"{path}={value}: {error}") from None
+    check_span(path, typed, getattr(TwinConfig(), head))
     return typed
 
 
@@ -214,6 +259,7 @@ def check_overrides(experiment, assignments, params: RobotParams = DEFAULT_PARAM
                 raise SpecError(f"unknown option {path!r} of {experiment.name}: its options are "
                                 f"{', '.join('options.' + n for n in declared) or 'none'}")
             typed = _coerce(path, typing.get_type_hints(experiment.run_function)[name], value)
+            check_span(path, typed, declared[name], zero_ok=False)
             options[name] = typed
         elif head in {f.name for f in dataclasses.fields(TwinConfig)}:
             typed = _check_config(path, value)

@@ -83,6 +83,14 @@ def test_the_run_block_records_where_a_result_came_from(tmp_path):
     ("options.record_s=soon", "options.record_s takes a number"),
     ("drive=1", "a parameter is GROUP.FIELD"),
     ("justtext", "an override is PATH=VALUE"),
+    # issue 30: every override range-checked before the run, not inside it
+    ("drive.gearbox_friction_nm=1e300", "is out of range: an override stays within a factor of 1000"),
+    ("simulation.timestep_s=1e-9", "simulation.timestep_s=1e-09 is out of range"),
+    ("options.record_s=1e9", "options.record_s=1000000000.0 is out of range"),
+    ("options.record_s=-1", "options.record_s must be more than 0, got -1.0"),
+    ("options.record_s=0", "options.record_s must be more than 0 (the experiment's own is 3)"),
+    ("eeruf.sensors=(0,99)", "EERUFParams.sensors must be distinct sensor numbers 0 to 7"),
+    ("eeruf.period_s=1e6", "eeruf.period_s=1000000.0 is out of range"),
 ])
 def test_a_bad_override_is_a_one_line_error_naming_the_path(assignment, message, tmp_path, capsys):
     with pytest.raises(SpecError, match=message.replace("(", r"\(").replace(")", r"\)")):
@@ -183,8 +191,14 @@ def test_bad_sweeps_are_clear_errors_that_write_nothing(tmp_path, capsys):
         (["sweep", "no-such-thing"], "unknown experiment 'no-such-thing'"),
         (["sweep", FAST, "--set", "drive.nothing=1,2"], "unknown parameter path 'drive.nothing'"),
         (["sweep", FAST, "--set", "drive.gearbox_friction_nm=0.1,x"], "takes a number"),
-        (["sweep", FAST, "--seeds", "5:2"], "--seeds"),
+        (["sweep", FAST, "--seeds", "5:2"], "so STOP must be above START, got '5:2'"),
+        (["sweep", FAST, "--seeds", "0:0"], "so STOP must be above START, got '0:0'"),
+        (["sweep", FAST, "--seeds=-1:3"], "a seed is a whole number of at least 0, got -1 in '-1:3'"),
+        (["sweep", FAST, "--seeds", "2,2"], "seed 2 is given twice"),
         (["sweep", FAST, "--sample", "drive.gearbox_friction_nm=0.1:0.2"], "--samples"),
+        (["sweep", FAST, "--sample", "drive.gearbox_friction_nm=0.1:0.2", "--samples", "0"],
+         "--samples is the number of points of the Latin hypercube, at least 1, got 0"),
+        (["sweep", FAST, "--fix", "drive.gearbox_friction_nm=1e300"], "is out of range"),
         (["sweep", FAST, "--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach the Ray cluster at 127.0.0.1:1"),
         (["sweep", FAST, "--address", "127.0.0.1:1"], "goes with --backend ray"),
         (["sweep", FAST, "--jobs", "0"], "at least 1"),

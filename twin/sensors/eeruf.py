@@ -23,6 +23,7 @@ from typing import Callable
 import numpy as np
 
 from model.checks import finite_number
+from model.thesis import SONAR_COUNT
 from twin.scheduler import Scheduler
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarReading
 from twin.sensors.sonar_kernels import H_SIZE, Q_HEAD, Q_LOGGED, Q_SIZE, Q_TAIL
@@ -62,6 +63,11 @@ class EERUFParams:
             raise ValueError(f"EERUF period {self.period_s} s is too short for the 61 ms range timer")
         if self.mode not in ("long", "short"):
             raise ValueError(f"sonar mode must be 'long' or 'short', got {self.mode!r}")
+        sensors = tuple(self.sensors)
+        if not sensors or len(set(sensors)) != len(sensors) or \
+                not all(isinstance(k, int) and not isinstance(k, bool) and 0 <= k < SONAR_COUNT for k in sensors):
+            raise ValueError(f"EERUFParams.sensors must be distinct sensor numbers 0 to {SONAR_COUNT - 1}, "
+                             f"got {self.sensors!r}")
 
 
 @dataclass
