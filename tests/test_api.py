@@ -71,3 +71,67 @@ def test_bad_commands_are_clear_errors(call, message):
     robot = SynchroDrive(seed=0, sonar_period_s=None)
     with pytest.raises(ValueError, match=message):
         call(robot)
+
+
+def test_reset_with_a_recording_starts_a_new_file_and_keeps_the_first(tmp_path):
+    """Issue 30: reset() overwrote the recording made before it."""
+    path = tmp_path / "run.rrd"
+    robot = SynchroDrive(seed=0, sonar_period_s=None, record=path)
+    robot.drive(0.1)
+    robot.reset()
+    first = path.stat().st_size
+    robot.drive(0.2)
+    robot.reset(seed=1)
+    robot.close()
+    assert path.stat().st_size == first > 10_000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.reset-1.rrd", "run.reset-2.rrd", "run.rrd"]
+    assert (tmp_path / "run.reset-1.rrd").stat().st_size > 10_000
+
+
+def _rss_mb() -> float:
+    import os
+
+    return int(open("/proc/self/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+def test_recorded_resets_do_not_grow_the_memory(tmp_path):
+    """Each recorded reset kept about 3-4.5 MB (a new Rerun stream and blueprint each time,
+    which rerun 0.41 never frees); one stream now: about 1 MB a reset, the allocator's, which
+    fades as it does without a recording."""
+    import gc
+
+    robot = SynchroDrive(arena="rectangle", seed=0, record=tmp_path / "run.rrd")
+    for _ in range(3):
+        robot.reset()
+        robot.run(0.05)
+    gc.collect()
+    before = _rss_mb()
+    for _ in range(12):
+        robot.reset()
+        robot.run(0.05)
+    gc.collect()
+    robot.close()
+    assert (_rss_mb() - before) / 12 < 2.5
+
+
+def test_a_closed_drive_refuses_to_run_and_reset_starts_it_again():
+    robot = SynchroDrive(seed=0, sonar_period_s=None)
+    robot.close()
+    for call in (lambda: robot.run(0.1), lambda: robot.drive(0.1), lambda: robot.sensors(), lambda: robot.time_s):
+        with pytest.raises(RuntimeError, match="this SynchroDrive is closed"):
+            call()
+    robot.reset()
+    robot.run(0.01)
+    assert robot.time_s > 0
+    with SynchroDrive(seed=0, sonar_period_s=None) as inside:
+        inside.run(0.01)
+    with pytest.raises(RuntimeError, match="closed"):
+        inside.run(0.01)
+
+
+@pytest.mark.parametrize("period, message", [(0, "EERUFParams.period_s must be a positive number, got 0"),
+                                             (0.01, "too short"), (float("nan"), "EERUFParams.period_s")])
+def test_a_bad_sonar_period_is_refused_not_replaced(period, message):
+    """Issue 30: sonar_period_s=0 silently meant 0.2 s."""
+    with pytest.raises(ValueError, match=message):
+        SynchroDrive(sonar_period_s=period)

@@ -106,43 +106,72 @@ class SynchroDrive:
     start_pose : (float, float, float), optional
         x (m), y (m), yaw (rad) in the arena; default the arena's start.
     sonar_period_s : float or None
-        EERUF's period (s); the sonar fires from the start unless None.
+        EERUF's period (s), at least 0.05; the sonar fires from the start unless None.
     sonar_mode : {"long", "short"}
     record : path, optional
-        A Rerun recording (``.rrd``) of the run; :meth:`close` finalises it.
+        A Rerun recording (``.rrd``) of the run; :meth:`close` finalises it. Each :meth:`reset`
+        starts a new file beside it, named by the count of resets (``run.rrd``, then
+        ``run.reset-1.rrd``, ``run.reset-2.rrd``, ...), so no episode overwrites another; all
+        go through one Rerun stream (one recording id), which costs no memory per reset.
+
+    After :meth:`close` (or the end of a ``with`` block) every call but :meth:`reset` is an
+    error; :meth:`reset` starts afresh.
     """
 
     def __init__(self, arena: str = "open", floor: str = "tile", seed: int = 0, params: RobotParams = DEFAULT_PARAMS,
                  start_pose: tuple[float, float, float] | None = None, sonar_period_s: float | None = 0.2,
                  sonar_mode: str = "long", record: str | Path | None = None):
-        self._settings = dict(arena=arena, floor=floor, params=params, start_pose=start_pose,
-                              sonar_period_s=sonar_period_s, sonar_mode=sonar_mode, record=record)
-        self.twin: Twin
+        eeruf = EERUFParams(mode=sonar_mode) if sonar_period_s is None else \
+            EERUFParams(period_s=sonar_period_s, mode=sonar_mode)  # its checks, before any twin is made
+        self._settings = dict(arena=arena, floor=floor, params=params, start_pose=start_pose, eeruf=eeruf,
+                              sonar=sonar_period_s is not None, record=None if record is None else Path(record))
+        self._twin: Twin | None = None
         self.seed = seed
         self._recorder: Recorder | None = None
+        self._stream = None  # the Rerun stream every episode's file goes through
+        self._resets = 0
         self.reset()
 
     # ------------------------------------------------------------------ life
 
     def reset(self, seed: int | None = None) -> None:
-        """A fresh twin at the start, the same settings (and a new seed if given)."""
-        self.close()
+        """A fresh twin at the start, the same settings (and a new seed if given); with
+        ``record``, a new file (the class's docstring)."""
+        self._end_episode(end_stream=False)
         s = self._settings
         self.seed = self.seed if seed is None else seed
-        eeruf = EERUFParams(period_s=s["sonar_period_s"] or 0.2, mode=s["sonar_mode"])
-        self.twin = Twin(TwinConfig(arena=s["arena"], floor=s["floor"], seed=self.seed, start_pose=s["start_pose"],
-                                    eeruf=eeruf), s["params"])
+        self._twin = Twin(TwinConfig(arena=s["arena"], floor=s["floor"], seed=self.seed, start_pose=s["start_pose"],
+                                     eeruf=s["eeruf"]), s["params"])
         if s["record"] is not None:
-            self._recorder = Recorder(self.twin, Path(s["record"]), recording_id=f"synchro-drive-seed{self.seed}")
-        if s["sonar_period_s"] is not None:
-            self.twin.eeruf.start(None)
-        self._head_target = self.twin.head_driver.step_index
+            path = s["record"] if self._resets == 0 else \
+                s["record"].with_name(f"{s['record'].stem}.reset-{self._resets}{s['record'].suffix}")
+            self._recorder = Recorder(self._twin, path, recording_id=f"synchro-drive-seed{self.seed}",
+                                      stream=self._stream)
+            self._stream = self._recorder.rec
+        self._resets += 1
+        if s["sonar"]:
+            self._twin.eeruf.start(None)
+        self._head_target = self._twin.head_driver.step_index
+
+    def _end_episode(self, end_stream: bool) -> None:
+        recorder, self._recorder = self._recorder, None
+        self._twin = None
+        if recorder is not None:
+            if end_stream:
+                self._stream = None
+            recorder.close(end_stream=end_stream)
 
     def close(self) -> None:
-        """Finalise the recording, if any."""
-        if self._recorder is not None:
-            self._recorder.close()
-            self._recorder = None
+        """Finalise the recording, if any, and release the twin: the robot stops here."""
+        self._end_episode(end_stream=True)
+
+    @property
+    def twin(self) -> Twin:
+        """The twin this drive commands (its register API: ``.drive``, ``.steering``)."""
+        if self._twin is None:
+            raise RuntimeError("this SynchroDrive is closed (close() or the end of its with block); "
+                               "reset() starts it afresh")
+        return self._twin
 
     @property
     def time_s(self) -> float:

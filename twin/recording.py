@@ -66,13 +66,17 @@ def _log_geom(rec: rr.RecordingStream, path: str, model: mujoco.MjModel, g: int)
 
 
 class Recorder:
-    """Attaches to a twin and writes ``path``; call :meth:`close` at the end."""
+    """Attaches to a twin and writes ``path``; call :meth:`close` at the end. ``stream``: an
+    open stream to write through instead of a new one, its file now ``path``, for a caller that
+    records twin after twin (twin/api.py's reset): rerun 0.41 keeps about 1.5 MB of every stream
+    made and 1.3 MB of every blueprint sent, so such a stream's later files carry no blueprint
+    (the viewer lays them out itself)."""
 
-    def __init__(self, twin: Twin, path: Path, recording_id: str):
+    def __init__(self, twin: Twin, path: Path, recording_id: str, stream: rr.RecordingStream | None = None):
         self.twin = twin
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        rec = stream if stream is not None else rr.RecordingStream(APP_ID, recording_id=recording_id)
         rec.save(str(self.path))
         self.rec = rec
         self._truth: list[list[float]] = []
@@ -87,15 +91,16 @@ class Recorder:
         self._bodies = np.array([b for b in range(m.nbody) if m.body_rootid[b] == m.body("chassis").id])
         start = twin.scene.arena.start_pose
         self._start = start
-        rec.send_blueprint(rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Spatial3DView(origin="/world", name="robot and arena"),
-                rrb.Vertical(rrb.TimeSeriesView(origin="/signals/drive", name="drive chip"),
-                             rrb.TimeSeriesView(origin="/signals/steering", name="steering chip")),
-                column_shares=[3, 2],
-            ),
-            collapse_panels=True,
-        ))
+        if stream is None:
+            rec.send_blueprint(rrb.Blueprint(
+                rrb.Horizontal(
+                    rrb.Spatial3DView(origin="/world", name="robot and arena"),
+                    rrb.Vertical(rrb.TimeSeriesView(origin="/signals/drive", name="drive chip"),
+                                 rrb.TimeSeriesView(origin="/signals/steering", name="steering chip")),
+                    column_shares=[3, 2],
+                ),
+                collapse_panels=True,
+            ))
         rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for g in range(m.ngeom):
             body = m.geom_bodyid[g]
@@ -238,7 +243,9 @@ class Recorder:
         self.rec.log("/signals/magnetometer/A", rr.Scalars(float(count_a)))
         self.rec.log("/signals/magnetometer/B", rr.Scalars(float(count_b)))
 
-    def close(self) -> None:
+    def close(self, end_stream: bool = True) -> None:
+        """Send what is buffered and finalise the file; the stream stays open (for the next
+        twin's :class:`Recorder`) unless ``end_stream``."""
         for event in self._events:
             Scheduler.cancel(event)
         self.twin.flush_chip_signals()
@@ -250,6 +257,7 @@ class Recorder:
         self._log_paths()
         try:
             self.rec.flush()
-            self.rec.disconnect()
+            if end_stream:
+                self.rec.disconnect()
         except RuntimeError as error:
             raise RuntimeError(f"{self.path}: {error}") from error
