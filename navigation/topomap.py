@@ -39,6 +39,7 @@ from pathlib import Path
 FORMAT = "durham-topomap"
 VERSION = 3
 SENSORS = 8
+MAX_MAP_BYTES = 16 * 2**20  # CHOSEN: a map of thousands of nodes is well under 1 MB; more is not a map file
 
 
 def shifted_ranges(ranges: list[float], dx: float, dy: float) -> list[float]:
@@ -137,7 +138,9 @@ class TopoMap:
     def start(self, x: float, y: float, ranges: list[float], field_oe: list[float] | None = None,
               echoed: list[bool] | None = None) -> None:
         """Three nodes on an equilateral triangle (side delta) centred on the start, linked, holding
-        the start's readings (referred to each node with ``refer_to_node``)."""
+        the start's readings (referred to each node with ``refer_to_node``), checked as
+        :meth:`update`'s are."""
+        _check_sample(x, y, ranges, field_oe, "TopoMap.start")
         if self.nodes:
             raise ValueError("the map has already started")
         radius = self.delta_m / math.sqrt(3.0)
@@ -165,7 +168,9 @@ class TopoMap:
         return min(candidates, key=lambda n: (n.visits, n.id)).id
 
     def add_node(self, x: float, y: float, ranges: list[float], field_oe: list[float] | None = None) -> int:
-        """A node made by hand (a survey, §8.2's triangle), not by the delta rule; its id."""
+        """A node made by hand (a survey, §8.2's triangle), not by the delta rule; its id. Its
+        position and readings are checked as :meth:`update`'s are."""
+        _check_sample(x, y, ranges, field_oe, "TopoMap.add_node")
         return self._new_node(x, y, ranges, field_oe)
 
     def close_triangle(self, a: int, b: int, c: int) -> bool:
@@ -282,7 +287,11 @@ class TopoMap:
         :class:`MapFileError` naming the file and what is wrong."""
         path = Path(path)
         try:
-            text = path.read_bytes().decode("utf-8")
+            with open(path, "rb") as file:
+                raw = file.read(MAX_MAP_BYTES + 1)  # a device or a runaway file is not read without bound
+            if len(raw) > MAX_MAP_BYTES:
+                raise MapFileError(f"{path}: not a map file (larger than {MAX_MAP_BYTES // 2**20} MB)")
+            text = raw.decode("utf-8")
         except OSError as error:
             raise MapFileError(f"{path}: cannot read it ({error.strerror})") from None
         except UnicodeDecodeError:
@@ -291,6 +300,8 @@ class TopoMap:
             data = json.loads(text, parse_constant=_refuse_constant)
         except json.JSONDecodeError as error:
             raise MapFileError(f"{path}: not a map file (corrupted JSON at line {error.lineno})") from None
+        except RecursionError:
+            raise MapFileError(f"{path}: not a map file (its JSON is nested too deeply)") from None
         except ValueError as error:
             raise MapFileError(f"{path}: corrupted map ({error})") from None
         if not isinstance(data, dict) or data.get("format") != FORMAT:
@@ -386,16 +397,16 @@ def _echo_flags(echoed: list[bool] | None) -> list[bool]:
     return [bool(flag) for flag in echoed]
 
 
-def _check_sample(x: float, y: float, ranges, field_oe) -> None:
+def _check_sample(x: float, y: float, ranges, field_oe, caller: str = "TopoMap.update") -> None:
     for name, value in (("x", x), ("y", y)):
         if not finite_number(value):
-            raise ValueError(f"TopoMap.update: {name} must be a finite number, got {value!r}")
+            raise ValueError(f"{caller}: {name} must be a finite number, got {value!r}")
     for k, r in enumerate(ranges):
         if not finite_number(r) or r < 0:
-            raise ValueError(f"TopoMap.update: range {k} must be a finite number of metres, at least 0, got {r!r}")
+            raise ValueError(f"{caller}: range {k} must be a finite number of metres, at least 0, got {r!r}")
     for k, h in enumerate(field_oe or ()):
         if not finite_number(h):
-            raise ValueError(f"TopoMap.update: field component {k} must be a finite number, got {h!r}")
+            raise ValueError(f"{caller}: field component {k} must be a finite number, got {h!r}")
 
 
 def finite_number(value) -> bool:

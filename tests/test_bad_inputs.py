@@ -66,6 +66,13 @@ API = [
      "range 7 must be a finite number of metres, at least 0"),
     ("map field NaN", lambda: _map().update(0.0, 0.0, EIGHT, [math.nan, 0.0]), ValueError,
      "field component 0 must be a finite number"),
+    # issue 30: a node made by hand, and the start, took NaN and inf
+    ("map node NaN", lambda: _map().add_node(math.nan, 0.0, EIGHT), ValueError, "TopoMap.add_node: x must be a finite"),
+    ("map node range infinite", lambda: _map().add_node(0.0, 0.0, [math.inf] + EIGHT[1:]), ValueError,
+     "TopoMap.add_node: range 0 must be a finite number"),
+    ("map start infinite", lambda: _map().start(0.0, math.inf, EIGHT), ValueError, "TopoMap.start: y must be a finite"),
+    ("map start range NaN", lambda: _map().start(0.0, 0.0, EIGHT[:7] + [math.nan]), ValueError,
+     "TopoMap.start: range 7 must be a finite number"),
 ]
 
 

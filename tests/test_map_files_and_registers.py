@@ -62,6 +62,9 @@ BAD_FILES = [
     ("seven ranges", _set("nodes", 0, "ranges_m", [1.0] * 7), None, "must have 8 ranges"),
     ("link to no node", lambda d: d["links"].append([0, 999]), None, "bad link 0-999"),
     ("negative delta", _set("delta_m", -0.4), None, "delta_m must be positive"),
+    # issue 30: deep JSON let RecursionError out; a file of any size was read whole
+    ("deeply nested", None, b"[" * 200_000 + b"]" * 200_000, "its JSON is nested too deeply"),
+    ("larger than a map", None, b" " * (16 * 2**20 + 1), "not a map file \\(larger than 16 MB\\)"),
 ]
 
 
@@ -74,6 +77,11 @@ def test_a_damaged_map_file_is_refused_saying_what_is_wrong(tmp_path, good, labe
     with pytest.raises(MapFileError, match=message) as error:
         TopoMap.load(path)
     assert str(path) in str(error.value)
+
+
+def test_a_device_is_not_read_without_bound():
+    with pytest.raises(MapFileError, match="/dev/zero: not a map file \\(larger than 16 MB\\)"):
+        TopoMap.load("/dev/zero")
 
 
 def test_a_map_that_holds_a_nan_cannot_be_saved_and_leaves_no_temporary_file(tmp_path, good):
