@@ -262,12 +262,18 @@ class SweepResult:
         return sum(r["status"] != "complete" for r in self.rows)
 
 
-def run_sweep(plan: SweepPlan, out_dir: Path, engine, progress: bool = True) -> SweepResult:
-    """Run the plan's specs not yet done on ``engine``; write the table, the summary, the plots.
-    One sweep at a time into a folder (a second is refused), never the committed ``results/``."""
+def check_sweep_folder(out_dir: Path) -> Path:
+    """A sweep's folder: not a file, not read-only, not the committed ``results/``."""
     out_dir = Path(out_dir)
     check_not_committed(out_dir)
     check_writable(out_dir)
+    return out_dir
+
+
+def run_sweep(plan: SweepPlan, out_dir: Path, engine, progress: bool = True) -> SweepResult:
+    """Run the plan's specs not yet done on ``engine``; write the table, the summary, the plots.
+    One sweep at a time into a folder (a second is refused), never the committed ``results/``."""
+    out_dir = check_sweep_folder(out_dir)
     with FolderLock(out_dir):
         return _run_sweep(plan, out_dir, engine, progress)
 

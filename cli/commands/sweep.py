@@ -8,7 +8,7 @@ from pathlib import Path
 
 from cli.common import EXIT_FAILED, EXIT_USAGE, check_out
 from experiments.engine import BACKENDS, EngineError, check_jobs, make_engine
-from experiments.sweep import check_plan, parse_grid, parse_ranges, parse_seeds, run_sweep
+from experiments.sweep import check_plan, check_sweep_folder, parse_grid, parse_ranges, parse_seeds, run_sweep
 from model.arenas import UnknownNameError
 
 USER_ERRORS = (UnknownNameError,)
@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Everything is checked (the experiment, every path and value, the engine) before the
     output folder is touched."""
-    out = Path(check_out(args.out) or Path("results") / "sweeps" / args.experiment)
+    out = check_sweep_folder(Path(check_out(args.out) or Path("results") / "sweeps" / args.experiment))
     if args.jobs is not None:
         check_jobs(args.jobs)
     plan = check_plan(args.experiment, parse_seeds(args.seeds), parse_grid(args.grid), parse_ranges(args.sample),
