@@ -67,9 +67,11 @@ _IN_TASK = False  # in a pool worker: whether a task is running (SIGTERM then st
 
 
 def _stop_worker(number: int, frame) -> None:
-    """SIGTERM in a pool worker: a run in progress stops cleanly (it marks its folder); an idle
-    worker ends at once, so it takes no queued task."""
+    """SIGTERM in a pool worker: a run in progress stops cleanly (it marks its folder, deaf to
+    the pool's further SIGTERMs while it does); an idle worker ends at once, so it takes no
+    queued task."""
     if _IN_TASK:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         raise Interrupted(number)
     os._exit(128 + number)
 
