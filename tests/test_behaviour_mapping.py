@@ -74,4 +74,4 @@ def test_the_recording_holds_the_map_growing_beside_the_robot(tmp_path):
     printed = subprocess.run([viewer, "rrd", "print", str(tmp_path / "recording.rrd")], capture_output=True, text=True,
                              timeout=120)
     text = printed.stdout + printed.stderr
-    assert "/world/map/nodes" in text and "/world/map/links" in text and "/world/robot/chassis" in text
+    assert "/world/map/nodes" in text and "/world/map/links" in text and "/world/robot/joints/root" in text

@@ -69,8 +69,10 @@ def test_recording_holds_the_robot_the_sonar_and_the_chip_signals(square_runs):
     printed = subprocess.run([viewer, "rrd", "print", str(rrd)], capture_output=True, text=True, timeout=120)
     assert printed.returncode == 0, printed.stderr
     text = printed.stdout + printed.stderr
-    for entity in ("/world/robot/chassis", "/world/robot/head", "/world/arena/wall_north", "/world/sonar/1",
-                   "/world/paths/truth", "/world/magnetometer", "/signals/drive/command",
+    for entity in ("/world/robot/visual_geometries/chassis", "/world/robot/visual_geometries/head",
+                   "/world/robot/joints/root", "/world/robot/joints/head", "/world/arena/wall_north",
+                   "/world/robot/head/sonar/1", "/world/paths/truth", "/world/robot/head/magnetometer",
+                   "/signals/drive/command",
                    "/signals/steering/position", "/signals/magnetometer/A"):
         assert entity in text, entity
     detailed = subprocess.run([viewer, "rrd", "print", "-vv", str(rrd)], capture_output=True, text=True, timeout=120)

@@ -1,27 +1,40 @@
 """Rerun recording of a twin run: optional, headless (to a .rrd file), never changing results.
 
-Entity tree (after Rerun's examples): ``/world/arena/<geom>`` static; ``/world/robot/<body>``
-moving, with its geoms beneath it; ``/world/paths/truth/<k>`` and ``/world/paths/odometry/<k>``
-(the paths in pieces of PATH_PIECE_S, so that logging them costs linear, not quadratic, time);
-``/world/sonar/<n>`` beams (green accepted, red rejected, grey first reading) and echo points
-(sent in columns, SONAR_BATCH readings at a time);
-``/world/magnetometer`` the field the head measured; ``/signals/<chip>/<signal>`` the chips'
-command, position, error, motor command and PWM as time series (sent in columns, a batch at a
-time). Simulated time is the ``sim_time`` timeline. It only reads the twin's state; it draws no random numbers.
-Its periodic work runs as observer events of the scheduler (the compiled loop runs between them).
+Entity tree (after Rerun's examples): ``/world/arena/<geom>`` static; ``/world/robot`` the robot
+from its URDF (``model/urdf.py``, logged by ``rerun.urdf``: ``visual_geometries/<link>/<geom>``
+and ``collision_geometries/...``, hidden in the blueprint), moved by one transform per joint at
+each recorded step, ``/world/robot/joints/<joint>`` (MuJoCo's joint values through the URDF's
+joints; ``root`` places the chassis in the world); ``/world/robot/head/sonar/<n>`` beams (green
+accepted, red rejected, grey first reading or no echo) with their echo points, and
+``/world/robot/head/magnetometer`` the field the head measured, both in the head's frame (sent
+in columns, SONAR_BATCH readings at a time); ``/world/paths/truth/<k>`` and
+``/world/paths/odometry/<k>`` (the paths in pieces of PATH_PIECE_S, so that logging them costs
+linear, not quadratic, time); ``/signals/<chip>/<signal>`` the chips' command, position, error,
+motor command and PWM, and ``/signals/magnetometer/A|B`` its counts, as time series (the chips'
+sent in columns, a batch at a time). Simulated time is the ``sim_time`` timeline.
+
+Beside the recording, a plain table of the truth's and the odometry's poses at POSE_RATE_HZ
+(:func:`trajectories_path`; columns TRAJECTORY_COLUMNS), readable without Rerun.
+
+It only reads the twin's state; it draws no random numbers. Its periodic work runs as observer
+events of the scheduler (the compiled loop runs between them).
 """
 
 from __future__ import annotations
 
+import csv
 import math
+import tempfile
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+import rerun.urdf as rru
 
 from controllers.hctl1100 import PWM_FULL_SCALE
+from model.urdf import robot_urdf
 from twin.runtime import Twin
 from twin.scheduler import Scheduler
 from twin.sensors.magnetometer import SENSOR_A, SENSOR_B, THESIS_COEFFICIENTS, field_from_counts
@@ -36,7 +49,26 @@ PATH_RATE_HZ = 2.0  # the present piece re-logged this often (its points kept at
 SONAR_BATCH = 512  # readings buffered before they are sent as columns (each send has a fixed cost)
 NO_ECHO_BEAM_M = 0.3  # a reading with no echo is drawn as a grey line this long from the transducer
 SIGNALS = ("command", "position", "error", "motor_command", "pwm")
+SIGNAL_COLOURS = {"command": (40, 120, 255), "position": (255, 140, 0), "error": (200, 0, 0),
+                  "motor_command": (0, 160, 0), "pwm": (120, 120, 120)}
+_URDF_PREFIX, _URDF_NAME = "world", "robot"  # rerun.urdf logs the robot at /<prefix>/<robot's name>
+ROBOT = f"/{_URDF_PREFIX}/{_URDF_NAME}"
+JOINTS = f"{ROBOT}/joints"  # one entity per joint: its transform over time
+HEAD = f"{ROBOT}/head"  # what the head carries (the sonar, the magnetometer), in its link's frame
+WORLD_FRAME = "tf#/world"  # Rerun's implicit frame of the /world entity
+OPEN_VIEW_RADIUS_M = 2.0  # the 3-D view's reach on an open floor (no walls to frame it)
+TRAJECTORY_COLUMNS = ("sim_time_s", "truth_x_m", "truth_y_m", "truth_yaw_rad",
+                      "odometry_x_m", "odometry_y_m", "odometry_theta_rad")
 _GREY, _GREEN, _RED = (160, 160, 160), (0, 180, 0), (220, 0, 0)
+
+
+def trajectories_path(recording: Path) -> Path:
+    """The trajectory table beside a recording: ``recording.rrd`` -> ``trajectories.csv``,
+    ``recording_<label>.rrd`` -> ``trajectories_<label>.csv``, ``<name>.rrd`` ->
+    ``<name>_trajectories.csv``."""
+    stem = recording.stem
+    name = "trajectories" + stem[len("recording"):] if stem.startswith("recording") else f"{stem}_trajectories"
+    return recording.with_name(name + ".csv")
 
 
 def _xyzw(wxyz) -> list[float]:
@@ -65,8 +97,54 @@ def _log_geom(rec: rr.RecordingStream, path: str, model: mujoco.MjModel, g: int)
                 static=True)
 
 
+def _log_robot(rec: rr.RecordingStream, twin: Twin) -> rru.UrdfTree:
+    """The robot's URDF (made from the same description as the twin's model) logged through
+    ``rerun.urdf``: its geometry and rest-pose joint transforms, static, under ROBOT."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "robot.urdf"
+        path.write_text(robot_urdf(twin.scene.description, name=_URDF_NAME))
+        tree = rru.UrdfTree.from_file_path(path, _URDF_PREFIX, static_transform_entity_path=f"{JOINTS}/rest_pose")
+    tree.log_urdf_to_recording(rec)
+    return tree
+
+
+def _site_in_body(model: mujoco.MjModel, name: str) -> tuple[str, np.ndarray, np.ndarray]:
+    """A site's body (its URDF link) and its position and rotation matrix in that body's frame."""
+    site = model.site(name)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, site.quat)
+    return model.body(int(site.bodyid[0])).name, site.pos.copy(), rot.reshape(3, 3)
+
+
+def arena_radius_m(model: mujoco.MjModel) -> float:
+    """How far the arena's geoms reach from its centre (OPEN_VIEW_RADIUS_M on an open floor)."""
+    reach = [float(np.linalg.norm(model.geom_pos[g][:2]) + model.geom_size[g].max()) for g in range(model.ngeom)
+             if model.geom_bodyid[g] == 0 and model.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
+    return max(reach, default=OPEN_VIEW_RADIUS_M)
+
+
+def blueprint(view_radius_m: float) -> rrb.Blueprint:
+    """The layout the recording opens on: the 3-D view from above the arena's south side,
+    looking down on its centre over the walls (the URDF's collision geometry hidden), beside
+    the drive chip, the steering chip and the magnetometer's counts."""
+    eye = rrb.EyeControls3D(position=[0.0, -view_radius_m, 1.6 * view_radius_m], look_target=[0.0, 0.0, 0.0],
+                            eye_up=[0.0, 0.0, 1.0])
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="/world", name="robot and arena", eye_controls=eye,
+                              overrides={f"{ROBOT}/collision_geometries": rrb.EntityBehavior(visible=False)}),
+            rrb.Vertical(rrb.TimeSeriesView(origin="/signals/drive", name="drive chip"),
+                         rrb.TimeSeriesView(origin="/signals/steering", name="steering chip"),
+                         rrb.TimeSeriesView(origin="/signals/magnetometer", name="magnetometer counts")),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
 class Recorder:
-    """Attaches to a twin and writes ``path``; call :meth:`close` at the end."""
+    """Attaches to a twin and writes ``path`` (and its trajectory table,
+    :func:`trajectories_path`); call :meth:`close` at the end."""
 
     def __init__(self, twin: Twin, path: Path, recording_id: str):
         self.twin = twin
@@ -75,47 +153,52 @@ class Recorder:
         rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
         rec.save(str(self.path))
         self.rec = rec
+        self.trajectories = trajectories_path(self.path)
+        self._table = self.trajectories.open("w", newline="")
+        self._rows = csv.writer(self._table)
+        self._rows.writerow(TRAJECTORY_COLUMNS)
         self._truth: list[list[float]] = []
         self._odometry: list[list[float]] = []
         self._piece = 0
         self._pose_times: list[float] = []
-        self._pose_translations: list[np.ndarray] = []
-        self._pose_quaternions: list[np.ndarray] = []
+        self._root_poses: list[np.ndarray] = []  # the chassis in the world: x y z, quaternion x y z w
+        self._joint_values: list[np.ndarray] = []
         self._signal_times: list[float] = []
         self._signal_rows: list[np.ndarray] = []
         m = twin.model
-        self._bodies = np.array([b for b in range(m.nbody) if m.body_rootid[b] == m.body("chassis").id])
-        start = twin.scene.arena.start_pose
-        self._start = start
-        rec.send_blueprint(rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Spatial3DView(origin="/world", name="robot and arena"),
-                rrb.Vertical(rrb.TimeSeriesView(origin="/signals/drive", name="drive chip"),
-                             rrb.TimeSeriesView(origin="/signals/steering", name="steering chip")),
-                column_shares=[3, 2],
-            ),
-            collapse_panels=True,
-        ))
+        self._chassis = m.body("chassis").id
+        self._start = twin.scene.arena.start_pose
+        rec.send_blueprint(blueprint(arena_radius_m(m)))
         rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for g in range(m.ngeom):
-            body = m.geom_bodyid[g]
-            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom_{g}"
-            if body == 0 and m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE:
-                _log_geom(rec, f"/world/arena/{name}", m, g)
-            elif body in self._bodies and m.geom_group[g] == 2:
-                _log_geom(rec, f"/world/robot/{m.body(body).name}/{name}", m, g)
+            if m.geom_bodyid[g] == 0 and m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE:
+                _log_geom(rec, f"/world/arena/{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f'geom_{g}'}",
+                          m, g)
+        tree = _log_robot(rec, twin)
+        self._joints = tree.joints()
+        self._joint_qpos = np.array([m.joint(j.name).qposadr[0] for j in self._joints])
+        self._root_frame = tree.root_link().name
+        self._sonar_sites = list(twin.sonar.site_ids)
+        self._sonar_frames = [_site_in_body(m, m.site(s).name) for s in self._sonar_sites]
+        for n, (frame, _, _) in enumerate(self._sonar_frames, start=1):
+            for path in (f"{HEAD}/sonar/{n}", f"{HEAD}/sonar/{n}/echo"):
+                rec.log(path, rr.CoordinateFrame(frame), static=True)
+        self._magnetometer = _site_in_body(m, "magnetometer")
+        rec.log(f"{HEAD}/magnetometer", rr.CoordinateFrame(self._magnetometer[0]), static=True)
         for chip in ("drive", "steering"):
-            for signal, colour in (("command", [40, 120, 255]), ("position", [255, 140, 0]), ("error", [200, 0, 0]),
-                                   ("motor_command", [0, 160, 0]), ("pwm", [120, 120, 120])):
-                rec.log(f"/signals/{chip}/{signal}", rr.SeriesLines(colors=[colour], names=signal), static=True)
+            for signal in SIGNALS:
+                rec.log(f"/signals/{chip}/{signal}", rr.SeriesLines(colors=[SIGNAL_COLOURS[signal]], names=signal),
+                        static=True)
+        for sensor, colour in (("A", [200, 0, 200]), ("B", [0, 150, 150])):
+            rec.log(f"/signals/magnetometer/{sensor}", rr.SeriesLines(colors=[colour], names=f"sensor {sensor}"),
+                    static=True)
         now = twin.time_s
         twin.log_chip_signals(SIGNAL_DECIMATION, self._take_signals)
         self._events = [twin.scheduler.every(1.0 / POSE_RATE_HZ, self._on_pose_time, "recording.poses",
                                              phase_s=now + 1.0 / POSE_RATE_HZ, observer=True),
                         twin.scheduler.every(1.0 / PATH_RATE_HZ, lambda t: self._log_paths(), "recording.paths",
                                              phase_s=now + 1.0 / PATH_RATE_HZ, observer=True)]
-        self._beams: dict[int, list[tuple]] = {}  # sensor -> (time, origin, axis, length, colour, radius, echo)
-        self._sonar_sites = list(twin.sonar.site_ids)
+        self._beams: dict[int, list[tuple]] = {}  # sensor -> (time, length, colour, radius, echo)
         self._buffered_readings = 0
         twin.reading_listeners.append(self._on_reading)
         twin.magnetometer_listeners.append(self._on_magnetometer)
@@ -150,23 +233,28 @@ class Recorder:
         self._signal_times, self._signal_rows = [], []
 
     def _log_poses(self) -> None:
+        """Buffer the robot's pose (the chassis in the world and every URDF joint's value, from
+        MuJoCo's state), extend the paths and write the trajectory table's row."""
         twin = self.twin
         d = twin.data
         self._pose_times.append(twin.time_s)
-        self._pose_translations.append(d.xpos[self._bodies])
-        self._pose_quaternions.append(d.xquat[self._bodies][:, [1, 2, 3, 0]])  # MuJoCo's wxyz as xyzw
+        self._root_poses.append(np.concatenate((d.xpos[self._chassis], d.xquat[self._chassis][[1, 2, 3, 0]])))
+        self._joint_values.append(d.qpos[self._joint_qpos].copy())
         if len(self._pose_times) >= POSE_BATCH:
             self._send_poses()
         piece = int(twin.time_s // PATH_PIECE_S)
         if piece != self._piece and self._truth:  # a new piece starts where the last ended
             self._log_paths()  # the old piece, complete
             self._piece, self._truth, self._odometry = piece, self._truth[-1:], self._odometry[-1:]
-        x, y = twin.truth.xy
-        self._truth.append([float(x), float(y), 0.002])
+        x, y = (float(v) for v in twin.truth.xy)
+        self._truth.append([x, y, 0.002])
         sx, sy, syaw = self._start
         o = twin.host.odometry
         c, s = math.cos(syaw), math.sin(syaw)
-        self._odometry.append([sx + c * o.x_m - s * o.y_m, sy + s * o.x_m + c * o.y_m, 0.004])
+        ox, oy = sx + c * o.x_m - s * o.y_m, sy + s * o.x_m + c * o.y_m
+        self._odometry.append([ox, oy, 0.004])
+        self._rows.writerow((repr(float(twin.time_s)), repr(x), repr(y), repr(float(twin.truth.yaw)),
+                             repr(ox), repr(oy), repr(syaw + o.theta_rad)))
 
     def _log_paths(self) -> None:
         """The present piece of each path, as it stands (at PATH_RATE_HZ: a strip re-logged at
@@ -178,40 +266,47 @@ class Recorder:
                                                                       colors=[colour], radii=[0.004]))
 
     def _send_poses(self) -> None:
+        """The buffered poses as columns: the chassis's frame in the world's, and each joint's
+        transform (``rerun.urdf`` computes it from the joint's value and its URDF origin)."""
         if not self._pose_times:
             return
         times = [rr.TimeColumn("sim_time", duration=self._pose_times)]
-        translations, quaternions = np.stack(self._pose_translations), np.stack(self._pose_quaternions)
-        for k, b in enumerate(self._bodies):
-            self.rec.send_columns(f"/world/robot/{self.twin.model.body(b).name}", indexes=times,
-                                  columns=rr.Transform3D.columns(translation=translations[:, k],
-                                                                 quaternion=quaternions[:, k]))
-        self._pose_times, self._pose_translations, self._pose_quaternions = [], [], []
+        count = len(self._pose_times)
+        root, values = np.stack(self._root_poses), np.stack(self._joint_values)
+        self.rec.send_columns(f"{JOINTS}/root", indexes=times,
+                              columns=rr.Transform3D.columns(translation=root[:, :3], quaternion=root[:, 3:],
+                                                             parent_frame=[WORLD_FRAME] * count,
+                                                             child_frame=[self._root_frame] * count))
+        for k, joint in enumerate(self._joints):
+            # MuJoCo's joint may pass its URDF limit by its constraint's softness: not clamped
+            self.rec.send_columns(f"{JOINTS}/{joint.name}", indexes=times,
+                                  columns=joint.compute_transform_columns(values[:, k].tolist(), clamp=False))
+        self._pose_times, self._root_poses, self._joint_values = [], [], []
 
     def _on_reading(self, reading, accepted) -> None:
         """Buffer the reading's beam (green accepted, red rejected, grey first reading or no
         echo) and echo point; sent as columns every SONAR_BATCH readings."""
-        data = self.twin.data
-        site = self._sonar_sites[reading.sensor]
         if reading.range_m is None:
             length, colour, radius = NO_ECHO_BEAM_M, _GREY, 0.002
         else:
             length, radius = reading.range_m, 0.003
             colour = _GREY if accepted is None else (_GREEN if accepted else _RED)
-        self._beams.setdefault(reading.sensor, []).append((self.twin.time_s, data.site_xpos[site].copy(),
-                                                           data.site_xmat[site][2::3].copy(), length, colour, radius,
+        self._beams.setdefault(reading.sensor, []).append((self.twin.time_s, length, colour, radius,
                                                            reading.range_m is not None))
         self._buffered_readings += 1
         if self._buffered_readings >= SONAR_BATCH:
             self._send_readings()
 
     def _send_readings(self) -> None:
+        """Each transducer's beams (and echo points) in its link's frame: from the transducer
+        along its axis, so the beam turns with the head."""
         for sensor, beams in self._beams.items():
-            times, origins, axes, lengths, colours, radii, echoed = (np.asarray(v) for v in zip(*beams))
-            ends = origins + axes * lengths[:, None]
-            strips = np.stack((origins, ends), axis=1).astype(np.float32)
+            times, lengths, colours, radii, echoed = (np.asarray(v) for v in zip(*beams))
+            _, origin, rot = self._sonar_frames[sensor]
+            ends = origin + rot[:, 2] * lengths[:, None]  # the site's z axis points outward
+            strips = np.stack((np.broadcast_to(origin, ends.shape), ends), axis=1).astype(np.float32)
             colours = colours.astype(np.uint8)
-            path = f"/world/sonar/{sensor + 1}"
+            path = f"{HEAD}/sonar/{sensor + 1}"
             self.rec.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=times)],
                                   columns=rr.LineStrips3D.columns(strips=strips, colors=colours,
                                                                   radii=radii.astype(np.float32)))
@@ -224,21 +319,20 @@ class Recorder:
 
     def _on_magnetometer(self, count_a: int, count_b: int) -> None:
         """The field the head measured (the robot's own calibration of its counts), drawn from
-        the magnetometer at 1 m per oersted, and the raw counts as time series."""
-        twin = self.twin
+        the magnetometer at 1 m per oersted in the head's frame, and the raw counts as time series."""
         self._time()
         ha = field_from_counts(count_a, SENSOR_A, THESIS_COEFFICIENTS["A"])
         hb = field_from_counts(count_b, SENSOR_B, THESIS_COEFFICIENTS["B"])
-        site = twin.model.site("magnetometer").id
-        rot = twin.data.site_xmat[site].reshape(3, 3)
+        _, origin, rot = self._magnetometer
         vector = rot[:, 0] * ha + rot[:, 1] * hb
-        self.rec.log("/world/magnetometer", rr.Arrows3D(vectors=[vector.tolist()],
-                                                         origins=[twin.data.site_xpos[site].tolist()],
-                                                         colors=[[200, 0, 200]]))
+        self.rec.log(f"{HEAD}/magnetometer", rr.Arrows3D(vectors=[vector.tolist()], origins=[origin.tolist()],
+                                                          colors=[[200, 0, 200]]))
         self.rec.log("/signals/magnetometer/A", rr.Scalars(float(count_a)))
         self.rec.log("/signals/magnetometer/B", rr.Scalars(float(count_b)))
 
     def close(self) -> None:
+        """Send what is buffered and finalise the recording and the table (each is tried; the
+        errors are raised together, each naming its file)."""
         for event in self._events:
             Scheduler.cancel(event)
         self.twin.flush_chip_signals()
@@ -248,8 +342,15 @@ class Recorder:
         self._log_poses()
         self._send_poses()
         self._log_paths()
-        try:
-            self.rec.flush()
-            self.rec.disconnect()
-        except RuntimeError as error:
-            raise RuntimeError(f"{self.path}: {error}") from error
+        errors = []
+        for path, finish in ((self.trajectories, self._table.close), (self.path, self._finish_recording)):
+            try:
+                finish()
+            except (OSError, RuntimeError) as error:
+                errors.append(f"{path}: {error}")
+        if errors:
+            raise RuntimeError("; ".join(errors))
+
+    def _finish_recording(self) -> None:
+        self.rec.flush()
+        self.rec.disconnect()
