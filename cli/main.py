@@ -157,7 +157,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    if not 1 <= args.port <= 65535:
+    if args.port is not None and not 1 <= args.port <= 65535:
         raise ValueError(f"--port must be a TCP port (1..65535), got {args.port}")
     return view(Path(args.file), web=args.web, web_port=args.port)
 
@@ -300,7 +300,8 @@ def build_parser() -> argparse.ArgumentParser:
     view = commands.add_parser("view", help="open a recording in the Rerun viewer (the web viewer without a display)")
     view.add_argument("file", metavar="FILE.rrd")
     view.add_argument("--web", action="store_true", help="serve it in Rerun's web viewer on 127.0.0.1 and print the address")
-    view.add_argument("--port", type=int, default=DEFAULT_WEB_PORT, help=f"the web viewer's port (default {DEFAULT_WEB_PORT})")
+    view.add_argument("--port", type=int, default=None,
+                      help=f"the web viewer's port (default {DEFAULT_WEB_PORT}, or a free one if that is taken)")
     view.set_defaults(func=_cmd_view)
 
     bench = commands.add_parser("bench", help="bare mj_step against the full twin")
