@@ -265,12 +265,13 @@ def build_parser() -> argparse.ArgumentParser:
     listing = commands.add_parser("list", help="list the experiments")
     listing.set_defaults(func=_cmd_list)
 
-    run = commands.add_parser("run", help="run one experiment: metrics.json, plots, recording.rrd")
+    run = commands.add_parser("run", help="run one experiment: metrics.json, plots, recording.rrd, trajectories.csv")
     run.add_argument("experiment", metavar="EXPERIMENT", help="its name (see `twin list`)")
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/EXPERIMENT)")
     run.add_argument("--seed", type=_seed, default=0, help="random seed (default 0); the same seed gives the same numbers")
     run.add_argument("--force", action="store_true", help="replace an output folder that holds other results")
-    run.add_argument("--no-rerun", action="store_true", help="do not write the Rerun recording")
+    run.add_argument("--no-rerun", action="store_true",
+                     help="do not write the Rerun recording (nor its trajectories.csv)")
     run.add_argument("--quick", action="store_true", help="a shortened variant (for tests)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="overrides",

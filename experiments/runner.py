@@ -1,4 +1,5 @@
-"""Runs one experiment into a folder (metrics.json, plots, recording.rrd), and many at once for a report."""
+"""Runs one experiment into a folder (metrics.json, plots, recording.rrd with its trajectories.csv), and many at
+once for a report."""
 
 from __future__ import annotations
 
