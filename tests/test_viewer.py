@@ -175,6 +175,19 @@ def _browser_or_skip():
     return sync_playwright
 
 
+def test_without_chromium_the_browser_test_skips_saying_why_but_fails_under_ci(monkeypatch):
+    monkeypatch.setattr(sys.modules[__name__], "CHROMIUM", Path("/nonexistent/chromium"))
+    for ci, outcome, message in ((None, pytest.skip.Exception, "no Chromium at /nonexistent/chromium"),
+                                 ("true", pytest.fail.Exception, "CI must run the browser test: no Chromium at")):
+        if ci is None:
+            monkeypatch.delenv("CI", raising=False)
+        else:
+            monkeypatch.setenv("CI", ci)
+        with pytest.raises(BaseException) as raised:  # a skip and a failure are both BaseExceptions
+            _browser_or_skip()
+        assert raised.type is outcome and message in str(raised.value), (ci, raised.type, raised.value)
+
+
 def _share_like(image: np.ndarray, rgb, tolerance: float = 0.03) -> float:
     """The share of ``image``'s pixels of ``rgb``'s colour whatever their shading: their
     chromaticity (each channel over the three's sum) within ``tolerance`` of its."""
