@@ -146,13 +146,19 @@ def test_the_default_port_taken_means_a_free_one_said_on_stderr(recording):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="without a display only Linux's viewer exits at once")
 def test_the_native_viewer_listens_on_loopback_only(recording):
-    """Rerun's native viewer, started as `twin view` starts it; with no display it stops after
-    opening its gRPC server, which says where it listens."""
-    done = subprocess.run(native_command(recording), env=dict(HEADLESS, NO_COLOR="1", RUST_LOG="info"),
-                          capture_output=True, text=True, timeout=60)
-    said = re.sub(r"\x1b\[[0-9;]*m", "", done.stdout + done.stderr)
-    assert "Listening for gRPC connections on 127.0.0.1:" in said, said
-    assert "0.0.0.0" not in said
+    """Rerun's native viewer, started as `twin view` starts it; with no display it stops at once,
+    mostly after its gRPC server has said where it listens (a race: tried until it has)."""
+    command = native_command(recording)
+    assert command[command.index("--bind") + 1] == LOOPBACK
+    heard = []
+    for _ in range(12):
+        done = subprocess.run(command, env=dict(HEADLESS, NO_COLOR="1", RUST_LOG="info"), capture_output=True,
+                              text=True, timeout=60)
+        said = re.sub(r"\x1b\[[0-9;]*m", "", done.stdout + done.stderr)
+        heard += re.findall(r"Listening for gRPC connections on (\S+?):\d+", said)
+        if heard:
+            break
+    assert heard and set(heard) == {LOOPBACK}, heard
 
 
 # ---------------------------------------------------------------------------------- the browser
@@ -202,13 +208,16 @@ _NETWORK_ERRORS = ("Failed to load resource: net::ERR_", "TypeError: Failed to f
 
 
 def _viewer_copy(page, path: Path) -> set[str]:
-    """The recording as the viewer holds it (its own encoding of its store), written to ``path``;
-    its entity paths, or none yet."""
+    """The recording as the viewer holds it (the web viewer's own encoding of its store, through
+    the handle its page keeps in ``window._handle``), written to ``path``; its entity paths, or
+    none yet."""
     data = page.evaluate("""() => {
         let bytes;
         try { bytes = window._handle.save_recording(); } catch (e) { return ""; }
         let text = "";
-        for (let i = 0; i < bytes.length; i += 32768) text += String.fromCharCode.apply(null, bytes.subarray(i, i + 32768));
+        for (let i = 0; i < bytes.length; i += 32768) {
+            text += String.fromCharCode.apply(null, bytes.subarray(i, i + 32768));
+        }
         return btoa(text);
     }""")
     if not data:

@@ -178,8 +178,8 @@ class Recorder:
         self._joints = tree.joints()
         self._joint_qpos = np.array([m.joint(j.name).qposadr[0] for j in self._joints])
         self._root_frame = tree.root_link().name
-        self._sonar_sites = list(twin.sonar.site_ids)
-        self._sonar_frames = [_site_in_body(m, m.site(s).name) for s in self._sonar_sites]
+        # the transducers and the magnetometer are the head's sites: drawn in its link's frame
+        self._sonar_frames = [_site_in_body(m, m.site(int(s)).name) for s in twin.sonar.site_ids]
         for n, (frame, _, _) in enumerate(self._sonar_frames, start=1):
             for path in (f"{HEAD}/sonar/{n}", f"{HEAD}/sonar/{n}/echo"):
                 rec.log(path, rr.CoordinateFrame(frame), static=True)

@@ -8,6 +8,7 @@ passed over (the default)."""
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import socket
@@ -109,8 +110,9 @@ def web_address(web_port: int, grpc_port: int) -> str:
 
 
 def _last_line(log) -> str:
+    """The viewer's last message, without its terminal colours."""
     log.seek(0)
-    lines = log.read().decode(errors="replace").strip().splitlines()
+    lines = re.sub(r"\x1b\[[0-9;]*m", "", log.read().decode(errors="replace")).strip().splitlines()
     return lines[-1] if lines else "no message"
 
 
@@ -130,7 +132,7 @@ def serve_web(path: Path, web_port: int, log) -> tuple[subprocess.Popen, str]:
             raise ViewerError(f"Rerun's web viewer did not start on port {web_port}: {_last_line(log)}")
         try:
             with urllib.request.urlopen(f"http://{LOOPBACK}:{web_port}/", timeout=1.0) as page:
-                if page.status == 200:
+                if page.status == 200 and server.poll() is None:  # the page is ours: our server lives
                     return server, web_address(web_port, grpc_port)
         except OSError:
             time.sleep(0.2)
