@@ -84,7 +84,9 @@ def test_reset_with_a_recording_starts_a_new_file_and_keeps_the_first(tmp_path):
     robot.reset(seed=1)
     robot.close()
     assert path.stat().st_size == first > 10_000
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.reset-1.rrd", "run.reset-2.rrd", "run.rrd"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [  # each recording with its trajectory table
+        "run.reset-1.rrd", "run.reset-1_trajectories.csv", "run.reset-2.rrd", "run.reset-2_trajectories.csv",
+        "run.rrd", "run_trajectories.csv"]
     assert (tmp_path / "run.reset-1.rrd").stat().st_size > 10_000
 
 

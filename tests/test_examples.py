@@ -34,11 +34,11 @@ def readme_python_blocks() -> list[str]:
 
 def test_the_readme_has_the_python_blocks_this_file_runs():
     blocks = readme_python_blocks()
-    assert len(blocks) == 3
+    assert len(blocks) >= 4  # an experiment, reading a recording back, the API, Gymnasium
     assert any("env.render()" in block for block in blocks)
 
 
-@pytest.mark.parametrize("index", range(3))
+@pytest.mark.parametrize("index", range(len(readme_python_blocks())))
 def test_every_python_block_of_the_readme_runs_with_mujoco_gl_unset(tmp_path, index):
     block = readme_python_blocks()[index]
     (tmp_path / "block.py").write_text(block)

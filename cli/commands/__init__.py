@@ -13,7 +13,7 @@ COMMANDS = {
     "render": "render the robot off-screen to a PNG",
     "design": "the linear design model of the drive loop (§7.2)",
     "list": "list the experiments",
-    "run": "run one experiment: metrics.json, plots, recording.rrd",
+    "run": "run one experiment: metrics.json, plots, recording.rrd, trajectories.csv",
     "sweep": "one experiment over seeds and parameter values, in parallel",
     "view": "open a recording in the Rerun viewer (the web viewer without a display)",
     "bench": "bare mj_step against the full twin",

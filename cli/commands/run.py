@@ -33,7 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true",
                         help="replace an output folder that holds another experiment's run (never files no run "
                              "wrote, nor a folder holding the working directory)")
-    parser.add_argument("--no-rerun", action="store_true", help="do not write the Rerun recording")
+    parser.add_argument("--no-rerun", action="store_true",
+                        help="do not write the Rerun recording (nor its trajectories.csv)")
     parser.add_argument("--quick", action="store_true", help="a shortened variant (for tests)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="overrides",

@@ -14,11 +14,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE.rrd")
     parser.add_argument("--web", action="store_true",
                         help="serve it in Rerun's web viewer on 127.0.0.1 and print the address")
-    parser.add_argument("--port", type=int, default=DEFAULT_WEB_PORT,
-                        help=f"the web viewer's port (default {DEFAULT_WEB_PORT})")
+    parser.add_argument("--port", type=int, default=None,
+                        help=f"the web viewer's port (default {DEFAULT_WEB_PORT}, or a free one if that is taken)")
 
 
 def run(args: argparse.Namespace) -> int:
-    if not 1 <= args.port <= 65535:
+    if args.port is not None and not 1 <= args.port <= 65535:
         raise ValueError(f"--port must be a TCP port (1..65535), got {args.port}")
     return view(Path(args.file), web=args.web, web_port=args.port)
