@@ -142,6 +142,9 @@ def test_the_default_port_taken_means_a_free_one_said_on_stderr(recording):
             holder.close()
     assert f"twin: port {DEFAULT_WEB_PORT} is in use: serving the web viewer on port {chosen} instead" in err
     assert server.returncode == 130 and "Traceback" not in err
+    time.sleep(1.0)
+    with pytest.raises(OSError):  # Ctrl-C at once after the address stopped the viewer too
+        socket.create_connection((LOOPBACK, chosen), timeout=1).close()
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="without a display only Linux's viewer exits at once")
@@ -261,6 +264,9 @@ def test_the_web_viewer_in_chromium_shows_the_recording(tmp_path, recording):
     finally:
         server.send_signal(signal.SIGINT)
         server.communicate(timeout=30)
+    time.sleep(1.0)
+    with pytest.raises(OSError):  # the viewer stopped with `twin view`
+        socket.create_connection((LOOPBACK, port), timeout=1).close()
     missing = sorted(expected - shown)
     assert not missing, f"the viewer lacks {len(missing)} of {len(expected)} entities, e.g. {missing[:5]}"
     local = [(status, url) for status, url in responses if url.startswith(f"http://{LOOPBACK}:")]

@@ -126,18 +126,21 @@ def serve_web(path: Path, web_port: int, log) -> tuple[subprocess.Popen, str]:
     server = subprocess.Popen([rerun_executable(), "--serve-web", "--bind", LOOPBACK, "--web-viewer-port",
                                str(web_port), "--port", str(grpc_port), str(path)],
                               stdout=subprocess.DEVNULL, stderr=log, start_new_session=True)
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while time.monotonic() < deadline:
-        if server.poll() is not None:
-            raise ViewerError(f"Rerun's web viewer did not start on port {web_port}: {_last_line(log)}")
-        try:
-            with urllib.request.urlopen(f"http://{LOOPBACK}:{web_port}/", timeout=1.0) as page:
-                if page.status == 200 and server.poll() is None:  # the page is ours: our server lives
-                    return server, web_address(web_port, grpc_port)
-        except OSError:
-            time.sleep(0.2)
-    stop_server(server)
-    raise ViewerError(f"Rerun's web viewer did not answer on port {web_port} within {START_TIMEOUT_S:.0f} s")
+    try:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while time.monotonic() < deadline:
+            if server.poll() is not None:
+                raise ViewerError(f"Rerun's web viewer did not start on port {web_port}: {_last_line(log)}")
+            try:
+                with urllib.request.urlopen(f"http://{LOOPBACK}:{web_port}/", timeout=1.0) as page:
+                    if page.status == 200 and server.poll() is None:  # the page is ours: our server lives
+                        return server, web_address(web_port, grpc_port)
+            except OSError:
+                time.sleep(0.2)
+        raise ViewerError(f"Rerun's web viewer did not answer on port {web_port} within {START_TIMEOUT_S:.0f} s")
+    except BaseException:  # a failure, or Ctrl-C while it starts: the server goes too
+        stop_server(server)
+        raise
 
 
 def view(path: Path, web: bool = False, web_port: int | None = None) -> int:
@@ -151,8 +154,8 @@ def view(path: Path, web: bool = False, web_port: int | None = None) -> int:
     port = choose_web_port(web_port)
     with tempfile.TemporaryFile() as log:
         server, address = serve_web(path, port, log)
-        print(f"open {address} in a browser (Ctrl-C stops the viewer)", flush=True)
-        try:
+        try:  # from here on, however the command ends, the server stops with it
+            print(f"open {address} in a browser (Ctrl-C stops the viewer)", flush=True)
             code = server.wait()
         finally:
             stop_server(server)
