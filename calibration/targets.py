@@ -1,14 +1,16 @@
 """Calibration: the model's unknown physical parameters fitted, once, to the calibration targets
 the spec names (experiments.md, sensors.md), and how far every target is from its figure.
 
-Fitted here (the results are in the one parameter set, model/params.py, and in RESULTS.md):
+Fitted here (the results go into model/fitted.json with `twin calibrate --write`, the intervals
+into RESULTS.md with `--results`):
 * the drive motor's back-EMF constant and armature resistance, to the plant identified on the
   robot: 30 cm/s at 12 V (K_MV = 0.025 m/(V s)) and T_M = 0.15 s (§7.2), measured on the whole
   twin (every inertia, contact and belt of the model), open loop at full PWM;
 * the drive gearbox's friction, its sliding level and its breakaway (static) ratio, to the case-1
   step's 24% overshoot and its final value short of the command (§7.2a: "static friction and
-  backlash"), the plant's K and R refitted at every trial (the friction slows the plant), so
-  that the step and the plant are met together;
+  backlash"), fitted with K and R (the friction slows the plant), so that the step and the plant
+  are met together: four bounded unknowns on mujoco.sysid's least squares (calibration/identify.py),
+  with their intervals and what the targets do not determine (RESULTS.md);
 * the office tile's spin (scrub) coefficient, to the 57 mNm the steering stepper needs on tile
   (§6.3), measured as the stepper's torque through the steady part of a turn.
 
@@ -38,6 +40,7 @@ from model.arenas import FLOOR_TYPES, FloorType
 from model.drive_motor import drive_motor_constants
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import load_scene
+from calibration.identify import PROBE_RELATIVE_STEP, Fit, Unknown, least_squares, with_values
 from twin.runtime import Twin, TwinConfig
 from twin.sensors.sonar import SonarArray
 
@@ -45,14 +48,30 @@ TARGET_SPEED_M_S = thesis.DRIVE_SPEED_AT_12_V_M_S  # §7.2: about 30 cm/s at 12 
 TARGET_T_M_S = thesis.DRIVE_TIME_CONSTANT_S  # §7.2
 TARGET_STEERING_TORQUE_NM = thesis.STEERING_TORQUE_ON_TILE_NM  # §6.3: on office floor tile, at the motor
 TARGET_CASE1_OVERSHOOT_PCT = thesis.STEP_CASE_1["overshoot_pct"]  # §7.2a, over the robot's final value
-# The gearbox friction's fit (two unknowns, the case-1 step's overshoot and its final value short
-# of the command): a grid of sliding levels F_c (N m) by breakaway ratios F_s / F_c. Where a loop
-# with static friction comes to rest jumps about with every parameter (calibration/RESULTS.md), so
-# the fit is a grid, not a descent: of the points whose step stops short of the command, the one
-# whose overshoot is nearest the robot's 24% (a tie goes to the smaller ratio, then friction).
-FRICTION_GRID_NM = tuple(round(0.0025 * i, 4) for i in range(8, 81))  # 0.02 to 0.2 N m
-BREAKAWAY_RATIOS = (1.0, 1.25, 1.5, 2.0, 2.5, 3.0)
-PLANT_ITERATIONS = 3  # K and R from their first guesses to within 0.3% of the plant's targets
+SPEED_TOLERANCE, T_M_TOLERANCE, OVERSHOOT_TOLERANCE, TORQUE_TOLERANCE = 0.01, 0.02, 0.10, 0.05  # relative
+# The case-1 final value is an inequality (short of the command, §7.2a): its residual is the
+# encoder counts beyond the last count but one short of it (zero there and shorter), one count
+# weighing as much as one tolerance of another target, so the fit keeps a count's margin.
+FINAL_MARGIN_COUNTS = 1.5
+_DERIVED = drive_motor_constants(DEFAULT_PARAMS.with_changes(drive={"back_emf_v_s_per_rad": None,
+                                                                     "armature_resistance_ohm": None}))
+# The drive's unknowns, bounded (calibration/identify.py); first guesses: K and R derived from T_M
+# and K_MV without friction (model/drive_motor.py), a friction of a third of the motor's rated
+# torque (0.3 N m, §6.3) and a breakaway of twice it. Bounds: physical ranges, not the answer.
+DRIVE_UNKNOWNS = (
+    Unknown("drive.gearbox_friction_nm", 0.1, (0.0, 0.3), "N m", "gearbox sliding friction F_c"),
+    Unknown("drive.gearbox_breakaway_ratio", 2.0, (1.0, 4.0), "", "gearbox breakaway ratio F_s / F_c"),
+    Unknown("drive.back_emf_v_s_per_rad", _DERIVED.back_emf_v_s_per_rad, (1.0, 4.0), "V s/rad",
+            "drive back-EMF constant K"),
+    Unknown("drive.armature_resistance_ohm", _DERIVED.armature_resistance_ohm, (5.0, 60.0), "ohm",
+            "drive armature resistance R"),
+)
+DRIVE_RESIDUALS = ("drive speed at 12 V", "T_M", "case-1 overshoot", "case-1 final value (counts past the margin)")
+SPIN_UNKNOWN = Unknown("floor.tile.spin_m", 0.0095, (0.001, 0.05), "m",  # first guess: the tyre issue's
+                       "tile spin (scrub) coefficient")
+# Held at their CHOSEN values (model/params.py); their identifiability is measured, not assumed.
+CHOSEN_DRIVE = (("drive.gearbox_stribeck_speed_rad_s", "rad/s", "gearbox Stribeck speed w_s"),
+                ("drive.backlash_deg", "degree", "drive backlash"))
 STEER_TURN_DEG = 90.0
 
 
@@ -101,38 +120,12 @@ def measure_plant(params: RobotParams) -> tuple[float, float]:
     return v_ss, float(t[np.argmax(v >= 0.632 * v_ss)])
 
 
-def fit_plant(params: RobotParams, iterations: int = 3) -> tuple[RobotParams, tuple[float, float]]:
-    """Back-EMF K and resistance R such that the twin's plant has the thesis's speed and T_M:
-    speed goes as 1/K, T_M as R/K^2 (module drive_motor)."""
-    c = drive_motor_constants(params)
-    k, r = c.back_emf_v_s_per_rad, c.armature_resistance_ohm
-    for _ in range(iterations):
-        p = params.with_changes(drive={"back_emf_v_s_per_rad": k, "armature_resistance_ohm": r})
-        speed, t_m = measure_plant(p)
-        k_new = k * speed / TARGET_SPEED_M_S
-        r = r * (TARGET_T_M_S / t_m) * (k_new / k) ** 2
-        k = k_new
-    fitted = params.with_changes(drive={"back_emf_v_s_per_rad": k, "armature_resistance_ohm": r})
-    return fitted, measure_plant(fitted)
-
-
 def measure_case1_step(params: RobotParams) -> StepFigures:
     """The case-1 0.1 m step (§7.2a) on the twin, as long as the experiment records it: its
     figures, the rise to the first crossing of the final value (the thesis's own, RESULTS.md)."""
     context = ExperimentContext(out_dir=Path("."), rerun=False, progress=False, params=params)
     t, y, _, _ = step_on_twin(context, "1", SUITE["step-response"].full["record_s"])
     return step_figures(t, y)
-
-
-def friction_trial(params: RobotParams, friction: float, ratio: float = 1.0) -> tuple[RobotParams, StepFigures]:
-    """One trial of the friction fit: K and R refitted to the plant at the sliding friction
-    ``friction`` and breakaway ratio ``ratio``, from their first guesses (derived from T_M and
-    K_MV, model/drive_motor.py), so that a trial depends on its friction alone and a refit of a
-    fitted set finds it again; then the case-1 step."""
-    trial = params.with_changes(drive={"gearbox_friction_nm": friction, "gearbox_breakaway_ratio": ratio,
-                                       "back_emf_v_s_per_rad": None, "armature_resistance_ohm": None})
-    fitted, _ = fit_plant(trial, iterations=PLANT_ITERATIONS)
-    return fitted, measure_case1_step(fitted)
 
 
 def run_tasks(tasks: dict, engine=None, progress: Callable[[int, int], None] | None = None) -> dict:
@@ -159,25 +152,48 @@ def stops_short(step: StepFigures) -> bool:
     return 0.0 < step.final_value_m < thesis.STEP_CASE_1["step_m"]
 
 
-def choose_friction(trials: dict[tuple[float, float], StepFigures]) -> tuple[float, float]:
-    """The (sliding friction, breakaway ratio) of the fit (FRICTION_GRID_NM's comment): the
-    overshoot nearest the target among the trials that stop short, else among all of them (the
-    report then shows the final value's miss)."""
-    short = {key: step for key, step in trials.items() if stops_short(step)}
-    pool = short or trials
-    return min(pool, key=lambda key: (abs(pool[key].overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT), key[1], key[0]))
+def drive_residuals(params: RobotParams, values: dict[str, float]) -> np.ndarray:
+    """The drive's targets at ``values`` (the plant, then the case-1 step on the twin with its
+    chips), each error in units of its tolerance; the final value's as FINAL_MARGIN_COUNTS says."""
+    trial = with_values(params, values)
+    speed, t_m = measure_plant(trial)
+    step = measure_case1_step(trial)
+    counts_per_m = trial.odometry.counts_per_m
+    past = step.final_value_m * counts_per_m - (thesis.STEP_CASE_1["step_m"] * counts_per_m - FINAL_MARGIN_COUNTS)
+    return np.array([(speed - TARGET_SPEED_M_S) / (SPEED_TOLERANCE * TARGET_SPEED_M_S),
+                     (t_m - TARGET_T_M_S) / (T_M_TOLERANCE * TARGET_T_M_S),
+                     (step.overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT) / (OVERSHOOT_TOLERANCE * TARGET_CASE1_OVERSHOOT_PCT),
+                     max(0.0, past)])
 
 
-def fit_gearbox_friction(params: RobotParams, engine=None, grid_nm=FRICTION_GRID_NM, ratios=BREAKAWAY_RATIOS,
-                         progress: Callable[[int, int], None] | None = None) -> tuple[RobotParams, StepFigures]:
-    """The gearbox's sliding friction and breakaway ratio (with K and R refitted to the plant at
-    each) that give the case-1 step the robot's overshoot and a final value short of the command
-    (choose_friction); every grid point is an independent trial, on ``engine`` when one is given.
-    Returns the fitted parameters and their step's figures."""
-    keys = [(f, r) for r in ratios for f in grid_nm]
-    done = run_tasks({f"{f:g}/{r:g}": partial(friction_trial, params, f, r) for f, r in keys}, engine, progress)
-    results = {(f, r): done[f"{f:g}/{r:g}"] for f, r in keys}
-    return results[choose_friction({key: step for key, (_, step) in results.items()})]
+def fit_drive(params: RobotParams, start: dict[str, float] | None = None) -> Fit:
+    """The drive's four unknowns (DRIVE_UNKNOWNS) fitted together to the plant and the case-1
+    step (calibration/identify.py), from their first guesses or ``start``; the fit's ``extra``
+    holds the Jacobian columns of the CHOSEN drive parameters at the optimum (identifiability)."""
+    fit = least_squares(DRIVE_UNKNOWNS, partial(drive_residuals, params), DRIVE_RESIDUALS, start)
+    fit.extra["probes"] = probes = {}
+    fitted = with_values(params, fit.values)
+    for key in ("drive.gearbox_breakaway_ratio", *(key for key, _, _ in CHOSEN_DRIVE)):
+        value = getattr(fitted.drive, key.split(".", 1)[1])
+        step = PROBE_RELATIVE_STEP * value
+        probes[key] = (value, step, drive_residuals(with_values(fitted, {key: value + step}), {}) - fit.residuals)
+    fit.evaluations += len(probes)
+    return fit
+
+
+def plant_residuals(params: RobotParams, values: dict[str, float]) -> np.ndarray:
+    """The plant's two targets at ``values`` (K and R), in units of their tolerances."""
+    speed, t_m = measure_plant(with_values(params, values))
+    return np.array([(speed - TARGET_SPEED_M_S) / (SPEED_TOLERANCE * TARGET_SPEED_M_S),
+                     (t_m - TARGET_T_M_S) / (T_M_TOLERANCE * TARGET_T_M_S)])
+
+
+def fit_plant(params: RobotParams) -> tuple[RobotParams, tuple[float, float]]:
+    """K and R alone (the friction held) fitted to the plant's speed and T_M: the parameters and
+    the plant they give."""
+    fit = least_squares(DRIVE_UNKNOWNS[2:], partial(plant_residuals, params), DRIVE_RESIDUALS[:2])
+    fitted = with_values(params, fit.values)
+    return fitted, measure_plant(fitted)
 
 
 def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
@@ -198,21 +214,20 @@ def _twin_on(floor: FloorType, params: RobotParams) -> Twin:
     return Twin(TwinConfig(floor=floor.name), params, scene=load_scene("open", floor, params))
 
 
-def fit_tile_spin(params: RobotParams, iterations: int = 3) -> tuple[float, float]:
-    """The tile's spin coefficient giving the 57 mNm steering torque (torque ~ coefficient)."""
+def tile_with_spin(spin: float) -> FloorType:
     tile = FLOOR_TYPES["tile"]
-    spin = tile.friction[1]
-    torque = measure_steering_torque(params, tile)
-    for _ in range(iterations):
-        floor = FloorType(tile.name, (tile.friction[0], spin, tile.friction[2]), tile.roughness_m, tile.rgba,
-                          tile.description)
-        torque = measure_steering_torque(params, floor)
-        if torque <= 0:
-            break
-        spin *= TARGET_STEERING_TORQUE_NM / torque
-    floor = FloorType(tile.name, (tile.friction[0], spin, tile.friction[2]), tile.roughness_m, tile.rgba,
-                      tile.description)
-    return spin, measure_steering_torque(params, floor)
+    return FloorType(tile.name, (tile.friction[0], spin, tile.friction[2]), tile.roughness_m, tile.rgba, tile.description)
+
+
+def fit_tile_spin(params: RobotParams, start: float | None = None) -> Fit:
+    """The tile's spin coefficient giving the 57 mNm steering torque (§6.3), one bounded unknown
+    on the same least squares; the drive's unknowns do not enter the stepper's torque."""
+    def residual(values: dict[str, float]) -> np.ndarray:
+        torque = measure_steering_torque(params, tile_with_spin(values[SPIN_UNKNOWN.key]))
+        return np.array([(torque - TARGET_STEERING_TORQUE_NM) / (TORQUE_TOLERANCE * TARGET_STEERING_TORQUE_NM)])
+
+    return least_squares((SPIN_UNKNOWN,), residual, ("steering torque on tile",),
+                         None if start is None else {SPIN_UNKNOWN.key: start})
 
 
 def _magnetometer_figures():
@@ -221,21 +236,29 @@ def _magnetometer_figures():
 
 
 def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=None,
-              progress: Callable[[int, int], None] | None = None) -> tuple[list[TargetResult], dict]:
-    """Run the fits (or only measure, ``fit=False``) and compare every target; the independent
-    trials and measurements run on ``engine`` when one is given (the same figures either way);
-    ``progress(done, total)`` follows the friction grid."""
+              progress: Callable[[str], None] | None = None) -> tuple[list[TargetResult], dict, dict]:
+    """Run the fits (or only measure, ``fit=False``) and compare every target: (the targets,
+    the fitted values, the fits by name: "drive", "spin"). The fits run here in turn (each
+    least-squares step needs the last); the final, independent measurements run on ``engine``
+    when one is given (the same figures either way); ``progress(message)`` follows the fits."""
     fitted_values: dict = {}
+    fits: dict[str, Fit] = {}
     if fit:
-        params, step = fit_gearbox_friction(params, engine, progress=progress)
-        speed, t_m = measure_plant(params)
-        c = drive_motor_constants(params)
-        fitted_values["drive.gearbox_friction_nm"] = params.drive.gearbox_friction_nm
-        fitted_values["drive.gearbox_breakaway_ratio"] = params.drive.gearbox_breakaway_ratio
-        fitted_values["drive.back_emf_v_s_per_rad"] = c.back_emf_v_s_per_rad
-        fitted_values["drive.armature_resistance_ohm"] = c.armature_resistance_ohm
-        spin, torque = fit_tile_spin(params)
-        fitted_values["floor.tile.spin_m"] = spin
+        if progress is not None:
+            progress("the drive: speed, T_M and the case-1 step")
+        fits["drive"] = fit_drive(params)
+        params = with_values(params, fits["drive"].values)
+        if progress is not None:
+            progress(f"the drive: {fits['drive'].evaluations} twin runs; the tile's spin")
+        fits["spin"] = fit_tile_spin(params)
+        fitted_values.update(fits["drive"].values)
+        fitted_values.update(fits["spin"].values)
+        measured = run_tasks({"plant": partial(measure_plant, params),
+                              "torque": partial(measure_steering_torque, params,
+                                                tile_with_spin(fitted_values[SPIN_UNKNOWN.key])),
+                              "step": partial(measure_case1_step, params),
+                              "magnetometer": _magnetometer_figures}, engine)
+        (speed, t_m), torque, step = measured["plant"], measured["torque"], measured["step"]
     else:
         measured = run_tasks({"plant": partial(measure_plant, params),
                               "torque": partial(measure_steering_torque, params, FLOOR_TYPES["tile"]),
@@ -243,14 +266,16 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
                               "magnetometer": _magnetometer_figures}, engine)
         (speed, t_m), torque, step = measured["plant"], measured["torque"], measured["step"]
     results = [
-        TargetResult("drive speed at 12 V (§7.2)", TARGET_SPEED_M_S, speed, "m/s", 0.01, True),
-        TargetResult("drive mechanical time constant T_M (§7.2)", TARGET_T_M_S, t_m, "s", 0.02, True),
-        TargetResult("steering torque on tile (§6.3)", TARGET_STEERING_TORQUE_NM, torque, "N m", 0.05, True),
+        TargetResult("drive speed at 12 V (§7.2)", TARGET_SPEED_M_S, speed, "m/s", SPEED_TOLERANCE, True),
+        TargetResult("drive mechanical time constant T_M (§7.2)", TARGET_T_M_S, t_m, "s", T_M_TOLERANCE, True),
+        TargetResult("steering torque on tile (§6.3)", TARGET_STEERING_TORQUE_NM, torque, "N m", TORQUE_TOLERANCE,
+                     True),
     ]
     rise, case1 = step.rise_time_0_100_s, thesis.STEP_CASE_1
     command = case1["step_m"]
     results += [
-        TargetResult("case-1 step: overshoot (§7.2a)", TARGET_CASE1_OVERSHOOT_PCT, step.overshoot_pct, "%", 0.10, True),
+        TargetResult("case-1 step: overshoot (§7.2a)", TARGET_CASE1_OVERSHOOT_PCT, step.overshoot_pct, "%",
+                     OVERSHOOT_TOLERANCE, True),
         TargetResult("case-1 step: rise 0-100% (§7.2a)", case1["rise_time_0_100_s"], rise, "s", 0.10, False),
         TargetResult("case-1 step: first peak (§7.2a)", case1["peak_time_s"], step.peak_time_s, "s", 0.10, False),
         TargetResult("case-1 step: t_p - t_r (§7.2a)", case1["peak_minus_rise_s"], step.peak_time_s - rise, "s", 0.10,
@@ -267,7 +292,7 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
                      sonar.minimum_range_m("short"), "m", 0.0, False,
                      band=(thesis.SONAR_MIN_RANGE_SHORT_BEST_M, thesis.SONAR_MIN_RANGE_SHORT_M)),
     ]
-    sweep = measured["magnetometer"] if not fit else _magnetometer_figures()
+    sweep = measured["magnetometer"]
     for sensor in ("A", "B"):
         for key in ("T0", "Tmax", "Tmin"):
             results.append(TargetResult(f"magnetometer {sensor} {key} counts (§7.4)", thesis.MAGNETOMETER_COUNTS[sensor][key],
@@ -280,10 +305,12 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
     results.append(TargetResult(f"sonar short-mode error at 10 cm (Fig 7.6: at most {100 * worst:.2f} cm)", worst,
                                 None if short_error is None else short_error - thesis.SONAR_MIN_RANGE_SHORT_M, "m",
                                 0.0, False, band=(worst, 0.0)))
-    return results, fitted_values
+    return results, fitted_values, fits
 
 
-def format_results(results: list[TargetResult], fitted: dict) -> str:
+def format_results(results: list[TargetResult], fitted: dict, intervals: dict | None = None) -> str:
+    """The targets' table; the fitted values below it, each with its 95% interval from
+    ``intervals`` (key: [low, high], None where the targets do not determine it)."""
     lines = [f"{'target':<58}{'figure':>10}{'twin':>11}{'error':>9}  {'tolerance':>10}  status"]
     for r in results:
         err = r.relative_error
@@ -297,7 +324,10 @@ def format_results(results: list[TargetResult], fitted: dict) -> str:
                      + (f"  [{r.note}]" if r.note else ""))
     if fitted:
         lines.append("")
-        lines.append("fitted values (`twin calibrate --write` puts them into model/fitted.json):")
+        lines.append("fitted values (`twin calibrate --write` puts them into model/fitted.json), 95% intervals:")
+        intervals = intervals or {}
         for key, value in fitted.items():
-            lines.append(f"  {key} = {value:.6g}")
+            band = intervals.get(key)
+            lines.append(f"  {key} = {value:.6g}  " + (f"({band[0]:.4g} .. {band[1]:.4g})" if band else
+                                                        "(not determined by the targets)"))
     return "\n".join(lines)

@@ -2,7 +2,7 @@
 # Create the project's virtual environment in .venv when it is missing (or stale), then
 # print its python. Used by scripts/reproduce.sh and scripts/test.sh; needs only Python 3.11.
 # It installs the test tools, Ray (the `cluster` extra, so the Ray backend is tested too) and
-# pyarrow (the `parquet` extra), then compiles the twin's numba kernels once (twin/warmup.py,
+# pyarrow (the `parquet` extra) and mujoco.sysid's packages (the `sysid` extra: twin calibrate's fit), then compiles the twin's numba kernels once (twin/warmup.py,
 # about a minute, into the user's cache folder) so that the first run starts at once.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -14,7 +14,7 @@ if [ ! -x "$venv/bin/python" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; 
     echo "setting up $venv with $py ..." >&2
     "$py" -m venv "$venv"
     "$venv/bin/python" -m pip install --quiet --upgrade pip >&2
-    "$venv/bin/python" -m pip install --quiet -e "$root[test,cluster,parquet]" >&2
+    "$venv/bin/python" -m pip install --quiet -e "$root[test,cluster,parquet,sysid]" >&2
     (cd "$root" && "$venv/bin/python" -m twin.warmup --if-cold) >&2
     echo "$want" > "$stamp"
 fi

@@ -2,11 +2,13 @@
 
 import pytest
 
+import json
+from pathlib import Path
+
 from calibration.targets import (
-    TARGET_CASE1_OVERSHOOT_PCT, TARGET_SPEED_M_S, TARGET_STEERING_TORQUE_NM, TARGET_T_M_S, choose_friction,
-    fit_gearbox_friction, fit_plant, measure_case1_step, measure_plant, measure_steering_torque, stops_short,
+    TARGET_CASE1_OVERSHOOT_PCT, TARGET_SPEED_M_S, TARGET_STEERING_TORQUE_NM, TARGET_T_M_S, fit_drive, fit_plant,
+    measure_case1_step, measure_plant, measure_steering_torque, stops_short, with_values,
 )
-from experiments.suite.step_response import StepFigures
 from model.arenas import FLOOR_TYPES
 from model.drive_motor import drive_motor_constants
 from model.params import DEFAULT_PARAMS
@@ -47,7 +49,7 @@ def test_gearbox_friction_damps_the_coasting_bridge_and_the_averaging_bridge_dam
     """Without friction the coasting bridge's loop is lightly damped (its back-EMF brakes only
     while the bridge is on); friction damps it; the averaging bridge damps it more at any friction."""
     def overshoot(**drive):
-        fitted, _ = fit_plant(DEFAULT_PARAMS.with_changes(drive=drive), iterations=2)
+        fitted, _ = fit_plant(DEFAULT_PARAMS.with_changes(drive=drive))
         return measure_case1_step(fitted).overshoot_pct
 
     free, committed = overshoot(gearbox_friction_nm=0.0), overshoot(gearbox_friction_nm=0.1)
@@ -60,32 +62,27 @@ def test_committed_parameters_stop_the_case_1_step_short_of_the_command():
     assert stops_short(step) and step.final_value_m < 0.1  # §7.2a, fitted with the breakaway ratio
 
 
-def _step(overshoot_pct: float, final_m: float) -> StepFigures:
-    return StepFigures(0.3, overshoot_pct, 0.64, 1.0, final_m, 0.48)
+RECORDED_FIT = Path(__file__).resolve().parent.parent / "calibration" / "RESULTS.json"
 
 
-def test_the_friction_fit_takes_the_overshoot_nearest_the_target_among_steps_that_stop_short():
-    trials = {(0.10, 1.0): _step(24.0, 0.1024),  # the best overshoot, but past the command
-              (0.14, 1.0): _step(25.4, 0.09995),
-              (0.14, 2.0): _step(24.9, 0.0999),
-              (0.16, 1.0): _step(27.0, 0.0978)}
-    assert choose_friction(trials) == (0.14, 2.0)
-    assert choose_friction({k: v for k, v in trials.items() if k != (0.14, 2.0)}) == (0.14, 1.0)
-    ties = {(0.14, 2.0): _step(25.0, 0.0999), (0.14, 1.0): _step(25.0, 0.0999)}
-    assert choose_friction(ties) == (0.14, 1.0)  # a tie goes to the plainer friction
-    past = {(0.10, 1.0): _step(24.0, 0.1024), (0.12, 1.0): _step(30.0, 0.1010)}
-    assert choose_friction(past) == (0.10, 1.0)  # none stops short: the overshoot decides, the report shows it
-
-
-def test_friction_fit_recovers_the_committed_friction_from_a_frictionless_start():
-    start = DEFAULT_PARAMS.with_changes(drive={"gearbox_friction_nm": 0.0, "gearbox_breakaway_ratio": 1.0})
-    committed = DEFAULT_PARAMS.drive
-    grid = (0.10, committed.gearbox_friction_nm, 0.18)  # a small grid round it: the full one is `twin calibrate`
-    fitted, step = fit_gearbox_friction(start, grid_nm=grid, ratios=(1.0, committed.gearbox_breakaway_ratio))
-    assert fitted.drive.gearbox_friction_nm == pytest.approx(committed.gearbox_friction_nm)
-    assert fitted.drive.gearbox_breakaway_ratio == pytest.approx(committed.gearbox_breakaway_ratio)
-    assert stops_short(step)
-    assert step.overshoot_pct == pytest.approx(TARGET_CASE1_OVERSHOOT_PCT, rel=0.10)
-    speed, t_m = measure_plant(fitted)  # K and R refitted with it
+@pytest.mark.slow
+def test_a_refit_from_another_start_lands_inside_the_recorded_intervals_and_meets_the_targets():
+    """`twin calibrate --results` recorded the fit from the first guesses (calibration/RESULTS.json);
+    a fit from elsewhere in the bounds finds every determined unknown inside its interval."""
+    recorded = json.loads(RECORDED_FIT.read_text())["unknowns"]
+    start = {"drive.gearbox_friction_nm": 0.2, "drive.gearbox_breakaway_ratio": 3.0,
+             "drive.back_emf_v_s_per_rad": 2.6, "drive.armature_resistance_ohm": 26.0}
+    fit = fit_drive(DEFAULT_PARAMS, start)
+    determined = {k: v for k, v in recorded.items() if v["determined"] and k in fit.values}
+    assert set(determined) == {"drive.gearbox_friction_nm", "drive.back_emf_v_s_per_rad",
+                               "drive.armature_resistance_ohm"}
+    for key, r in determined.items():
+        assert abs(fit.values[key] - r["value"]) <= r["half_width_95"], key
+        assert abs(fit.values[key] - start[key]) > r["half_width_95"], key  # it moved: a real refit
+    fitted = with_values(DEFAULT_PARAMS, fit.values)
+    speed, t_m = measure_plant(fitted)
+    step = measure_case1_step(fitted)
     assert speed == pytest.approx(TARGET_SPEED_M_S, rel=0.01)
     assert t_m == pytest.approx(TARGET_T_M_S, rel=0.02)
+    assert step.overshoot_pct == pytest.approx(TARGET_CASE1_OVERSHOOT_PCT, rel=0.10)
+    assert stops_short(step)

@@ -106,8 +106,8 @@ def test_calibrate_write_goes_to_a_named_file_and_refuses_the_installed_package_
     from cli.main import main
 
     fits = []
-    monkeypatch.setattr(calibrate, "check_all", lambda **kwargs: fits.append(kwargs) or ([], dict(fitted.FITTED)))
-    monkeypatch.setattr(calibrate, "format_results", lambda results, values: "targets")
+    monkeypatch.setattr(calibrate, "check_all", lambda **kwargs: fits.append(kwargs) or ([], dict(fitted.FITTED), {}))
+    monkeypatch.setattr(calibrate, "format_results", lambda results, values, intervals=None: "targets")
     mine = tmp_path / "mine.json"
     assert main(["calibrate", "--quiet", "--write", str(mine)]) == 0
     assert fitted.load_fitted(mine) == fitted.FITTED and len(fits) == 1
