@@ -87,6 +87,11 @@ def fit_section(fits: dict[str, Fit], committed: dict[str, float], elapsed_s: fl
             f"none: not determined (bounds {u.bounds[0]:g} .. {u.bounds[1]:g})"
         out.append(f"| {u.label} ({u.unit or '-'}) | {u.first_guess:.4g} | {u.bounds[0]:g} .. {u.bounds[1]:g} | "
                    f"{fit.values[u.key]:.4g} | {interval} | {committed[u.key]:.4g} | {'yes' if inside else 'NO'} |")
+    out += ["", "The drive's least squares from each start (DRIVE_STARTS; the fit is the lowest sum of squares, "
+            "in tolerances squared):", "", "| start (F_c, ratio, K, R) | found | sum of squares |", "| --- | --- | --- |"]
+    for start, values, cost in drive.extra.get("starts", []):
+        out.append(f"| {', '.join(f'{v:.4g}' for v in start.values())} | "
+                   f"{', '.join(f'{v:.4g}' for v in values.values())} | {cost:.3g} |")
     names = ", ".join(f"{n} {v:+.2f}" for n, v in zip(drive.residual_names, drive.residuals))
     out += ["", f"Residuals at the fit (tolerances): {names}; steering torque {spin.residuals[0]:+.2f}.", "",
             "Correlation of the determined drive unknowns (the breakaway ratio held; the rows speed, T_M, overshoot):",

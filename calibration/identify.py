@@ -108,18 +108,25 @@ def parameter_dict(unknowns: Sequence[Unknown], start: dict[str, float] | None =
 
 
 def fd_jacobian(evaluate: Callable[[np.ndarray], np.ndarray], x: np.ndarray, r: np.ndarray,
-                bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """Forward differences with steps of FD_RELATIVE_STEP of each value (away from the nearer bound)."""
+                bounds: tuple[np.ndarray, np.ndarray], relative_step: float = FD_RELATIVE_STEP,
+                central: bool = False) -> np.ndarray:
+    """Forward (or ``central``) differences with steps of ``relative_step`` of each value (a
+    forward step away from the upper bound; a central one shortened to stay inside the bounds)."""
     x = np.asarray(x, float).ravel()
     lo, hi = bounds
     jac = np.zeros((len(r), len(x)))
     for k in range(len(x)):
-        step = FD_RELATIVE_STEP * max(abs(x[k]), 1e-2 * (hi[k] - lo[k]))
+        step = relative_step * max(abs(x[k]), 1e-2 * (hi[k] - lo[k]))
         if x[k] + step > hi[k]:
             step = -step
         xh = x.copy()
         xh[k] += step
-        jac[:, k] = (evaluate(xh) - r) / step
+        if central and x[k] - abs(step) >= lo[k]:
+            xl = x.copy()
+            xl[k] -= step
+            jac[:, k] = (evaluate(xh) - evaluate(xl)) / (2 * step)
+        else:
+            jac[:, k] = (evaluate(xh) - r) / step
     return jac
 
 
@@ -150,12 +157,18 @@ def tolerance_intervals(jac: np.ndarray, lambda_zero: float = 1e-12, v_zero: flo
 
 def least_squares(unknowns: Sequence[Unknown], residuals: Callable[[dict[str, float]], np.ndarray],
                   names: Sequence[str], start: dict[str, float] | None = None,
-                  max_iterations: int = MAX_ITERATIONS, noise: str = "tolerance") -> Fit:
+                  max_iterations: int = MAX_ITERATIONS, noise: str = "tolerance",
+                  relative_step: float = FD_RELATIVE_STEP, smoothness_check: bool = False,
+                  xtol: float = 1e-3, central: bool = False) -> Fit:
     """Fit ``unknowns`` to ``residuals(values)`` with ``mujoco.sysid.optimize`` (MuJoCo's least
     squares, the Jacobian from :func:`fd_jacobian`), then the intervals from a fresh Jacobian at
     the optimum: ``noise="tolerance"``, residuals in units of their tolerances
     (:func:`tolerance_intervals`); ``"estimated"``, many residuals of one unknown noise level
-    (a recorded series): ``mujoco.sysid.calculate_intervals``."""
+    (a recorded series): ``mujoco.sysid.calculate_intervals``. ``smoothness_check``: an unknown
+    the residual is not smooth in gets an infinite interval (``extra["rough"]`` names them).
+    ``xtol``: the relative step at which the least squares stops (the scalar targets' tolerances
+    need no finer than 1e-3; a log's intervals do). ``central``: central differences (twice the
+    runs; a narrow valley's curvature, which forward differences of a few per cent misjudge)."""
     sid = require_sysid()
     keys = [u.key for u in unknowns]
     initial = parameter_dict(unknowns, start)
@@ -173,17 +186,27 @@ def least_squares(unknowns: Sequence[Unknown], residuals: Callable[[dict[str, fl
         return [np.column_stack([evaluate(x[:, k]) for k in range(x.shape[1])])], None, None
 
     def jacobian(x, r):
-        return fd_jacobian(evaluate, x, np.asarray(r).ravel(), bounds)
+        return fd_jacobian(evaluate, x, np.asarray(r).ravel(), bounds, relative_step, central)
 
     scale = np.array([max(abs(u.first_guess), 0.1 * (u.bounds[1] - u.bounds[0])) for u in unknowns])
     opt, _ = sid.optimize(initial, residual_fn, optimizer="mujoco", verbose=False, max_iters=max_iterations,
-                          jacobian=jacobian, x_scale=scale, xtol=1e-3, mu_factor=MU_FACTOR,
+                          jacobian=jacobian, x_scale=scale, xtol=xtol, mu_factor=MU_FACTOR,
                           output=io.StringIO())  # the backend's iteration log, kept off the command's output
     x = opt.as_vector()
     r = evaluate(x)
-    jac = fd_jacobian(evaluate, x, r, bounds)
+    jac = fd_jacobian(evaluate, x, r, bounds, relative_step, central)
     cov, half = tolerance_intervals(jac) if noise == "tolerance" else sid.calculate_intervals([r], jac)
-    return Fit(tuple(unknowns), dict(zip(keys, map(float, x))), r, tuple(names), jac, cov, half, counter[0])
+    fit = Fit(tuple(unknowns), dict(zip(keys, map(float, x))), r, tuple(names), jac, cov, half, counter[0])
+    if smoothness_check:
+        # An unknown whose Jacobian column changes by more than half with a 3x larger step: the
+        # residual is not smooth in it at the interval's scale (a stick-slip's jump), so a
+        # linearised interval would pretend; it gets none (len(unknowns) more runs).
+        wide = fd_jacobian(evaluate, x, r, bounds, 3 * relative_step, central)
+        change = np.linalg.norm(wide - jac, axis=0) / np.maximum(np.linalg.norm(jac, axis=0), 1e-300)
+        fit.extra["rough"] = [k for k, c in zip(keys, change) if c > 0.5]
+        fit.half_widths[change > 0.5] = np.inf
+        fit.evaluations = counter[0]
+    return fit
 
 
 def sub_intervals(fit: Fit, keys: Sequence[str], rows: Sequence[int],

@@ -66,6 +66,12 @@ DRIVE_UNKNOWNS = (
     Unknown("drive.armature_resistance_ohm", _DERIVED.armature_resistance_ohm, (5.0, 60.0), "ohm",
             "drive armature resistance R"),
 )
+# Where a loop with static friction comes to rest jumps with every parameter, so the drive's
+# least squares has several basins (calibration/RESULTS.md: the targets are met near F_c 0.14 and
+# 0.25 N m): the fit runs from these starts (each a local least squares, on the engine when one
+# is given) and keeps the lowest sum of squares.
+DRIVE_STARTS = ({}, {"drive.gearbox_friction_nm": 0.05, "drive.gearbox_breakaway_ratio": 1.5},
+                {"drive.gearbox_friction_nm": 0.2, "drive.gearbox_breakaway_ratio": 1.2})
 DRIVE_RESIDUALS = ("drive speed at 12 V", "T_M", "case-1 overshoot", "case-1 final value (counts past the margin)")
 SPIN_UNKNOWN = Unknown("floor.tile.spin_m", 0.0095, (0.001, 0.05), "m",  # first guess: the tyre issue's
                        "tile spin (scrub) coefficient")
@@ -181,6 +187,20 @@ def fit_drive(params: RobotParams, start: dict[str, float] | None = None) -> Fit
     return fit
 
 
+def fit_drive_from_starts(params: RobotParams, starts=DRIVE_STARTS, engine=None) -> Fit:
+    """:func:`fit_drive` from each of ``starts`` (the first guesses where a start leaves an
+    unknown out): the fit with the lowest sum of squares, every start's outcome in its
+    ``extra["starts"]`` as (start, values, sum of squares)."""
+    fits = run_tasks({f"start{k}": partial(fit_drive, params, start or None) for k, start in enumerate(starts)}, engine)
+    ordered = [fits[f"start{k}"] for k in range(len(starts))]
+    best = min(ordered, key=lambda f: float(np.sum(f.residuals ** 2)))
+    best.extra["starts"] = [({u.key: {**{v.key: v.first_guess for v in DRIVE_UNKNOWNS}, **start}[u.key]
+                              for u in DRIVE_UNKNOWNS}, f.values, float(np.sum(f.residuals ** 2)))
+                            for start, f in zip(starts, ordered)]
+    best.evaluations = sum(f.evaluations for f in ordered)
+    return best
+
+
 def plant_residuals(params: RobotParams, values: dict[str, float]) -> np.ndarray:
     """The plant's two targets at ``values`` (K and R), in units of their tolerances."""
     speed, t_m = measure_plant(with_values(params, values))
@@ -238,15 +258,16 @@ def _magnetometer_figures():
 def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=None,
               progress: Callable[[str], None] | None = None) -> tuple[list[TargetResult], dict, dict]:
     """Run the fits (or only measure, ``fit=False``) and compare every target: (the targets,
-    the fitted values, the fits by name: "drive", "spin"). The fits run here in turn (each
-    least-squares step needs the last); the final, independent measurements run on ``engine``
-    when one is given (the same figures either way); ``progress(message)`` follows the fits."""
+    the fitted values, the fits by name: "drive", "spin"). The drive's starts (DRIVE_STARTS) and
+    the final, independent measurements run on ``engine`` when one is given (the same figures
+    either way; each least squares runs in turn, a step needing the last); ``progress(message)``
+    follows the fits."""
     fitted_values: dict = {}
     fits: dict[str, Fit] = {}
     if fit:
         if progress is not None:
             progress("the drive: speed, T_M and the case-1 step")
-        fits["drive"] = fit_drive(params)
+        fits["drive"] = fit_drive_from_starts(params, engine=engine)
         params = with_values(params, fits["drive"].values)
         if progress is not None:
             progress(f"the drive: {fits['drive'].evaluations} twin runs; the tile's spin")

@@ -5,12 +5,14 @@ The parameter set reads the package's own ``model/fitted.json``, or the file nam
 environment variable ``TWIN_FITTED_FILE`` (a user's own fit, written by ``twin calibrate
 --write FILE``). ``--write`` without a file writes ``model/fitted.json`` only in a source
 checkout (the project's ``pyproject.toml`` beside the packages): an installed package is never
-written to (:func:`default_write_path`).
+written to (:func:`default_write_path`). The same file is a run's parameter file (`twin run
+--params FILE`, ``twin.api.load_params``; `twin calibrate --from-logs DIR --write FILE` writes one).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -70,6 +72,19 @@ def write_fitted(values: dict[str, float], path: Path = PACKAGE_FITTED_FILE) -> 
     except OSError as error:
         tmp.unlink(missing_ok=True)
         raise FittedFileError(f"cannot write the fitted values to {path}: {error.strerror}") from None
+
+
+def drive_values(path: Path) -> dict[str, float]:
+    """A parameter file's drive values (``drive.*``: `twin run --params FILE`, twin.api.load_params);
+    its floor values must be the running set's (the floors are built at start-up: to change them,
+    start with TWIN_FITTED_FILE=FILE), else FittedFileError."""
+    values = load_fitted(path)
+    differs = [k for k in FITTED_KEYS if not k.startswith("drive.") and
+               not math.isclose(values[k], FITTED[k], rel_tol=1e-6)]
+    if differs:
+        raise FittedFileError(f"{path}: {', '.join(differs)} differ from the running set's; the floors are built at "
+                              f"start-up: run with {FITTED_FILE_VARIABLE}={path} instead")
+    return {k: v for k, v in values.items() if k.startswith("drive.")}
 
 
 FITTED = load_fitted()

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from model.checks import finite_number
+from model.fitted import drive_values
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.thesis import linearised_field_oe
 from twin.recording import Recorder
@@ -35,6 +36,12 @@ STEER_SETTLED_S = 0.2  # CHOSEN: the steering has settled once the chip holds it
 STEER_SETTLED_COUNTS = 2  # CHOSEN: ... within this many counts of its command
 HEAD_RATE_STEPS_PER_S = 100.0  # CHOSEN: the host's head-stepping rate (the twin's step_head default)
 PROFILE_TIMEOUT_S = 120.0  # CHOSEN: a profile still running after this is reported, not waited for
+
+
+def load_params(path: str | Path) -> RobotParams:
+    """The parameter set with a fitted-values file's drive values (`twin calibrate --write FILE`,
+    or ``--from-logs DIR --write FILE``): ``SynchroDrive(params=load_params(FILE))``."""
+    return DEFAULT_PARAMS.with_changes(drive={k.split(".", 1)[1]: v for k, v in drive_values(Path(path)).items()})
 
 
 def wheel_counts(twin: Twin, wheel_deg: float) -> int:
@@ -102,7 +109,8 @@ class SynchroDrive:
     seed : int
         The sensors' noise; the same seed gives the same numbers.
     params : RobotParams, optional
-        The parameter set (``DEFAULT_PARAMS.with_changes(drive={...})`` for overrides).
+        The parameter set (``DEFAULT_PARAMS.with_changes(drive={...})`` for overrides, or
+        :func:`load_params` of a fitted file).
     start_pose : (float, float, float), optional
         x (m), y (m), yaw (rad) in the arena; default the arena's start.
     sonar_period_s : float or None

@@ -9,14 +9,18 @@ import sys
 import time
 from pathlib import Path
 
-from calibration.fit_report import fit_record, fit_section, identifiability, update_results
+import numpy as np
+
+from calibration.fit_report import DETERMINED_FRACTION, fit_record, fit_section, identifiability, update_results
 from calibration.identify import SysidMissing, require_sysid
+from calibration.logs import LogError, fit_logs, read_logs
 from calibration.targets import check_all, format_results
 from experiments.engine import LocalEngine
 from model.fitted import FITTED, FITTED_FILE_VARIABLE, PACKAGE_FITTED_FILE, default_write_path, source_checkout, \
     write_fitted
+from model.params import DEFAULT_PARAMS
 
-USER_ERRORS = (SysidMissing,)
+USER_ERRORS = (SysidMissing, LogError)
 
 _SOURCE_TREE = object()  # --write without a file: the source checkout's model/fitted.json
 
@@ -30,12 +34,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--results", nargs="?", const=_SOURCE_TREE, default=None, metavar="FILE",
                         help="write the fit's intervals, correlation and identifiability into FILE's generated "
                              "section and FILE.json (without FILE: calibration/RESULTS.md, only in a source checkout)")
+    parser.add_argument("--from-logs", metavar="DIR",
+                        help="fit the drive's unknowns to your robot's logs (DIR/*.csv, the format in "
+                             "calibration/logs.py) instead of the thesis's targets; --write FILE writes them")
     parser.add_argument("--jobs", type=int, default=None, metavar="N",
                         help="the final measurements at a time (default: the cores); the fit runs in turn")
     parser.add_argument("--quiet", action="store_true")
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.from_logs is not None:
+        return run_from_logs(args)
     if args.write is not None and args.check_only:
         raise ValueError("--write writes what a fit found: it cannot go with --check-only")
     if args.results is not None and args.check_only:
@@ -98,3 +107,34 @@ def results_target(written: object) -> Path:
     if not path.is_file():
         raise ValueError(f"--results: {path} is not a file (the generated section is written into an existing one)")
     return path
+
+
+def run_from_logs(args: argparse.Namespace) -> int:
+    """`--from-logs DIR`: the drive's unknowns fitted to a user's logs, printed with their 95%
+    intervals (calculate_intervals) and written, with the committed floor values, to --write FILE."""
+    if args.check_only or args.results is not None:
+        raise ValueError("--from-logs fits your logs: it goes with --write FILE, not --check-only or --results")
+    if args.write is _SOURCE_TREE:
+        raise ValueError("--from-logs --write needs a FILE (your robot's parameters, not the package's)")
+    target = None if args.write is None else write_target(args.write)
+    require_sysid()
+    logs = read_logs(Path(args.from_logs))
+    if not args.quiet:
+        print(f"fitting the drive's unknowns to {len(logs)} log(s) in {args.from_logs} on the twin ...", file=sys.stderr)
+    fit = fit_logs(logs, DEFAULT_PARAMS)
+    rows = {}
+    for k, u in enumerate(fit.unknowns):
+        value, half = fit.values[u.key], float(fit.half_widths[k])
+        determined = bool(np.isfinite(half) and half < DETERMINED_FRACTION * abs(value))
+        rows[u.key] = {"value": value, "half_width_95": half if np.isfinite(half) else None, "determined": determined}
+    if target is not None:
+        write_fitted(dict(FITTED) | fit.values, target)
+        print(f"parameters written to {target} (twin run --params {target}; the floors' values are the committed "
+              "ones: these protocols do not turn the wheels)", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"fitted": rows, "twin_runs": fit.evaluations}, indent=2))
+    else:
+        for key, r in rows.items():
+            band = f"+/- {r['half_width_95']:.3g} (95%)" if r["determined"] else "not determined by these logs"
+            print(f"{key} = {r['value']:.6g}  {band}")
+    return 0

@@ -12,6 +12,7 @@ from experiments.output import MARKER
 from experiments.registry import get_experiment
 from experiments.runner import ExperimentFailed, check_seed, run_experiment
 from model.arenas import UnknownNameError
+from model.fitted import drive_values
 
 USER_ERRORS = (UnknownNameError,)
 EXIT_RECORDING_LOST = 3  # the run completed and its metrics are written, but a recording was lost
@@ -39,14 +40,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="overrides",
                         help="override a parameter (drive.gearbox_friction_nm=0.08), the twin's configuration "
                              "(floor=carpet, eeruf.period_s=0.15) or an option (options.seconds=60); repeatable")
+    parser.add_argument("--params", metavar="FILE", help="the drive's fitted values from FILE (`twin calibrate "
+                        "--write FILE` or `--from-logs DIR --write FILE`); a --set of the same path wins")
 
 
 def run(args: argparse.Namespace) -> int:
     get_experiment(args.experiment)  # a clear error before any work
     out = Path(check_out(args.out) or Path("results") / args.experiment)
+    overrides = list(args.overrides)
+    if args.params:
+        given = {a.partition("=")[0].strip() for a in overrides}
+        overrides += [f"{k}={v!r}" for k, v in drive_values(Path(args.params)).items() if k not in given]
     try:
         run_experiment(args.experiment, out, seed=args.seed, quick=args.quick, rerun=not args.no_rerun,
-                       progress=not args.quiet, force=args.force, overrides=args.overrides)
+                       progress=not args.quiet, force=args.force, overrides=overrides)
     except ExperimentFailed as error:
         print(f"twin: run failed: {error}", file=sys.stderr)
         return EXIT_FAILED
