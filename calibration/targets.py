@@ -266,7 +266,8 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
     fits: dict[str, Fit] = {}
     if fit:
         if progress is not None:
-            progress("the drive: speed, T_M and the case-1 step")
+            progress(f"the drive from {len(DRIVE_STARTS)} starts (each a least squares of about a minute): "
+                     "speed, T_M and the case-1 step")
         fits["drive"] = fit_drive_from_starts(params, engine=engine)
         params = with_values(params, fits["drive"].values)
         if progress is not None:

@@ -1,4 +1,6 @@
-"""`twin calibrate`: refit the model's unknowns and compare every calibration target."""
+"""`twin calibrate`: refit the model's unknowns on mujoco.sysid and compare every calibration
+target (with their intervals: --results); or, with --from-logs DIR, fit the drive's unknowns to a
+user's own robot logs (calibration/logs.py)."""
 
 from __future__ import annotations
 
