@@ -10,11 +10,12 @@ from pathlib import Path
 import numpy as np
 
 from calibration.identify import Fit, sub_intervals
-from calibration.targets import CHOSEN_DRIVE, DRIVE_UNKNOWNS, SPIN_UNKNOWN
+from calibration.targets import CHOSEN_DRIVE, DRIVE_RESIDUALS, DRIVE_UNKNOWNS, SPIN_UNKNOWN
 
 BEGIN = "<!-- twin calibrate: the fit, generated (calibration/fit_report.py) -->"
 END = "<!-- end of the generated fit -->"
-EQUALITY_ROWS = (0, 1, 2)  # speed, T_M, overshoot: the final value is an inequality, not a measurement
+# Every residual but the final value's, an inequality and not a measurement (targets.DRIVE_RESIDUALS)
+EQUALITY_ROWS = tuple(k for k, name in enumerate(DRIVE_RESIDUALS) if not name.startswith("case-1 final value"))
 DETERMINED_DRIVE = ("drive.gearbox_friction_nm", "drive.back_emf_v_s_per_rad", "drive.armature_resistance_ohm")
 DETERMINED_FRACTION = 0.5  # an unknown is determined when its 95% half-width is under half its value
 
@@ -94,7 +95,8 @@ def fit_section(fits: dict[str, Fit], committed: dict[str, float], elapsed_s: fl
                    f"{', '.join(f'{v:.4g}' for v in values.values())} | {cost:.3g} |")
     names = ", ".join(f"{n} {v:+.2f}" for n, v in zip(drive.residual_names, drive.residuals))
     out += ["", f"Residuals at the fit (tolerances): {names}; steering torque {spin.residuals[0]:+.2f}.", "",
-            "Correlation of the determined drive unknowns (the breakaway ratio held; the rows speed, T_M, overshoot):",
+            "Correlation of the determined drive unknowns (the breakaway ratio held; the rows speed, T_M, the "
+            "overshoot, the rise and the first peak):",
             "", "| | " + " | ".join(k.split(".")[1] for k in DETERMINED_DRIVE) + " |",
             "| --- |" + " --- |" * len(DETERMINED_DRIVE)]
     cov, _ = sub_intervals(drive, DETERMINED_DRIVE, EQUALITY_ROWS)

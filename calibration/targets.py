@@ -7,16 +7,20 @@ into RESULTS.md with `--results`):
   robot: 30 cm/s at 12 V (K_MV = 0.025 m/(V s)) and T_M = 0.15 s (§7.2), measured on the whole
   twin (every inertia, contact and belt of the model), open loop at full PWM;
 * the drive gearbox's friction, its sliding level and its breakaway (static) ratio, to the case-1
-  step's 24% overshoot and its final value short of the command (§7.2a: "static friction and
-  backlash"), fitted with K and R (the friction slows the plant), so that the step and the plant
-  are met together: four bounded unknowns on mujoco.sysid's least squares (calibration/identify.py),
-  with their intervals and what the targets do not determine (RESULTS.md);
+  step as the spec's calibration target gives it (§7.2a: 24% overshoot, rise 0.48 s, first peak
+  0.64 s, the final value short of the command: "static friction and backlash"), fitted with K
+  and R (the friction slows the plant), so that the step and the plant are met together: four
+  bounded unknowns, six residuals, on mujoco.sysid's least squares (calibration/identify.py),
+  with their intervals and what the targets do not determine (RESULTS.md). The rise and the
+  first peak are residuals since this session: with the overshoot and the final value alone two
+  regions met every target (F_c near 0.14 and 0.25 N m); the spec names all three times as the
+  target, and they tell the regions apart;
 * the office tile's spin (scrub) coefficient, to the 57 mNm the steering stepper needs on tile
   (§6.3), measured as the stepper's torque through the steady part of a turn.
 
-Checked, not fitted (their figures are the model's predictions): the rest of the case-1 step
-(rise, first peak), the sonar's accuracy and minimum ranges (sensors.md), the
-magnetometer's counts and +/-2 degrees.
+Checked, not fitted (their figures are the model's predictions): t_p - t_r (the difference of
+two fitted times), the sonar's accuracy and minimum ranges (sensors.md), the magnetometer's
+counts and +/-2 degrees.
 """
 
 from __future__ import annotations
@@ -48,7 +52,10 @@ TARGET_SPEED_M_S = thesis.DRIVE_SPEED_AT_12_V_M_S  # §7.2: about 30 cm/s at 12 
 TARGET_T_M_S = thesis.DRIVE_TIME_CONSTANT_S  # §7.2
 TARGET_STEERING_TORQUE_NM = thesis.STEERING_TORQUE_ON_TILE_NM  # §6.3: on office floor tile, at the motor
 TARGET_CASE1_OVERSHOOT_PCT = thesis.STEP_CASE_1["overshoot_pct"]  # §7.2a, over the robot's final value
+TARGET_CASE1_RISE_S = thesis.STEP_CASE_1["rise_time_0_100_s"]  # §7.2a, to the first crossing of the final value
+TARGET_CASE1_PEAK_S = thesis.STEP_CASE_1["peak_time_s"]  # §7.2a
 SPEED_TOLERANCE, T_M_TOLERANCE, OVERSHOOT_TOLERANCE, TORQUE_TOLERANCE = 0.01, 0.02, 0.10, 0.05  # relative
+STEP_TIME_TOLERANCE = 0.10  # relative, of the case-1 rise and first peak (read off Fig 7.2)
 # The case-1 final value is an inequality (short of the command, §7.2a): its residual is the
 # encoder counts beyond the last count but one short of it (zero there and shorter), one count
 # weighing as much as one tolerance of another target, so the fit keeps a count's margin.
@@ -72,7 +79,8 @@ DRIVE_UNKNOWNS = (
 # is given) and keeps the lowest sum of squares.
 DRIVE_STARTS = ({}, {"drive.gearbox_friction_nm": 0.05, "drive.gearbox_breakaway_ratio": 1.5},
                 {"drive.gearbox_friction_nm": 0.2, "drive.gearbox_breakaway_ratio": 1.2})
-DRIVE_RESIDUALS = ("drive speed at 12 V", "T_M", "case-1 overshoot", "case-1 final value (counts past the margin)")
+DRIVE_RESIDUALS = ("drive speed at 12 V", "T_M", "case-1 overshoot", "case-1 rise 0-100%", "case-1 first peak",
+                   "case-1 final value (counts past the margin)")
 SPIN_UNKNOWN = Unknown("floor.tile.spin_m", 0.0095, (0.001, 0.05), "m",  # first guess: the tyre issue's
                        "tile spin (scrub) coefficient")
 # Held at their CHOSEN values (model/params.py); their identifiability is measured, not assumed.
@@ -169,6 +177,8 @@ def drive_residuals(params: RobotParams, values: dict[str, float]) -> np.ndarray
     return np.array([(speed - TARGET_SPEED_M_S) / (SPEED_TOLERANCE * TARGET_SPEED_M_S),
                      (t_m - TARGET_T_M_S) / (T_M_TOLERANCE * TARGET_T_M_S),
                      (step.overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT) / (OVERSHOOT_TOLERANCE * TARGET_CASE1_OVERSHOOT_PCT),
+                     (step.rise_time_0_100_s - TARGET_CASE1_RISE_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_RISE_S),
+                     (step.peak_time_s - TARGET_CASE1_PEAK_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_PEAK_S),
                      max(0.0, past)])
 
 
@@ -298,8 +308,9 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
     results += [
         TargetResult("case-1 step: overshoot (§7.2a)", TARGET_CASE1_OVERSHOOT_PCT, step.overshoot_pct, "%",
                      OVERSHOOT_TOLERANCE, True),
-        TargetResult("case-1 step: rise 0-100% (§7.2a)", case1["rise_time_0_100_s"], rise, "s", 0.10, False),
-        TargetResult("case-1 step: first peak (§7.2a)", case1["peak_time_s"], step.peak_time_s, "s", 0.10, False),
+        TargetResult("case-1 step: rise 0-100% (§7.2a)", TARGET_CASE1_RISE_S, rise, "s", STEP_TIME_TOLERANCE, True),
+        TargetResult("case-1 step: first peak (§7.2a)", TARGET_CASE1_PEAK_S, step.peak_time_s, "s", STEP_TIME_TOLERANCE,
+                     True),
         TargetResult("case-1 step: t_p - t_r (§7.2a)", case1["peak_minus_rise_s"], step.peak_time_s - rise, "s", 0.10,
                      False),
         TargetResult(f"case-1 step: final value short of the {command:g} m command (§7.2a)", command,
