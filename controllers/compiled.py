@@ -13,6 +13,11 @@ machine code, not the files of the compiled functions it calls, so an edit to a 
 sonar's, say) would otherwise leave the inner loop running the old one from its cache. A new
 digest compiles afresh (about a minute) and the other digests' folders are removed.
 ``NUMBA_CACHE_DIR`` set by the user wins.
+
+Records: a compiled component keeps its parameters and state in one record, a numpy structured
+scalar (:func:`new_record`) that ``@njit`` code reads and writes by field name; its Python class
+is a view over it (:func:`record_property`), so that what the Python object says is what the
+compiled code uses.
 """
 
 from __future__ import annotations
@@ -64,4 +69,28 @@ if "numba" in sys.modules:  # imported before us: its configuration was already 
 
 from numba import njit  # noqa: E402
 
-__all__ = ["njit", "TARGET_CPU"]
+import numpy as np  # noqa: E402
+
+
+def new_record(dtype: np.dtype) -> np.void:
+    """A zeroed record of ``dtype``: a structured scalar that is a view into its own one-element
+    array, so that writes through it (from Python or from compiled code) are kept."""
+    return np.zeros(1, dtype=dtype)[0]
+
+
+def record_property(name: str, kind: type = float, doc: str = "", check=None) -> property:
+    """A property over field ``name`` of the instance's ``record``, read as ``kind``; ``check``
+    (value -> None, raising ValueError) is run on what is set."""
+
+    def get(self):
+        return kind(self.record[name])
+
+    def set_(self, value) -> None:
+        if check is not None:
+            check(value)
+        self.record[name] = value
+
+    return property(get, set_, doc=doc or f"the record's {name!r}")
+
+
+__all__ = ["njit", "TARGET_CPU", "new_record", "record_property"]

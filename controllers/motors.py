@@ -14,8 +14,10 @@ command count for |MC| <= 100, eq 7.3). What the bridge does in the PWM's off-ti
   periodic mean exactly (continuous or discontinuous conduction). Without inductance this is
   duty (V - K w) / R: the back-EMF brakes the motor only while the bridge is on.
 
-The equations are compiled (:func:`bridge_mean_current`, :func:`dc_motor_torque`): the twin's
-inner loop calls them every physics step, and the classes below call the same functions.
+The equations are compiled (:func:`bridge_mean_current`, :func:`dc_motor_torque`,
+:func:`gearbox_relief`) over the components' records (:data:`HBRIDGE_RECORD`,
+:data:`DC_MOTOR_RECORD`): the twin's inner loop calls them every physics step on the records of
+its :class:`HBridge` and :class:`DCMotor`, and those classes call the same functions.
 
 The motor is a permanent-magnet DC motor with its gearbox, seen at the gearbox output shaft (the
 model's ``drive_motor`` joint); its constants come from
@@ -31,27 +33,73 @@ at that speed, so a sliding shaft feels the curve and a shaft at rest feels F_s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from controllers.compiled import njit
+from model.checks import finite_number
+from controllers.compiled import new_record, njit, record_property
 from controllers.hctl1100 import PWM_PERIOD_S
 from model.drive_motor import drive_motor_constants
 from model.params import DriveParams, RobotParams
 
 
-@dataclass
-class HBridge:
-    """PWM duty (-1..1, sign from the sign pin) to the motor's terminal voltage and mean current."""
+def _known_off_state(off_state: str) -> None:
+    if off_state not in ("drive", "coast"):
+        raise ValueError(f"H-bridge off-state must be 'drive' or 'coast', got {off_state!r}")
 
-    supply_voltage_v: float = 12.0
-    off_state: str = DriveParams.bridge_off_state  # one default: the parameter set's
-    pwm_period_s: float = PWM_PERIOD_S
+
+def _positive(name: str):
+    def check(value) -> None:
+        if not finite_number(value) or value <= 0:
+            raise ValueError(f"{name} must be a positive number, got {value!r}")
+    return check
+
+
+def _non_negative(name: str):
+    def check(value) -> None:
+        if not finite_number(value) or value < 0:
+            raise ValueError(f"{name} must be a finite number, at least 0, got {value!r}")
+    return check
+
+
+# The H-bridge's record (read by the twin's compiled loop; HBridge is a view over it).
+HBRIDGE_RECORD = np.dtype([("supply_voltage_v", np.float64), ("coasts", np.bool_), ("pwm_period_s", np.float64)])
+
+
+class HBridge:
+    """PWM duty (-1..1, sign from the sign pin) to the motor's terminal voltage and mean current.
+
+    A view over :attr:`record` (:data:`HBRIDGE_RECORD`): what is set here is what the twin's
+    compiled loop uses."""
+
+    __slots__ = ("record",)
+
+    supply_voltage_v = record_property("supply_voltage_v", float, "the battery's voltage across the bridge (V)",
+                                       _positive("HBridge.supply_voltage_v"))
+    pwm_period_s = record_property("pwm_period_s", float, "the chip's PWM cycle (s)", _positive("HBridge.pwm_period_s"))
+
+    def __init__(self, supply_voltage_v: float = DriveParams.supply_voltage_v,
+                 off_state: str = DriveParams.bridge_off_state, pwm_period_s: float = PWM_PERIOD_S):
+        self.record = new_record(HBRIDGE_RECORD)
+        self.supply_voltage_v, self.off_state, self.pwm_period_s = supply_voltage_v, off_state, pwm_period_s
 
     @classmethod
     def from_params(cls, params: RobotParams) -> "HBridge":
         return cls(params.drive.supply_voltage_v, params.drive.bridge_off_state)
+
+    @property
+    def off_state(self) -> str:
+        """What the bridge does in the PWM's off-time: ``"drive"`` or ``"coast"`` (module docstring)."""
+        return "coast" if self.record["coasts"] else "drive"
+
+    @off_state.setter
+    def off_state(self, value: str) -> None:
+        _known_off_state(value)
+        self.record["coasts"] = value == "coast"
+
+    @property
+    def coasts(self) -> bool:
+        """Whether the bridge opens every transistor in the PWM's off-time."""
+        return bool(self.record["coasts"])
 
     def terminal_voltage(self, duty: float) -> float:
         """The terminal voltage averaged over a PWM cycle while the bridge drives it."""
@@ -63,17 +111,11 @@ class HBridge:
         A back-EMF above the supply (regeneration through the diodes) is left out: the drive
         never runs that fast (its top speed is the supply's).
         """
-        return bridge_mean_current(_finite_duty(duty), back_emf_v, resistance_ohm, inductance_h,
-                                   self.supply_voltage_v, self.coasts, self.pwm_period_s)
+        return bridge_mean_current(self.record, _finite_duty(duty), back_emf_v, resistance_ohm, inductance_h)
 
-    @property
-    def coasts(self) -> bool:
-        """Whether the bridge opens every transistor in the PWM's off-time."""
-        return self.off_state == "coast"
-
-    def __post_init__(self) -> None:
-        if self.off_state not in ("drive", "coast"):
-            raise ValueError(f"H-bridge off-state must be 'drive' or 'coast', got {self.off_state!r}")
+    def __repr__(self) -> str:
+        return (f"HBridge(supply_voltage_v={self.supply_voltage_v!r}, off_state={self.off_state!r}, "
+                f"pwm_period_s={self.pwm_period_s!r})")
 
 
 def _finite_duty(duty: float) -> float:
@@ -105,10 +147,11 @@ def _coasting_mean_current(duty: float, back_emf_v: float, r: float, inductance_
 
 
 @njit(cache=True)
-def bridge_mean_current(duty: float, back_emf_v: float, r: float, inductance_h: float, v: float, coasts: bool,
-                        period_s: float) -> float:
-    """The armature's cycle-mean current (A) for a signed duty in [-1, 1] (module docstring)."""
-    if not coasts:
+def bridge_mean_current(bridge, duty: float, back_emf_v: float, r: float, inductance_h: float) -> float:
+    """The armature's cycle-mean current (A) for a signed duty in [-1, 1] through the bridge
+    whose record is ``bridge`` (module docstring)."""
+    v, period_s = bridge.supply_voltage_v, bridge.pwm_period_s
+    if not bridge.coasts:
         return (duty * v - back_emf_v) / r
     if duty < 0.0:
         return -_coasting_mean_current(-duty, -back_emf_v, r, inductance_h, v, period_s)
@@ -116,16 +159,17 @@ def bridge_mean_current(duty: float, back_emf_v: float, r: float, inductance_h: 
 
 
 @njit(cache=True)
-def dc_motor_torque(state, duty: float, speed_rad_s: float, dt_s: float, k: float, r: float, inductance_h: float,
-                    v: float, coasts: bool, period_s: float) -> float:
-    """Shaft torque (N m) over the next ``dt_s``; ``state[0]`` is the armature current (A),
-    advanced here (module docstring of :class:`DCMotor`)."""
-    steady = bridge_mean_current(duty, k * speed_rad_s, r, inductance_h, v, coasts, period_s)
+def dc_motor_torque(motor, bridge, duty: float, speed_rad_s: float, dt_s: float) -> float:
+    """Shaft torque (N m) over the next ``dt_s`` of the motor whose record is ``motor`` behind
+    the bridge ``bridge``; the armature current ``motor.current_a`` is advanced here (module
+    docstring of :class:`DCMotor`)."""
+    k, r, inductance_h = motor.back_emf_v_s_per_rad, motor.resistance_ohm, motor.inductance_h
+    steady = bridge_mean_current(bridge, duty, k * speed_rad_s, r, inductance_h)
     if inductance_h <= 0.0:
-        state[0] = steady
+        motor.current_a = steady
     else:
-        state[0] = steady + (state[0] - steady) * math.exp(-dt_s * r / inductance_h)
-    return k * state[0]
+        motor.current_a = steady + (motor.current_a - steady) * math.exp(-dt_s * r / inductance_h)
+    return k * motor.current_a
 
 
 @njit(cache=True)
@@ -139,41 +183,80 @@ def gearbox_friction_relief(speed_rad_s: float, breakaway_nm: float, sliding_nm:
     return lost if speed_rad_s > 0.0 else -lost
 
 
+@njit(cache=True)
+def gearbox_relief(motor, speed_rad_s: float) -> float:
+    """:func:`gearbox_friction_relief` of the gearbox of the motor whose record is ``motor``."""
+    return gearbox_friction_relief(speed_rad_s, motor.gearbox_breakaway_nm, motor.gearbox_friction_nm,
+                                   motor.gearbox_stribeck_speed_rad_s)
+
+
 def gearbox_friction_nm(speed_rad_s: float, params: RobotParams) -> float:
     """The Stribeck curve's friction (N m, opposing the motion) of a shaft sliding at
     ``speed_rad_s``: what the joint's F_s less the relief leaves."""
-    d = params.drive
-    return d.gearbox_breakaway_nm - abs(gearbox_friction_relief(speed_rad_s, d.gearbox_breakaway_nm,
-                                                                d.gearbox_friction_nm, d.gearbox_stribeck_speed_rad_s))
+    motor = DCMotor.from_params(params)
+    return motor.gearbox_breakaway_nm - abs(motor.friction_relief(speed_rad_s))
 
 
-@dataclass
+# The DC motor's record, with its gearbox's friction (read by the twin's compiled loop).
+DC_MOTOR_RECORD = np.dtype([("back_emf_v_s_per_rad", np.float64), ("resistance_ohm", np.float64),
+                            ("inductance_h", np.float64), ("gearbox_breakaway_nm", np.float64),
+                            ("gearbox_friction_nm", np.float64), ("gearbox_stribeck_speed_rad_s", np.float64),
+                            ("current_a", np.float64)])
+
+
 class DCMotor:
     """Armature circuit L di/dt = V - R i - K w, torque K i, at the gearbox output.
 
     The bridge gives the current's periodic mean over a PWM cycle (:meth:`HBridge.mean_current`);
     the mean follows it with the electrical time constant L / R, advanced exactly over each step
     for the speed held constant (stable at any step). With ``inductance_h`` = 0 (the thesis:
-    electrical time constant negligible) the current is quasi-static.
+    electrical time constant negligible) the current is quasi-static. The gearbox's Stribeck
+    friction (module docstring; zero breakaway: none) belongs to the motor too.
+
+    A view over :attr:`record` (:data:`DC_MOTOR_RECORD`): what is set here is what the twin's
+    compiled loop uses.
     """
 
-    back_emf_v_s_per_rad: float
-    resistance_ohm: float
-    inductance_h: float = 0.0
-    state: np.ndarray = field(default_factory=lambda: np.zeros(1))  # [armature current (A)]
+    __slots__ = ("record",)
+
+    back_emf_v_s_per_rad = record_property("back_emf_v_s_per_rad", float, "K (V s/rad = N m/A)",
+                                           _positive("DCMotor.back_emf_v_s_per_rad"))
+    resistance_ohm = record_property("resistance_ohm", float, "the armature's R (ohm)",
+                                     _positive("DCMotor.resistance_ohm"))
+    inductance_h = record_property("inductance_h", float, "the armature's L (H; 0: quasi-static)",
+                                   _non_negative("DCMotor.inductance_h"))
+    gearbox_breakaway_nm = record_property("gearbox_breakaway_nm", float, "the gearbox's F_s (N m)",
+                                           _non_negative("DCMotor.gearbox_breakaway_nm"))
+    gearbox_friction_nm = record_property("gearbox_friction_nm", float, "the gearbox's sliding F_c (N m)",
+                                          _non_negative("DCMotor.gearbox_friction_nm"))
+    gearbox_stribeck_speed_rad_s = record_property("gearbox_stribeck_speed_rad_s", float,
+                                                   "the Stribeck curve's w_s (rad/s)",
+                                                   _positive("DCMotor.gearbox_stribeck_speed_rad_s"))
+    current_a = record_property("current_a", float, "the armature current (A), the motor's state")
+
+    def __init__(self, back_emf_v_s_per_rad: float, resistance_ohm: float, inductance_h: float = 0.0,
+                 gearbox_breakaway_nm: float = 0.0, gearbox_friction_nm: float = 0.0,
+                 gearbox_stribeck_speed_rad_s: float = 1.0):
+        self.record = new_record(DC_MOTOR_RECORD)
+        self.back_emf_v_s_per_rad, self.resistance_ohm = back_emf_v_s_per_rad, resistance_ohm
+        self.inductance_h, self.gearbox_breakaway_nm = inductance_h, gearbox_breakaway_nm
+        self.gearbox_friction_nm, self.gearbox_stribeck_speed_rad_s = gearbox_friction_nm, gearbox_stribeck_speed_rad_s
 
     @classmethod
     def from_params(cls, params: RobotParams) -> "DCMotor":
-        c = drive_motor_constants(params)
-        return cls(c.back_emf_v_s_per_rad, c.armature_resistance_ohm, params.drive.armature_inductance_h)
-
-    @property
-    def current_a(self) -> float:
-        return float(self.state[0])
+        c, d = drive_motor_constants(params), params.drive
+        return cls(c.back_emf_v_s_per_rad, c.armature_resistance_ohm, d.armature_inductance_h,
+                   d.gearbox_breakaway_nm, d.gearbox_friction_nm, d.gearbox_stribeck_speed_rad_s)
 
     def torque(self, bridge: HBridge, duty: float, speed_rad_s: float, dt_s: float) -> float:
         """Shaft torque (N m) over the next ``dt_s`` with the bridge at ``duty`` and the shaft at
         ``speed_rad_s``."""
-        return dc_motor_torque(self.state, _finite_duty(duty), float(speed_rad_s), float(dt_s),
-                               self.back_emf_v_s_per_rad, self.resistance_ohm, self.inductance_h,
-                               bridge.supply_voltage_v, bridge.coasts, bridge.pwm_period_s)
+        return dc_motor_torque(self.record, bridge.record, _finite_duty(duty), float(speed_rad_s), float(dt_s))
+
+    def friction_relief(self, speed_rad_s: float) -> float:
+        """The torque that lowers the joint's breakaway friction to the gearbox's Stribeck curve
+        (:func:`gearbox_friction_relief`), as the twin's loop adds it to the motor's."""
+        return gearbox_relief(self.record, float(speed_rad_s))
+
+    def __repr__(self) -> str:
+        return "DCMotor(" + ", ".join(f"{n}={float(self.record[n])!r}" for n in DC_MOTOR_RECORD.names) + ")"

@@ -8,7 +8,7 @@ import math
 import mujoco
 import numpy as np
 
-from controllers.motors import gearbox_friction_relief
+from controllers.motors import DCMotor
 
 from model.scene import Scene, chassis_yaw
 
@@ -50,15 +50,14 @@ class Rig:
 
     def step(self, n: int = 1) -> None:
         """Physics steps with the torques set, the gearbox's Stribeck relief added to the drive
-        motor's as the twin's inner loop adds it (controllers/motors.py)."""
+        motor's by the DC motor's own compiled law, as the twin's inner loop adds it
+        (controllers/motors.py, DCMotor.friction_relief)."""
         drive = self.model.actuator("drive_motor").id
         speed_address = self.model.joint("drive_motor").dofadr[0]
-        d = self.scene.params.drive
+        motor = DCMotor.from_params(self.scene.params)
         for _ in range(n):
             torque = self.data.ctrl[drive]
-            self.data.ctrl[drive] = torque + gearbox_friction_relief(
-                float(self.data.qvel[speed_address]), d.gearbox_breakaway_nm, d.gearbox_friction_nm,
-                d.gearbox_stribeck_speed_rad_s)
+            self.data.ctrl[drive] = torque + motor.friction_relief(float(self.data.qvel[speed_address]))
             mujoco.mj_step(self.model, self.data)
             self.data.ctrl[drive] = torque
         assert_no_warnings(self.data)

@@ -19,7 +19,7 @@ from typing import Callable
 import numpy as np
 
 from model.checks import finite_number
-from controllers.compiled import njit
+from controllers.compiled import new_record, njit, record_property
 from controllers.head_stepper import HeadStepperDriver
 from controllers.hctl1100 import I_COUNTER, I_LATCHED_ACTUAL, MASK24, State, to_signed
 from controllers.host_api import MotionController
@@ -32,27 +32,35 @@ KEPT_ROUNDS = 600  # CHOSEN: two minutes of rounds at EERUF's 200 ms default
 ODOMETRY_INTERRUPT_PULSES = 8  # CHOSEN: channel A interrupts every 8 pulses = 32 counts = 3.0 mm (§6.4.3)
 
 
-# The host's odometric state, one float each, in this order in OdometryEstimate.array (the twin's
-# compiled loop runs the encoder interrupt on it).
-ODOMETRY_FIELDS = ("x_m", "y_m", "theta_rad", "wheel_angle_rad", "head_angle_rad", "distance_m", "interrupts",
-                   "velocity_x_m_s", "velocity_y_m_s", "anchor_x_m", "anchor_y_m", "anchor_t_s", "last_position",
-                   "head_angle_now_rad")
-(O_X, O_Y, O_THETA, O_WHEEL, O_HEAD, O_DISTANCE, O_INTERRUPTS, O_VX, O_VY, O_ANCHOR_X, O_ANCHOR_Y, O_ANCHOR_T,
- O_LAST_POSITION, O_HEAD_NOW) = range(len(ODOMETRY_FIELDS))
 VELOCITY_WINDOW_S = 0.05  # CHOSEN: the velocity estimate for EERUF spans at least this long
+
+# The host's odometry record: its pose estimate and velocity estimate, what the encoder interrupt
+# keeps between interrupts, and the interrupt's constants (the twin's compiled loop runs the
+# interrupt on it).
+ODOMETRY_RECORD = np.dtype([
+    ("x_m", np.float64), ("y_m", np.float64), ("theta_rad", np.float64), ("wheel_angle_rad", np.float64),
+    ("head_angle_rad", np.float64), ("distance_m", np.float64), ("interrupts", np.int64),
+    ("velocity_x_m_s", np.float64), ("velocity_y_m_s", np.float64), ("anchor_x_m", np.float64),
+    ("anchor_y_m", np.float64), ("anchor_t_s", np.float64),
+    ("last_position", np.int64),  # the drive chip's position at the last interrupt (counts)
+    ("head_angle_now_rad", np.float64),  # the head's angle from its step count, set before each run of the loop
+    ("counts_per_m", np.float64), ("wheel_rad_per_count", np.float64),
+    ("interrupt_counts", np.int64),  # the drive chip's counts between interrupts
+])
 
 
 class OdometryEstimate:
     """The host's pose estimate in the frame of the run's start: x, y (m); the chassis's angle
     (theta_b, rad: zero unless a correction from the magnetometer has moved it, §8.2); the
     wheels' direction relative to the chassis (rad); the head's angle relative to the chassis
-    (rad); the distance driven and the interrupts counted. Backed by :attr:`array`."""
+    (rad); the distance driven and the interrupts counted. A view over :attr:`record`
+    (:data:`ODOMETRY_RECORD`)."""
 
     PUBLIC = ("x_m", "y_m", "theta_rad", "wheel_angle_rad", "head_angle_rad", "distance_m", "interrupts")
 
     def __init__(self, x_m: float = 0.0, y_m: float = 0.0, theta_rad: float = 0.0):
-        self.array = np.zeros(len(ODOMETRY_FIELDS))
-        self.array[[O_X, O_Y, O_THETA]] = x_m, y_m, theta_rad
+        self.record = new_record(ODOMETRY_RECORD)
+        self.x_m, self.y_m, self.theta_rad = x_m, y_m, theta_rad
 
     def _values(self) -> tuple:
         return tuple(getattr(self, name) for name in self.PUBLIC)
@@ -64,37 +72,39 @@ class OdometryEstimate:
         return "OdometryEstimate(" + ", ".join(f"{n}={getattr(self, n)!r}" for n in self.PUBLIC) + ")"
 
 
-def _odometry_property(index: int, kind: type) -> property:
-    return property(lambda self: kind(self.array[index]), lambda self, value: self.array.__setitem__(index, value))
-
-
-for _index, _name in enumerate(ODOMETRY_FIELDS[:7]):
-    setattr(OdometryEstimate, _name, _odometry_property(_index, int if _name == "interrupts" else float))
+for _name in OdometryEstimate.PUBLIC:
+    setattr(OdometryEstimate, _name, record_property(_name, int if _name == "interrupts" else float))
 
 
 @njit(cache=True)
-def odometry_interrupt(odometry, drive, steering, t: float, counts_per_m: float, wheel_rad_per_count: float) -> None:
-    """The encoder interrupt (every n pulses): the drive chip's position and the steering chip's
-    wheel angle read as the host reads them (R14H first, which latches each chip's counter), the
-    step since the last interrupt integrated along the wheels' direction, and every
-    VELOCITY_WINDOW_S the velocity estimate EERUF compensates with."""
+def odometry_interrupt(odometry, drive, steering, t: float) -> None:
+    """The encoder interrupt (every n pulses) on the odometry record ``odometry``: the drive
+    chip's position and the steering chip's wheel angle read as the host reads them (R14H first,
+    which latches each chip's counter), the step since the last interrupt integrated along the
+    wheels' direction, and every VELOCITY_WINDOW_S the velocity estimate EERUF compensates with."""
     drive[I_LATCHED_ACTUAL] = drive[I_COUNTER]
     steering[I_LATCHED_ACTUAL] = steering[I_COUNTER]
     position = to_signed(drive[I_LATCHED_ACTUAL] & MASK24, 24)
-    angle = to_signed(steering[I_LATCHED_ACTUAL] & MASK24, 24) * wheel_rad_per_count
     o = odometry
-    step = (position - o[O_LAST_POSITION]) / counts_per_m
-    o[O_LAST_POSITION] = position
-    o[O_X] += step * math.cos(angle + o[O_THETA])
-    o[O_Y] += step * math.sin(angle + o[O_THETA])
-    o[O_DISTANCE] += abs(step)
-    o[O_WHEEL] = angle
-    o[O_HEAD] = o[O_HEAD_NOW]
-    o[O_INTERRUPTS] += 1
-    if t - o[O_ANCHOR_T] >= VELOCITY_WINDOW_S:
-        o[O_VX] = (o[O_X] - o[O_ANCHOR_X]) / (t - o[O_ANCHOR_T])
-        o[O_VY] = (o[O_Y] - o[O_ANCHOR_Y]) / (t - o[O_ANCHOR_T])
-        o[O_ANCHOR_X], o[O_ANCHOR_Y], o[O_ANCHOR_T] = o[O_X], o[O_Y], t
+    angle = to_signed(steering[I_LATCHED_ACTUAL] & MASK24, 24) * o.wheel_rad_per_count
+    step = (position - o.last_position) / o.counts_per_m
+    o.last_position = position
+    o.x_m += step * math.cos(angle + o.theta_rad)
+    o.y_m += step * math.sin(angle + o.theta_rad)
+    o.distance_m += abs(step)
+    o.wheel_angle_rad = angle
+    o.head_angle_rad = o.head_angle_now_rad
+    o.interrupts += 1
+    if t - o.anchor_t_s >= VELOCITY_WINDOW_S:
+        o.velocity_x_m_s = (o.x_m - o.anchor_x_m) / (t - o.anchor_t_s)
+        o.velocity_y_m_s = (o.y_m - o.anchor_y_m) / (t - o.anchor_t_s)
+        o.anchor_x_m, o.anchor_y_m, o.anchor_t_s = o.x_m, o.y_m, t
+
+
+@njit(cache=True)
+def interrupt_due(odometry, drive) -> bool:
+    """Whether the drive chip has counted the interrupt's pulses since the last interrupt."""
+    return abs(to_signed(drive[I_COUNTER], 24) - odometry.last_position) >= odometry.interrupt_counts
 
 
 @dataclass
@@ -135,10 +145,27 @@ class Host:
     keep_rounds: bool = True
 
     def __post_init__(self) -> None:
-        self.counts_per_m = self.params.odometry.counts_per_m
-        self.wheel_rad_per_count = 2 * math.pi / self.params.steering.encoder_counts_per_rev / self.params.steering.gear_ratio
-        self.interrupt_counts = 4 * ODOMETRY_INTERRUPT_PULSES
+        record = self.odometry.record
+        record["counts_per_m"] = self.params.odometry.counts_per_m
+        record["wheel_rad_per_count"] = (2 * math.pi / self.params.steering.encoder_counts_per_rev
+                                         / self.params.steering.gear_ratio)
+        record["interrupt_counts"] = 4 * ODOMETRY_INTERRUPT_PULSES
         self.last_interrupt_position = self.drive.read_position()
+
+    @property
+    def counts_per_m(self) -> float:
+        """The drive encoder's counts per metre the odometry integrates with (its record's)."""
+        return float(self.odometry.record["counts_per_m"])
+
+    @property
+    def wheel_rad_per_count(self) -> float:
+        """The wheels' angle per steering-encoder count (its record's)."""
+        return float(self.odometry.record["wheel_rad_per_count"])
+
+    @property
+    def interrupt_counts(self) -> int:
+        """The drive chip's counts between encoder interrupts (4 per pulse)."""
+        return int(self.odometry.record["interrupt_counts"])
 
     # ------------------------------------------------------------------ odometry
 
@@ -153,22 +180,22 @@ class Host:
     @property
     def last_interrupt_position(self) -> int:
         """The drive chip's position at the last encoder interrupt (counts)."""
-        return int(self.odometry.array[O_LAST_POSITION])
+        return int(self.odometry.record["last_position"])
 
     @last_interrupt_position.setter
     def last_interrupt_position(self, position: int) -> None:
-        self.odometry.array[O_LAST_POSITION] = position
+        self.odometry.record["last_position"] = position
 
     def odometry_interrupt(self, t: float) -> None:
         """The encoder's interrupt (every n pulses): integrate the step since the last one (the
         compiled :func:`odometry_interrupt`, which the twin's loop runs itself)."""
-        self.odometry.array[O_HEAD_NOW] = self.head_angle()
-        odometry_interrupt(self.odometry.array, self.drive.chip.state_array, self.steering.chip.state_array, t,
-                           self.counts_per_m, self.wheel_rad_per_count)
+        self.odometry.record["head_angle_now_rad"] = self.head_angle()
+        odometry_interrupt(self.odometry.record, self.drive.chip.state_array, self.steering.chip.state_array, t)
 
     def velocity(self) -> tuple[float, float]:
         """The host's velocity estimate (m/s) from its odometry, for EERUF's compensation."""
-        return float(self.odometry.array[O_VX]), float(self.odometry.array[O_VY])
+        record = self.odometry.record
+        return float(record["velocity_x_m_s"]), float(record["velocity_y_m_s"])
 
     def sensor_axis_angle(self, sensor: int) -> float:
         """Sensor ``sensor``'s direction in the odometric frame: its place on the head plus the

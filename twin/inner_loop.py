@@ -1,7 +1,7 @@
 """The twin's compiled inner loop: everything that runs every physics step or every chip sample,
 and MuJoCo's own step, in one compiled function (issue 12).
 
-Per physics step of ``dt``: at every ``CHIP_SAMPLE_STEPS``-th step the two HCTL-1100s sample
+Per physics step of ``dt``: at every ``chip_sample_steps``-th step the two HCTL-1100s sample
 their encoders (the chips' own compiled :func:`controllers.hctl1100.sample_chip`), the host's
 encoder-interrupt condition and the bumpers' microswitches are tested; then the H-bridge and DC
 motor (with the gearbox's Stribeck relief), the steering stepper and the head stepper give their
@@ -34,116 +34,144 @@ on the processor.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
 
 from controllers.compiled import njit
 from controllers.hctl1100 import I_COMMAND, I_COUNTER, I_MOTOR_COMMAND, I_PHASES, MASK24, pwm_duty, sample_chip, to_signed
-from controllers.motors import dc_motor_torque, gearbox_friction_relief
-from controllers.stepper import phase_torque
-from twin.host import O_LAST_POSITION, odometry_interrupt
+from controllers.motors import dc_motor_torque, gearbox_relief
+from controllers.stepper import phase_torque, phase_volts
+from twin.host import interrupt_due, odometry_interrupt
 from twin.mujoco_c import mj_step
 from twin.sensors.bumpers import poll_bumpers
-from twin.sensors.encoders import encoder_counts
-from twin.sensors.sonar_kernels import Q_HEAD, Q_TAIL, fire_due
+from twin.sensors.encoders import odometry_count, steering_count
+from twin.sensors.sonar_kernels import fire_due
 
 # Why the loop returned.
 DONE, HOST, EVENTS, WARNING = 0, 1, 2, 3
 
-# The run-state array (int64), shared with the caller.
-(RS_STEP, RS_SAMPLED, RS_STOP_STEP, RS_EVENT_STEP, RS_HEAD_PHASES, RS_NEW_BUMPS, RS_TRACE_ROW, RS_SIGNAL_EVERY,
- RS_SIGNAL_COUNT, RS_SIGNAL_ROWS, RS_SIZE) = range(11)
+# The loop's own record, shared with the caller (twin.runtime.Twin): the step and the handshake
+# (the step to stop at, the next scheduler event's step, the head's phases, the bumps newly
+# latched, the rows traced and the chip signals logged), then the clock and where the three motors
+# sit in the model (qpos and qvel addresses, actuators).
+LOOP_RECORD = np.dtype([
+    ("step", np.int64), ("sampled", np.bool_), ("stop_step", np.int64), ("event_step", np.int64),
+    ("head_phases", np.int64), ("new_bumps", np.int64), ("trace_row", np.int64), ("signal_every", np.int64),
+    ("signal_count", np.int64), ("signal_rows", np.int64),
+    ("timestep_s", np.float64), ("chip_sample_steps", np.int64),
+    ("drive_speed_address", np.int64), ("drive_actuator", np.int64),
+    ("steer_angle_address", np.int64), ("steer_speed_address", np.int64), ("steer_actuator", np.int64),
+    ("head_angle_address", np.int64), ("head_speed_address", np.int64), ("head_actuator", np.int64),
+])
 
-# A row of the chip-signal log (for recorders): the step, then each chip's command, counter and
-# motor command, drive chip first.
-SIGNAL_COLUMNS = 7
-
-# Float parameters.
-(FP_DT, FP_DC_K, FP_DC_R, FP_DC_L, FP_SUPPLY_V, FP_PWM_PERIOD, FP_ST_K, FP_ST_N, FP_ST_R, FP_ST_DECAY, FP_ST_DETENT,
- FP_ST_SUPPLY_V, FP_BUMP_THRESHOLD, FP_ODOMETRY_CPR, FP_STEERING_CPR, FP_COUNTS_PER_M, FP_WHEEL_RAD_PER_COUNT,
- FP_GB_BREAKAWAY, FP_GB_SLIDING, FP_GB_STRIBECK, FP_SIZE) = range(21)
-
-# Integer parameters; the bumpers' sensor addresses follow IP_BUMPER_ADR.
-(IP_Q_ODOMETRY, IP_Q_STEER, IP_V_STEER, IP_Q_HEAD, IP_V_HEAD, IP_V_DRIVE, IP_A_DRIVE, IP_A_STEER, IP_A_HEAD,
- IP_COASTS, IP_INTERRUPT_COUNTS, IP_SAMPLE_STEPS, IP_BUMPERS, IP_BUMPER_ADR) = range(14)
+# A row of the chip-signal log (for recorders), every few chip samples: the step, then each
+# chip's command, its signed 24-bit counter (the position), its motor command and its PWM duty.
+SIGNAL_ROW = np.dtype([("step", np.int64)] + [
+    (f"{chip}_{signal}", np.float64 if signal == "pwm_duty" else np.int64)
+    for chip in ("drive", "steering") for signal in ("command", "position", "motor_command", "pwm_duty")])
 
 NEVER = 1 << 62  # a step no run reaches
 
 
+class Drives(NamedTuple):
+    """The chips (their int64 state arrays) and the records of the motors they drive."""
+
+    drive_chip: np.ndarray
+    steer_chip: np.ndarray
+    bridge: np.void
+    dc_motor: np.void
+    steer_stepper: np.void
+    head_stepper: np.void
+
+
+class Sensors(NamedTuple):
+    """The records of the sensors the loop reads and of the host's odometry it updates."""
+
+    encoders: np.void
+    bumpers: np.void
+    odometry: np.void
+
+
+class Trace(NamedTuple):
+    """What the loop writes for the caller: every step's controls and ``qpos`` (as many rows as
+    given; none: no trace), and the chip-signal log (:data:`SIGNAL_ROW`)."""
+
+    ctrl: np.ndarray
+    qpos: np.ndarray
+    signals: np.ndarray
+
+
 @njit(cache=True)
-def advance(model_address, data_address, qpos, qvel, ctrl, sensordata, warnings, drive, steer, dc_state,
-            steer_currents, head_currents, fp, ip, bumper_state, odometry, rs, trace_ctrl, trace_qpos, signal_log,
-            fire_queue, fire_state, fire_log, fire_host, fire_table, max_time, sonar_model, sonar_data, site_xpos,
-            site_xmat, site_ids, directions, start_offset, geomgroup, body_exclude, max_range, roughness_by_geom,
-            tx_weight, solid, dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius,
-            fan_step, scatter_dirs, echo2_params, scratch_vec, scratch_normal, scratch_dist, scratch_geomid, hit_dirs,
-            hit_normals, hit_scalars, origin, sec_buf, sec_geomid, store_receiver, store_time, store_intensity,
-            store_transmitter, store_path, store_size) -> int:
-    """Run physics steps from ``rs[RS_STEP]`` until one needs Python (module docstring); return
-    the reason (DONE, HOST, EVENTS, WARNING). ``rs`` carries the step and the handshake (HOST:
-    a bump, or a full ``signal_log``, the chips' registers every few samples); ``odometry`` is
-    the host's (twin/host.py), which the encoder interrupt updates here; the
-    ``fire_*`` arrays are EERUF's firing queue, and the sonar's the rest (sonar_kernels.fire_due)."""
-    step = rs[RS_STEP]
-    dt = fp[FP_DT]
-    sample_steps = ip[IP_SAMPLE_STEPS]
+def _log_chip_signals(loop, signals, drive, steer, step: int) -> bool:
+    """Every ``loop.signal_every``-th chip sample, note both chips' signals; True when the log is full."""
+    if loop.signal_every <= 0:
+        return False
+    loop.signal_count += 1
+    if loop.signal_count < loop.signal_every:
+        return False
+    loop.signal_count = 0
+    row = signals[loop.signal_rows]
+    row.step = step
+    row.drive_command, row.drive_position = drive[I_COMMAND], to_signed(drive[I_COUNTER], 24)
+    row.drive_motor_command, row.drive_pwm_duty = drive[I_MOTOR_COMMAND], pwm_duty(drive)
+    row.steering_command, row.steering_position = steer[I_COMMAND], to_signed(steer[I_COUNTER], 24)
+    row.steering_motor_command, row.steering_pwm_duty = steer[I_MOTOR_COMMAND], pwm_duty(steer)
+    loop.signal_rows += 1
+    return loop.signal_rows >= signals.shape[0]
+
+
+@njit(cache=True)
+def advance(mj, loop, drives, sensors, firing, sonar, store, trace) -> int:
+    """Run physics steps from ``loop.step`` until one needs Python (module docstring); return
+    the reason (DONE, HOST, EVENTS, WARNING). ``loop`` (:data:`LOOP_RECORD`) carries the step
+    and the handshake (HOST: a bump, or a full chip-signal log); ``mj`` is the model and data
+    (twin.mujoco_c.MjViews), ``drives`` and ``sensors`` the components' records, ``firing``,
+    ``sonar`` and ``store`` EERUF's firing queue, the sonar and its arrival store
+    (sonar_kernels.fire_due), ``trace`` what the loop writes for the caller."""
+    step = loop.step
+    dt = loop.timestep_s
+    sample_steps = loop.chip_sample_steps
+    drive, steer = drives.drive_chip, drives.steer_chip
+    qpos, qvel, ctrl, warnings = mj.qpos, mj.qvel, mj.ctrl, mj.warnings
     reason = DONE
     while True:
-        if step >= rs[RS_STOP_STEP]:
+        if step >= loop.stop_step:
             reason = DONE
             break
-        if step % sample_steps == 0 and rs[RS_SAMPLED] == 0:
-            rs[RS_SAMPLED] = 1
-            sample_chip(steer, encoder_counts(qpos[ip[IP_Q_STEER]], fp[FP_STEERING_CPR]) & MASK24)
-            sample_chip(drive, encoder_counts(qpos[ip[IP_Q_ODOMETRY]], fp[FP_ODOMETRY_CPR]) & MASK24)
-            log_full = False
-            if rs[RS_SIGNAL_EVERY] > 0:
-                rs[RS_SIGNAL_COUNT] += 1
-                if rs[RS_SIGNAL_COUNT] >= rs[RS_SIGNAL_EVERY]:
-                    rs[RS_SIGNAL_COUNT] = 0
-                    row = rs[RS_SIGNAL_ROWS]
-                    signal_log[row, 0] = step
-                    signal_log[row, 1], signal_log[row, 2] = drive[I_COMMAND], drive[I_COUNTER]
-                    signal_log[row, 3], signal_log[row, 4] = drive[I_MOTOR_COMMAND], steer[I_COMMAND]
-                    signal_log[row, 5], signal_log[row, 6] = steer[I_COUNTER], steer[I_MOTOR_COMMAND]
-                    rs[RS_SIGNAL_ROWS] = row + 1
-                    log_full = row + 1 >= signal_log.shape[0]
-            if abs(to_signed(drive[I_COUNTER], 24) - odometry[O_LAST_POSITION]) >= ip[IP_INTERRUPT_COUNTS]:
-                odometry_interrupt(odometry, drive, steer, step * dt, fp[FP_COUNTS_PER_M], fp[FP_WHEEL_RAD_PER_COUNT])
-            rs[RS_NEW_BUMPS] = poll_bumpers(sensordata, ip[IP_BUMPER_ADR:IP_BUMPER_ADR + ip[IP_BUMPERS]],
-                                            fp[FP_BUMP_THRESHOLD], bumper_state)
-            if rs[RS_NEW_BUMPS] or log_full:
+        if step % sample_steps == 0 and not loop.sampled:
+            loop.sampled = True
+            sample_chip(steer, steering_count(sensors.encoders, qpos) & MASK24)
+            sample_chip(drive, odometry_count(sensors.encoders, qpos) & MASK24)
+            log_full = _log_chip_signals(loop, trace.signals, drive, steer, step)
+            if interrupt_due(sensors.odometry, drive):
+                odometry_interrupt(sensors.odometry, drive, steer, step * dt)
+            loop.new_bumps = poll_bumpers(sensors.bumpers, mj.sensordata)
+            if loop.new_bumps or log_full:
                 reason = HOST
                 break
-        if fire_state[Q_HEAD] < fire_state[Q_TAIL]:
-            fire_due((step + 0.5) * dt, fire_queue, fire_state, fire_log, fire_host, fire_table, max_time,
-                     sonar_model, sonar_data, site_xpos, site_xmat, site_ids, directions, start_offset, geomgroup,
-                     body_exclude, max_range, roughness_by_geom, tx_weight, solid, dir_grid, dir_values, wavelength,
-                     speed, albedo, reflectivity, transducer_radius, fan_step, scatter_dirs, echo2_params, scratch_vec,
-                     scratch_normal, scratch_dist, scratch_geomid, hit_dirs, hit_normals, hit_scalars, origin, sec_buf,
-                     sec_geomid, store_receiver, store_time, store_intensity, store_transmitter, store_path,
-                     store_size)
-        if step >= rs[RS_EVENT_STEP]:
+        if firing.state.head < firing.state.tail:
+            fire_due((step + 0.5) * dt, firing, mj, sonar, store)
+        if step >= loop.event_step:
             reason = EVENTS
             break
-        drive_speed = qvel[ip[IP_V_DRIVE]]
-        ctrl[ip[IP_A_DRIVE]] = (dc_motor_torque(dc_state, pwm_duty(drive), drive_speed, dt, fp[FP_DC_K], fp[FP_DC_R],
-                                                fp[FP_DC_L], fp[FP_SUPPLY_V], ip[IP_COASTS] != 0, fp[FP_PWM_PERIOD])
-                                + gearbox_friction_relief(drive_speed, fp[FP_GB_BREAKAWAY], fp[FP_GB_SLIDING],
-                                                          fp[FP_GB_STRIBECK]))
-        steer_volts = fp[FP_ST_SUPPLY_V] * min(1.0, abs(pwm_duty(steer)))
-        ctrl[ip[IP_A_STEER]] = phase_torque(steer_currents, steer[I_PHASES], steer_volts, qpos[ip[IP_Q_STEER]],
-                                            qvel[ip[IP_V_STEER]], fp[FP_ST_K], fp[FP_ST_N], fp[FP_ST_R],
-                                            fp[FP_ST_DECAY], fp[FP_ST_DETENT])
-        ctrl[ip[IP_A_HEAD]] = phase_torque(head_currents, rs[RS_HEAD_PHASES], fp[FP_ST_SUPPLY_V], qpos[ip[IP_Q_HEAD]],
-                                           qvel[ip[IP_V_HEAD]], fp[FP_ST_K], fp[FP_ST_N], fp[FP_ST_R],
-                                           fp[FP_ST_DECAY], fp[FP_ST_DETENT])
-        mj_step(model_address, data_address)
+        drive_speed = qvel[loop.drive_speed_address]
+        ctrl[loop.drive_actuator] = (dc_motor_torque(drives.dc_motor, drives.bridge, pwm_duty(drive), drive_speed, dt)
+                                     + gearbox_relief(drives.dc_motor, drive_speed))
+        ctrl[loop.steer_actuator] = phase_torque(drives.steer_stepper, steer[I_PHASES],
+                                                 phase_volts(drives.steer_stepper, pwm_duty(steer)),
+                                                 qpos[loop.steer_angle_address], qvel[loop.steer_speed_address])
+        ctrl[loop.head_actuator] = phase_torque(drives.head_stepper, loop.head_phases,
+                                                phase_volts(drives.head_stepper, 1.0),  # the register: full on
+                                                qpos[loop.head_angle_address], qvel[loop.head_speed_address])
+        mj_step(mj.model_address, mj.data_address)
         step += 1
-        rs[RS_SAMPLED] = 0
-        row = rs[RS_TRACE_ROW]
-        if row < trace_ctrl.shape[0]:
-            trace_ctrl[row, :] = ctrl
-            trace_qpos[row, :] = qpos
-            rs[RS_TRACE_ROW] = row + 1
+        loop.sampled = False
+        row = loop.trace_row
+        if row < trace.ctrl.shape[0]:
+            trace.ctrl[row, :] = ctrl
+            trace.qpos[row, :] = qpos
+            loop.trace_row = row + 1
         warned = False
         for i in range(warnings.shape[0]):
             if warnings[i] != 0:
@@ -151,5 +179,5 @@ def advance(model_address, data_address, qpos, qvel, ctrl, sensordata, warnings,
         if warned:
             reason = WARNING
             break
-    rs[RS_STEP] = step
+    loop.step = step
     return reason

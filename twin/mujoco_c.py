@@ -1,15 +1,18 @@
 """libmujoco's C functions for compiled (numba) code: ``mj_step`` and ``mj_multiRay``, resolved
 by name from the library the mujoco package ships, so that compiled loops call MuJoCo with no
 Python between and are cached like any other numba function. Pointers are passed as addresses
-(``MjModel._address``, ``MjData._address``, ``array.ctypes.data``)."""
+(``MjModel._address``, ``MjData._address``, ``array.ctypes.data``), gathered with the arrays the
+compiled code reads in :class:`MjViews`."""
 
 from __future__ import annotations
 
 import glob
 import os
+from typing import NamedTuple
 
 import llvmlite.binding as llvm
 import mujoco
+import numpy as np
 from numba import types
 
 
@@ -32,3 +35,24 @@ mj_step = types.ExternalFunction("mj_step", types.void(types.voidptr, types.void
 mj_multi_ray = types.ExternalFunction("mj_multiRay", types.void(
     types.voidptr, types.voidptr, types.voidptr, types.voidptr, types.voidptr, types.uint8, types.int32,
     types.voidptr, types.voidptr, types.voidptr, types.int32, types.float64))
+
+
+class MjViews(NamedTuple):
+    """The model and data for compiled code: their addresses (for ``mj_step`` and
+    ``mj_multiRay``) and the bindings' views of the arrays the twin reads and writes."""
+
+    model_address: int
+    data_address: int
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    sensordata: np.ndarray
+    warnings: np.ndarray  # the warning counters (data.warning.number)
+    site_xpos: np.ndarray
+    site_xmat: np.ndarray
+
+
+def mj_views(model: mujoco.MjModel, data: mujoco.MjData) -> MjViews:
+    """:class:`MjViews` of ``model`` and ``data`` (views: made once, valid while ``data`` lives)."""
+    return MjViews(model._address, data._address, data.qpos, data.qvel, data.ctrl, data.sensordata,
+                   data.warning.number, data.site_xpos, data.site_xmat)

@@ -21,7 +21,6 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from controllers.hctl1100 import PWM_FULL_SCALE
 from twin.runtime import Twin
 from twin.scheduler import Scheduler
 from twin.sensors.magnetometer import SENSOR_A, SENSOR_B, THESIS_COEFFICIENTS, field_from_counts
@@ -128,10 +127,11 @@ class Recorder:
         self._log_poses()
 
     def _take_signals(self, times_s: np.ndarray, rows: np.ndarray) -> None:
-        """The chips' raw registers (command, counter, motor command of each) from the twin's
-        compiled loop; the signals are derived from them, vectorised, when a batch is sent."""
+        """The chips' signals (rows of twin.inner_loop.SIGNAL_ROW: command, position, motor
+        command and PWM duty of each, as the chips' own compiled code gives them) from the twin's
+        compiled loop, sent in columns when a batch is full."""
         self._signal_times.extend(times_s.tolist())
-        self._signal_rows.extend(rows)
+        self._signal_rows.append(rows)
         if len(self._signal_times) >= SIGNAL_BATCH:
             self._send_signals()
 
@@ -139,14 +139,13 @@ class Recorder:
         if not self._signal_times:
             return
         times = [rr.TimeColumn("sim_time", duration=self._signal_times)]
-        rows = np.asarray(self._signal_rows)
-        for k, name in enumerate(("drive", "steering")):
-            command, counter, motor_command = rows[:, 3 * k], rows[:, 3 * k + 1], rows[:, 3 * k + 2]
-            actual = np.where(counter >= 1 << 23, counter - (1 << 24), counter)  # the 24-bit counter, signed
-            pwm = np.clip(motor_command, -PWM_FULL_SCALE, PWM_FULL_SCALE) / PWM_FULL_SCALE * 100
-            for signal, values in zip(SIGNALS, (command, actual, command - actual, motor_command, pwm)):
+        rows = np.concatenate(self._signal_rows)
+        for name in ("drive", "steering"):
+            command, actual = rows[f"{name}_command"], rows[f"{name}_position"]
+            values = (command, actual, command - actual, rows[f"{name}_motor_command"], rows[f"{name}_pwm_duty"] * 100)
+            for signal, column in zip(SIGNALS, values):
                 self.rec.send_columns(f"/signals/{name}/{signal}", indexes=times,
-                                      columns=rr.Scalars.columns(scalars=values.astype(float)))
+                                      columns=rr.Scalars.columns(scalars=column.astype(float)))
         self._signal_times, self._signal_rows = [], []
 
     def _log_poses(self) -> None:

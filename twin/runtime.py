@@ -29,12 +29,14 @@ from controllers.stepper import StepperMotor
 from model.arenas import FloorType, get_arena, get_floor
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
+from controllers.compiled import new_record
 from twin import inner_loop as loop
-from twin.host import O_HEAD_NOW, Host
+from twin.host import Host
+from twin.mujoco_c import mj_views
 from twin.robot import RobotConstants, RobotInterface
 from twin.scheduler import Scheduler
 from twin.sensors.bumpers import Bumpers
-from twin.sensors.eeruf import EERUF, EERUFParams, FiringQueue
+from twin.sensors.eeruf import EERUF, EERUFParams
 from twin.sensors.encoders import Encoders
 from twin.sensors.magnetometer import Magnetometer, MagnetometerParams
 from twin.sensors.sonar import SonarArray, SonarParams
@@ -175,8 +177,7 @@ class Twin:
         self.sonar = SonarArray(self.model, config.sonar, seed=int(seeds[1]))
         self.host = Host(params, self.drive, self.steering, self.head_driver, self.bumpers)
         self.eeruf = EERUF(self.scheduler, self.sonar, lambda: self.data, config.eeruf, self.host.velocity,
-                           self.host.sensor_axis_angle, self._on_round, self._on_reading,
-                           lambda: (self.host.odometry.x_m, self.host.odometry.y_m), queue=FiringQueue())
+                           self.host.sensor_axis_angle, self._on_round, self._on_reading, note_poses=True)
         self.truth = GroundTruth(self)
         self.robot = RobotInterface(self.host, lambda: self.time_s, self.step_head, self.read_magnetometer,
                                     RobotConstants.from_params(params, config.eeruf.mode))
@@ -190,46 +191,27 @@ class Twin:
         self._setup_inner_loop()
 
     def _setup_inner_loop(self) -> None:
-        """The arrays the compiled loop shares with the Python objects (module inner_loop)."""
-        m, p = self.model, self.params
-        qadr = lambda name: int(m.joint(name).qposadr[0])  # noqa: E731
-        vadr = lambda name: int(m.joint(name).dofadr[0])  # noqa: E731
-        stepper = self.steer_stepper
-        fp = np.zeros(loop.FP_SIZE)
-        fp[loop.FP_DT] = m.opt.timestep
-        fp[loop.FP_DC_K], fp[loop.FP_DC_R] = self.dc_motor.back_emf_v_s_per_rad, self.dc_motor.resistance_ohm
-        fp[loop.FP_DC_L] = self.dc_motor.inductance_h
-        fp[loop.FP_SUPPLY_V], fp[loop.FP_PWM_PERIOD] = self.bridge.supply_voltage_v, self.bridge.pwm_period_s
-        fp[loop.FP_ST_K], fp[loop.FP_ST_N] = p.stepper.torque_constant_nm_per_a, p.stepper.pole_pairs
-        fp[loop.FP_ST_R], fp[loop.FP_ST_DETENT] = p.stepper.phase_resistance_ohm, p.stepper.detent_torque_nm
-        fp[loop.FP_ST_DECAY] = stepper.decay(m.opt.timestep)
-        fp[loop.FP_ST_SUPPLY_V] = p.stepper.supply_voltage_v
-        fp[loop.FP_GB_BREAKAWAY], fp[loop.FP_GB_SLIDING] = p.drive.gearbox_breakaway_nm, p.drive.gearbox_friction_nm
-        fp[loop.FP_GB_STRIBECK] = p.drive.gearbox_stribeck_speed_rad_s
-        fp[loop.FP_BUMP_THRESHOLD] = self.bumpers.threshold_n
-        fp[loop.FP_ODOMETRY_CPR] = self.encoders.odometry_counts_per_rad
-        fp[loop.FP_STEERING_CPR] = self.encoders.steering_counts_per_rad
-        fp[loop.FP_COUNTS_PER_M], fp[loop.FP_WHEEL_RAD_PER_COUNT] = self.host.counts_per_m, self.host.wheel_rad_per_count
-        ip = np.zeros(loop.IP_BUMPER_ADR + len(self.bumpers.sensor_addresses), dtype=np.int64)
-        ip[loop.IP_Q_ODOMETRY], ip[loop.IP_Q_STEER], ip[loop.IP_Q_HEAD] = (qadr(n) for n in ("odometry_wheel", "steer_motor",
-                                                                                           "head_motor"))
-        ip[loop.IP_V_DRIVE], ip[loop.IP_V_STEER], ip[loop.IP_V_HEAD] = (vadr(n) for n in ("drive_motor", "steer_motor",
-                                                                                        "head_motor"))
-        ip[loop.IP_A_DRIVE], ip[loop.IP_A_STEER], ip[loop.IP_A_HEAD] = self._a_drive, self._a_steer, self._a_head
-        ip[loop.IP_COASTS] = int(self.bridge.coasts)
-        ip[loop.IP_INTERRUPT_COUNTS] = self.host.interrupt_counts
-        ip[loop.IP_SAMPLE_STEPS] = self.chip_sample_steps
-        ip[loop.IP_BUMPERS] = len(self.bumpers.sensor_addresses)
-        ip[loop.IP_BUMPER_ADR:] = self.bumpers.sensor_addresses
-        self._fp, self._ip = fp, ip
-        self._rs = np.zeros(loop.RS_SIZE, dtype=np.int64)
-        self._signal_log = np.zeros((256, loop.SIGNAL_COLUMNS), dtype=np.int64)
+        """The compiled loop's own record and the components' records it reads (module
+        inner_loop): the components' Python objects are views over the same records, so a
+        parameter set on ``twin.dc_motor``, ``twin.bridge``, either stepper, the bumpers or the
+        encoders is what the loop uses from its next step."""
+        m = self.model
+        r = self._loop = new_record(loop.LOOP_RECORD)
+        r["timestep_s"], r["chip_sample_steps"] = m.opt.timestep, self.chip_sample_steps
+        for motor, joint in (("drive", "drive_motor"), ("steer", "steer_motor"), ("head", "head_motor")):
+            if motor != "drive":
+                r[f"{motor}_angle_address"] = int(m.joint(joint).qposadr[0])
+            r[f"{motor}_speed_address"] = int(m.joint(joint).dofadr[0])
+        r["drive_actuator"], r["steer_actuator"], r["head_actuator"] = self._a_drive, self._a_steer, self._a_head
+        for stepper in (self.steer_stepper, self.head_stepper):
+            stepper.decay(m.opt.timestep)
+        self._signal_log = np.zeros(256, dtype=loop.SIGNAL_ROW)
         self._signal_sink: Callable[[np.ndarray, np.ndarray], None] | None = None
-        self._no_trace = (np.zeros((0, m.nu)), np.zeros((0, m.nq)))
-        d = self.data
-        self._loop_args = (m._address, d._address, d.qpos, d.qvel, d.ctrl, d.sensordata, self._warnings.number,
-                           self.drive_chip.state_array, self.steer_chip.state_array, self.dc_motor.state,
-                           self.steer_stepper.currents, self.head_stepper.currents, fp, ip, self.bumpers.state)
+        self._views = mj_views(m, self.data)
+        self._drives = loop.Drives(self.drive_chip.state_array, self.steer_chip.state_array, self.bridge.record,
+                                   self.dc_motor.record, self.steer_stepper.record, self.head_stepper.record)
+        self._sensors = loop.Sensors(self.encoders.record, self.bumpers.record, self.host.odometry.record)
+        self._no_trace = loop.Trace(np.zeros((0, m.nu)), np.zeros((0, m.nq)), self._signal_log)
 
     # ------------------------------------------------------------------ clock
 
@@ -241,25 +223,19 @@ class Twin:
                  trace: tuple[np.ndarray, np.ndarray] | None = None) -> bool:
         """Run the compiled loop up to ``stop_step``, handling in Python what it hands back;
         with ``done``, stop as soon as ``done()`` holds after Python has run (return True)."""
-        rs, scheduler, host = self._rs, self.scheduler, self.host
-        trace_arrays = self._no_trace if trace is None else trace
-        rs[loop.RS_TRACE_ROW] = 0
-        rs[loop.RS_STOP_STEP] = stop_step
-        eeruf, odometry, estimate = self.eeruf, host.odometry, self.eeruf.queue.host
-        args, sonar_args = None, None
+        r, scheduler, host = self._loop, self.scheduler, self.host
+        traced = self._no_trace if trace is None else loop.Trace(*trace, self._signal_log)
+        r["trace_row"], r["stop_step"] = 0, stop_step
+        eeruf, odometry = self.eeruf, host.odometry
         while True:
-            rs[loop.RS_STEP] = scheduler.steps
-            rs[loop.RS_EVENT_STEP] = scheduler.next_due_step(loop.NEVER)
-            rs[loop.RS_HEAD_PHASES] = self.head_driver.phases
+            r["step"], r["event_step"] = scheduler.steps, scheduler.next_due_step(loop.NEVER)
+            r["head_phases"] = self.head_driver.phases
             head = host.head_angle()
-            odometry.array[O_HEAD_NOW] = head
-            estimate[:] = (odometry.x_m, odometry.y_m, odometry.theta_rad, head)
-            latest = eeruf.loop_arguments()
-            if latest is not sonar_args:  # made anew only when the sonar's arrays grew
-                sonar_args = latest
-                args = self._loop_args + (odometry.array, rs, *trace_arrays, self._signal_log) + sonar_args
-            reason = loop.advance(*args)
-            scheduler.steps = int(rs[loop.RS_STEP])
+            odometry.record["head_angle_now_rad"] = head
+            eeruf.queue.set_host_pose(odometry.x_m, odometry.y_m, odometry.theta_rad, head)
+            firing, sonar, store = eeruf.kernel_arguments()
+            reason = loop.advance(self._views, r, self._drives, self._sensors, firing, sonar, store, traced)
+            scheduler.steps = int(r["step"])
             eeruf.take_fired()
             if reason == loop.DONE:
                 return False
@@ -267,29 +243,31 @@ class Twin:
             if reason == loop.WARNING:
                 self._check()
             elif reason == loop.HOST:
-                if rs[loop.RS_NEW_BUMPS]:
-                    host.handle_new_bumps(int(rs[loop.RS_NEW_BUMPS]))
-                if rs[loop.RS_SIGNAL_ROWS] >= len(self._signal_log):
+                new_bumps = int(r["new_bumps"])
+                if new_bumps:
+                    host.handle_new_bumps(new_bumps)
+                if r["signal_rows"] >= len(self._signal_log):
                     self.flush_chip_signals()
-                acted = bool(rs[loop.RS_NEW_BUMPS])
+                acted = bool(new_bumps)
             else:
                 acted = scheduler.run_due()
             if done is not None and acted and done():  # never judged at an observer's times
                 return True
 
-    def log_chip_signals(self, every_samples: int, sink: Callable[[np.ndarray, np.ndarray], None]) -> None:
-        """Have the compiled loop note both chips' command, counter and motor command every
-        ``every_samples`` chip samples; ``sink(times_s, rows)`` receives them (rows: drive's
-        three, then steering's) when the log fills and at :meth:`flush_chip_signals`."""
-        self._rs[loop.RS_SIGNAL_EVERY], self._rs[loop.RS_SIGNAL_COUNT] = every_samples, 0
+    def log_chip_signals(self, every_samples: int, sink: Callable[[np.ndarray, np.ndarray], None] | None) -> None:
+        """Have the compiled loop note both chips' command, position (the signed counter), motor
+        command and PWM duty every ``every_samples`` chip samples (0: stop); ``sink(times_s,
+        rows)`` receives them (rows of :data:`twin.inner_loop.SIGNAL_ROW`) when the log fills and
+        at :meth:`flush_chip_signals`."""
+        self._loop["signal_every"], self._loop["signal_count"] = every_samples, 0
         self._signal_sink = sink
 
     def flush_chip_signals(self) -> None:
-        rows = int(self._rs[loop.RS_SIGNAL_ROWS])
+        rows = int(self._loop["signal_rows"])
         if rows and self._signal_sink is not None:
             log = self._signal_log[:rows].copy()
-            self._signal_sink(log[:, 0] * self.model.opt.timestep, log[:, 1:])
-        self._rs[loop.RS_SIGNAL_ROWS] = 0
+            self._signal_sink(log["step"] * self.model.opt.timestep, log)
+        self._loop["signal_rows"] = 0
 
     def step(self) -> None:
         """One physics step (with the chips' sample and the events due at its start)."""

@@ -40,7 +40,9 @@ ROOMS = ("cardboard", "painted")
 
 
 def run_rig(test: str, rounds: int, seed: int = 0, period_s: float = ROBOT_PERIOD_S, lags: bool = False) -> list:
-    """EERUF sensing rounds of sensors 1 and 2 on the crosstalk rig (static: no physics steps)."""
+    """EERUF sensing rounds of sensors 1 and 2 on the crosstalk rig (static: no physics steps),
+    fired by the twin's own compiled firing path (EERUF.fire_due, the inner loop's ``fire_due``)
+    at each step before the step's events, as the twin's loop fires them."""
     model = crosstalk_rig(test)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
@@ -51,6 +53,7 @@ def run_rig(test: str, rounds: int, seed: int = 0, period_s: float = ROBOT_PERIO
                   lambda: (0.0, 0.0), lambda s: 0.0, out.append)
     eeruf.start(rounds)
     while eeruf.running or len(out) < rounds:
+        eeruf.fire_due((scheduler.steps + 0.5) * scheduler.timestep_s)
         scheduler.run_due()
         scheduler.advance()
         if scheduler.time_s > 10 + rounds * period_s:

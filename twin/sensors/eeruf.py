@@ -22,10 +22,12 @@ from typing import Callable
 
 import numpy as np
 
+from controllers.compiled import new_record
 from model.checks import finite_number
+from model.thesis import SONAR_COUNT
 from twin.scheduler import Scheduler
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarReading
-from twin.sensors.sonar_kernels import H_SIZE, Q_HEAD, Q_LOGGED, Q_SIZE, Q_TAIL
+from twin.sensors.sonar_kernels import FIRED_ROW, FIRING_RECORD, FIRING_ROW, Firing, StoreArrays, Sonar, fire_due
 
 # sensors.md: T_lag, T_wait,a, T_wait,b (ms) for sensors 1..8, at the 200 ms reference period.
 REFERENCE_PERIOD_S = 0.200
@@ -38,7 +40,7 @@ def fire_offsets_s(period_s: float, phase: str, lags: bool = True) -> np.ndarray
     """Firing times within a period for phase "a" or "b", scaled by ``period_s`` (sensors.md).
     ``lags=False`` fires at the wait times only (the crosstalk tests of §7.3b)."""
     wait = WAIT_A_MS if phase == "a" else WAIT_B_MS
-    lag = LAG_MS if lags else (0,) * 8
+    lag = LAG_MS if lags else (0,) * len(LAG_MS)
     return (np.asarray(lag) + np.asarray(wait)) * 1e-3 * period_s / REFERENCE_PERIOD_S
 
 
@@ -51,7 +53,7 @@ class EERUFParams:
     rejection_threshold_m: float = 0.02
     compensate_velocity: bool = True
     lags: bool = True
-    sensors: tuple[int, ...] = tuple(range(8))
+    sensors: tuple[int, ...] = tuple(range(SONAR_COUNT))
 
     def __post_init__(self) -> None:
         for name in ("period_s", "rejection_threshold_m"):
@@ -77,41 +79,56 @@ class SensingRound:
 
 
 class FiringQueue:
-    """The firings EERUF has scheduled, for the twin's compiled loop to make at their times
-    (twin/inner_loop.py, :func:`twin.sensors.sonar_kernels.fire_due`), and the log of those made
-    (time, sensor, round, the host's x and y, the sensor's axis), which EERUF takes back."""
+    """The firings EERUF has scheduled, for the compiled :func:`twin.sensors.sonar_kernels.fire_due`
+    to make at their times (the twin's inner loop runs it every physics step; :meth:`EERUF.fire_due`
+    runs it for a rig without physics), the log of those made (time, sensor, round, the host's x
+    and y, the sensor's axis), which EERUF takes back, and each sensor's recent and scheduled
+    firing times, which say who listens to a burst. :attr:`arrays` is what the kernel reads
+    (``sonar_kernels.Firing``; its record, :attr:`record`, the queue's head and tail and the
+    host's pose estimate)."""
 
-    def __init__(self, capacity: int = 64):
-        self.queue = np.zeros((capacity, 3))  # time, sensor, round; in time order
-        self.log = np.zeros((capacity, 6))
-        self.state = np.zeros(Q_SIZE, dtype=np.int64)  # head, tail, rows logged
-        self.host = np.zeros(H_SIZE)  # the host's x, y, chassis angle, head angle, written before each run
+    def __init__(self, sensors: int = SONAR_COUNT, capacity: int = 64):
+        self.record = new_record(FIRING_RECORD)
+        self.arrays = Firing(self.record, np.zeros(capacity, dtype=FIRING_ROW), np.zeros(capacity, dtype=FIRED_ROW),
+                             np.full((sensors, 3), -np.inf))
 
     @property
     def pending(self) -> int:
-        return int(self.state[Q_TAIL] - self.state[Q_HEAD])
+        return int(self.record["tail"] - self.record["head"])
+
+    @property
+    def fire_times(self) -> np.ndarray:
+        """Each sensor's last three firing times (s; -inf: none yet)."""
+        return self.arrays.fire_times
+
+    def set_host_pose(self, x_m: float, y_m: float, theta_rad: float, head_angle_rad: float) -> None:
+        """The host's pose estimate, noted with each firing made (written before each run)."""
+        r = self.record
+        r["x_m"], r["y_m"], r["theta_rad"], r["head_angle_rad"] = x_m, y_m, theta_rad, head_angle_rad
 
     def push(self, times: np.ndarray, sensors: np.ndarray, round_index: int) -> None:
         """Queue firings (in time order, after those queued already)."""
-        head, tail = int(self.state[Q_HEAD]), int(self.state[Q_TAIL])
-        live = self.queue[head:tail].copy()
-        capacity = len(self.queue)
+        head, tail = int(self.record["head"]), int(self.record["tail"])
+        live = self.arrays.queue[head:tail].copy()
+        capacity = len(self.arrays.queue)
         need = len(live) + len(times)
         if need > capacity:
             capacity = 2 * need
-            self.queue, self.log = np.zeros((capacity, 3)), np.zeros((capacity, 6))
-        self.queue[:len(live)] = live
-        rows = np.column_stack((times, sensors, np.full(len(times), round_index)))
-        self.queue[len(live):need] = rows
-        self.state[Q_HEAD], self.state[Q_TAIL] = 0, need
+            self.arrays = Firing(self.record, np.zeros(capacity, dtype=FIRING_ROW),
+                                 np.zeros(capacity, dtype=FIRED_ROW), self.arrays.fire_times)
+        queue = self.arrays.queue
+        queue[:len(live)] = live
+        queue["time_s"][len(live):need], queue["sensor"][len(live):need] = times, sensors
+        queue["round"][len(live):need] = round_index
+        self.record["head"], self.record["tail"] = 0, need
 
     def take_log(self) -> np.ndarray:
-        """The firings made since the last call."""
-        n = int(self.state[Q_LOGGED])
+        """The firings made since the last call (rows of FIRED_ROW)."""
+        n = int(self.record["logged"])
         if n == 0:
-            return self.log[:0]
-        rows = self.log[:n].copy()
-        self.state[Q_LOGGED] = 0
+            return self.arrays.log[:0]
+        rows = self.arrays.log[:n].copy()
+        self.record["logged"] = 0
         return rows
 
 
@@ -125,10 +142,10 @@ class EERUF:
     def __init__(self, scheduler: Scheduler, sonar: SonarArray, data_provider, params: EERUFParams,
                  velocity: VelocityProvider, axis_angle: AxisProvider, on_round: Callable[[SensingRound], None],
                  on_reading: Callable[[SonarReading, bool | None], None] | None = None,
-                 position: Callable[[], tuple[float, float]] | None = None, queue: FiringQueue | None = None):
-        """With a ``queue`` the firings are made by the twin's compiled loop (which calls
-        :meth:`take_fired` after it runs); without one, each is a scheduler event here. The two
-        make the same bursts with the same compiled code."""
+                 note_poses: bool = False):
+        """The firings are made by the compiled ``fire_due`` from :attr:`queue`: the twin's loop
+        runs it (and calls :meth:`take_fired` after), a rig without physics calls
+        :meth:`fire_due`."""
         self.scheduler = scheduler
         self.sonar = sonar
         self.data = data_provider
@@ -137,10 +154,10 @@ class EERUF:
         self.axis_angle = axis_angle
         self.on_round = on_round
         self.on_reading = on_reading
-        self.position = position
+        self.note_poses = note_poses
         self._poses: dict[tuple[int, float], tuple[float, float, float]] = {}
         self._arrivals = ArrivalStore()
-        self._fire_times = np.full((len(sonar.site_ids), 3), -np.inf)  # sensor -> its recent and scheduled firings
+        self.queue = FiringQueue(len(sonar.site_ids))
         self._sensor_index = np.asarray(params.sensors, dtype=np.int64)
         self._previous: dict[int, SonarReading] = {}
         self._round_readings: dict[int, list[SonarReading]] = {}
@@ -148,8 +165,6 @@ class EERUF:
         self.rounds_done = 0
         self.running = False
         self.fired = 0
-        self.queue = queue
-        self._loop_key: tuple | None = None  # the arrays the cached loop arguments hold
         self._arrivals_per_burst = len(sonar.rays.theta) * len(sonar.site_ids) * sonar.arrivals_per_ray_and_receiver
 
     # ---------------------------------------------------------------- sequencing
@@ -185,35 +200,17 @@ class EERUF:
         offsets = fire_offsets_s(self.params.period_s, phase, self.params.lags)
         self._round_readings[round_index] = []
         sensors = self._sensor_index
-        table = self._fire_times  # the last three firings of each sensor: enough to know who listens
+        table = self.queue.fire_times  # the last three firings of each sensor: enough to know who listens
         table[sensors, :-1] = table[sensors, 1:]
         table[sensors, -1] = t + offsets[sensors]
-        if self.queue is not None:
-            times = t + offsets[sensors]
-            order = np.argsort(times, kind="stable")  # ties in the sensors' order, as the scheduler's
-            self.queue.push(times[order], sensors[order], round_index)
-        else:
-            for sensor in self.params.sensors:
-                self.scheduler.at(t + offsets[sensor], lambda tf, s=sensor, r=round_index: self._fire(tf, s, r),
-                                  f"sonar.fire.{sensor + 1}")
+        times = t + offsets[sensors]
+        order = np.argsort(times, kind="stable")  # ties in the sensors' order
+        self.queue.push(times[order], sensors[order], round_index)
         # The round is complete when the last of its range timers has run out.
         last = t + max(offsets[s] for s in self.params.sensors) + self.sonar.params.max_time_s
         self.scheduler.at(last + 1e-6, lambda te, r=round_index, ph=phase: self._close_round(te, r, ph), "eeruf.round")
 
     # ------------------------------------------------------------------- firing
-
-    def _listening(self, t: float) -> np.ndarray:
-        """The receivers a burst at ``t`` can reach while they listen: those whose range timer
-        runs at some time during the burst's echoes (fired or firing within 61 ms of it)."""
-        return np.flatnonzero((np.abs(self._fire_times - t) < self.sonar.params.max_time_s).any(axis=1))
-
-    def _fire(self, t: float, sensor: int, round_index: int) -> None:
-        pose = None
-        if self.position is not None:
-            x, y = self.position()
-            pose = (x, y, self.axis_angle(sensor))
-        self.sonar.burst_into(self._arrivals, self.data(), sensor, t, self._listening(t))
-        self._fired(t, sensor, round_index, pose)
 
     def _fired(self, t: float, sensor: int, round_index: int, pose: tuple[float, float, float] | None) -> None:
         """A firing made (here or by the compiled loop): its host pose kept, its window opened."""
@@ -222,24 +219,26 @@ class EERUF:
         self.fired += 1
         self._open_windows.setdefault(round_index, []).append((sensor, t))
 
-    def loop_arguments(self) -> tuple:
-        """What the compiled loop needs to make the queued firings (twin/inner_loop.py); the
-        store is first given room for all of them."""
-        queue, sonar, store = self.queue, self.sonar, self._arrivals
-        store.reserve(max(1, queue.pending) * self._arrivals_per_burst)
-        key = (store.receiver, queue.queue)
-        if self._loop_key is None or self._loop_key[0] is not key[0] or self._loop_key[1] is not key[1]:
-            self._loop_key = key
-            self._loop_args = (queue.queue, queue.state, queue.log, queue.host, self._fire_times,
-                               sonar.params.max_time_s, *sonar.fan_loop_arguments(self.data()), store.receiver,
-                               store.time_s, store.intensity, store.transmitter, store.path_m, store.size_array)
-        return self._loop_args
+    def kernel_arguments(self) -> tuple[Firing, Sonar, StoreArrays]:
+        """What the compiled ``fire_due`` reads besides the model: the firing queue, the sonar
+        and the arrival store, which is first given room for every queued burst (so its arrays
+        may be new)."""
+        self._arrivals.reserve(max(1, self.queue.pending) * self._arrivals_per_burst)
+        return self.queue.arrays, self.sonar.kernel, self._arrivals.arrays
+
+    def fire_due(self, horizon_s: float) -> int:
+        """Make the queued firings due by ``horizon_s`` with the twin's compiled firing path, for
+        a rig that has no inner loop (the physics held still); returns how many were made."""
+        firing, sonar, store = self.kernel_arguments()
+        fired = int(fire_due(horizon_s, firing, self.sonar.views(self.data()), sonar, store))
+        self.take_fired()
+        return fired
 
     def take_fired(self) -> None:
         """Take back the firings the compiled loop made: their host poses, their windows."""
         for row in self.queue.take_log():
-            pose = (float(row[3]), float(row[4]), float(row[5])) if self.position is not None else None
-            self._fired(float(row[0]), int(row[1]), int(row[2]), pose)
+            pose = (float(row["x_m"]), float(row["y_m"]), float(row["axis_rad"])) if self.note_poses else None
+            self._fired(float(row["time_s"]), int(row["sensor"]), int(row["round"]), pose)
 
     def _close_windows(self, round_index: int) -> None:
         """Each range timer of the round, in the order they ran out. They are read together when
@@ -254,7 +253,7 @@ class EERUF:
             self._close_window(sensor, t_init, round_index)
 
     def _close_window(self, sensor: int, t_init: float, round_index: int) -> None:
-        reading = self.sonar.reading_from(self._arrivals, sensor, t_init, self.params.mode)
+        reading = self.sonar.reading(sensor, t_init, self._arrivals, self.params.mode)
         reading.host_pose = self._poses.pop((sensor, t_init), None)
         self._round_readings.setdefault(round_index, []).append(reading)
 
@@ -263,8 +262,8 @@ class EERUF:
     def _close_round(self, t: float, round_index: int, phase: str) -> None:
         self._close_windows(round_index)
         readings = {r.sensor: r for r in self._round_readings.pop(round_index, [])}
-        ranges: list[float | None] = [None] * 8
-        valid = [False] * 8
+        ranges: list[float | None] = [None] * SONAR_COUNT
+        valid = [False] * SONAR_COUNT
         vx, vy = self.velocity() if self.params.compensate_velocity else (0.0, 0.0)
         for sensor, reading in readings.items():
             ranges[sensor] = reading.range_m

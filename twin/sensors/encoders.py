@@ -6,12 +6,17 @@ from __future__ import annotations
 import math
 
 import mujoco
+import numpy as np
 
-from controllers.compiled import njit
+from controllers.compiled import new_record, njit, record_property
 from model.params import RobotParams
 
 INDEX_HALF_WIDTH_RAD = math.radians(0.5)  # CHOSEN: the index slot's width seen by the IR pair
 HEAD_LIMIT_MARGIN_RAD = math.radians(0.5)  # CHOSEN: the limit plate interrupts the beam this far from the stop
+
+# The two encoders' record: counts per radian of each shaft and the shaft's joint in qpos.
+ENCODERS_RECORD = np.dtype([("odometry_counts_per_rad", np.float64), ("steering_counts_per_rad", np.float64),
+                            ("odometry_address", np.int64), ("steering_address", np.int64)])
 
 
 @njit(cache=True)
@@ -20,13 +25,32 @@ def encoder_counts(angle_rad: float, counts_per_rad: float) -> int:
     return int(math.floor(angle_rad * counts_per_rad))
 
 
+@njit(cache=True)
+def odometry_count(encoders, qpos) -> int:
+    """The odometry wheel's encoder count (the encoders' record ``encoders``)."""
+    return encoder_counts(qpos[encoders.odometry_address], encoders.odometry_counts_per_rad)
+
+
+@njit(cache=True)
+def steering_count(encoders, qpos) -> int:
+    """The steering stepper shaft's encoder count."""
+    return encoder_counts(qpos[encoders.steering_address], encoders.steering_counts_per_rad)
+
+
 class Encoders:
-    """Reads the odometry, steering and head joints as the robot's sensors see them."""
+    """Reads the odometry, steering and head joints as the robot's sensors see them; a view over
+    :attr:`record` (:data:`ENCODERS_RECORD`), which the twin's compiled loop reads with the same
+    :func:`odometry_count` and :func:`steering_count`."""
+
+    odometry_counts_per_rad = record_property("odometry_counts_per_rad", float,
+                                              "the odometry encoder's counts per radian of its wheel")
+    steering_counts_per_rad = record_property("steering_counts_per_rad", float,
+                                              "the steering encoder's counts per radian of the stepper shaft")
 
     def __init__(self, model: mujoco.MjModel, params: RobotParams):
         adr = lambda name: int(model.joint(name).qposadr[0])  # noqa: E731
-        self._odometry = adr("odometry_wheel")
-        self._steer_motor = adr("steer_motor")
+        self.record = new_record(ENCODERS_RECORD)
+        self.record["odometry_address"], self.record["steering_address"] = adr("odometry_wheel"), adr("steer_motor")
         self._steer_1 = adr("steer_1")
         self._head = adr("head")
         self.odometry_counts_per_rad = params.odometry.encoder_counts_per_rev / (2 * math.pi)
@@ -35,11 +59,11 @@ class Encoders:
 
     def odometry_counts(self, data: mujoco.MjData) -> int:
         """500 slots in quadrature: 2000 counts a revolution of the odometry wheel."""
-        return encoder_counts(float(data.qpos[self._odometry]), self.odometry_counts_per_rad)
+        return int(odometry_count(self.record, data.qpos))
 
     def steering_counts(self, data: mujoco.MjData) -> int:
         """360 slots in quadrature on the stepper shaft: 1440 counts a revolution."""
-        return encoder_counts(float(data.qpos[self._steer_motor]), self.steering_counts_per_rad)
+        return int(steering_count(self.record, data.qpos))
 
     def wheel_index(self, data: mujoco.MjData) -> bool:
         """The IR pair over the index disk on wheel 1's steering shaft: the wheels point along x."""

@@ -47,10 +47,14 @@ import mujoco
 import numpy as np
 from scipy.special import j1
 
-from model.params import DEFAULT_PARAMS
-
+from controllers.compiled import new_record
 from model.mjcf import USER_GEOM_ROUGHNESS
-from twin.sensors.sonar_kernels import burst_into_store, detect_at, detect_kernel, forget_before
+from model.params import DEFAULT_PARAMS
+from model.thesis import SONAR_COUNT
+from twin.mujoco_c import MjViews, mj_views
+from twin.sensors.sonar_kernels import (DETECTOR_RECORD, SONAR_RECORD, BurstScratch, FanTables, Sonar, StoreArrays,
+                                        burst_into_store, detect_at, forget_before, peak_level, receiver_level,
+                                        square_wall_echo)
 
 
 @dataclass(frozen=True)
@@ -178,43 +182,55 @@ class Arrivals:
 
 class ArrivalStore:
     """The echoes still travelling, in the order they were made: what every receiver may yet
-    hear. Bursts write into it, range timers read from it (compiled, no copies per reading)."""
+    hear. Bursts write into it, range timers read from it (compiled, no copies per reading);
+    :attr:`arrays` is what the kernels read (twin.sensors.sonar_kernels.StoreArrays)."""
 
     FIELDS = ("receiver", "time_s", "intensity", "transmitter", "path_m")
 
     @property
     def size(self) -> int:
-        return int(self.size_array[0])
+        return int(self.arrays.size[0])
 
     @size.setter
     def size(self, value: int) -> None:
-        self.size_array[0] = value
+        self.arrays.size[0] = value
 
     def __init__(self, capacity: int = 4096):
-        self.size_array = np.zeros(1, dtype=np.int64)  # shared with the compiled loop
-        self.receiver, self.transmitter = np.zeros(capacity, dtype=np.int64), np.zeros(capacity, dtype=np.int64)
-        self.time_s, self.intensity, self.path_m = np.zeros(capacity), np.zeros(capacity), np.zeros(capacity)
+        z = np.zeros
+        self.arrays = StoreArrays(z(capacity, dtype=np.int64), z(capacity), z(capacity), z(capacity, dtype=np.int64),
+                                  z(capacity), z(1, dtype=np.int64))
+
+    @classmethod
+    def holding(cls, arrivals: Arrivals) -> "ArrivalStore":
+        """A store holding ``arrivals``."""
+        store = cls(max(1, len(arrivals)))
+        for name in cls.FIELDS:
+            getattr(store.arrays, name)[:len(arrivals)] = getattr(arrivals, name)
+        store.size = len(arrivals)
+        return store
 
     def reserve(self, extra: int) -> None:
-        """Room for ``extra`` more arrivals (the store grows, keeping what it holds)."""
+        """Room for ``extra`` more arrivals (the store grows, keeping what it holds; :attr:`arrays`
+        is then a new tuple)."""
         need = self.size + extra
-        if need <= len(self.time_s):
+        if need <= len(self.arrays.time_s):
             return
-        capacity = max(2 * len(self.time_s), need)
+        capacity = max(2 * len(self.arrays.time_s), need)
+        grown = []
         for name in self.FIELDS:
-            old = getattr(self, name)
+            old = getattr(self.arrays, name)
             new = np.zeros(capacity, dtype=old.dtype)
             new[:self.size] = old[:self.size]
-            setattr(self, name, new)
+            grown.append(new)
+        self.arrays = StoreArrays(*grown, self.arrays.size)
 
     def forget_before(self, horizon_s: float) -> None:
         """Drop the arrivals at or before ``horizon_s``."""
-        self.size = forget_before(self.receiver, self.time_s, self.intensity, self.transmitter, self.path_m,
-                                  self.size, horizon_s)
+        forget_before(self.arrays, horizon_s)
 
     def arrivals(self) -> Arrivals:
         """A copy of what is stored."""
-        return Arrivals(*(getattr(self, name)[:self.size].copy() for name in self.FIELDS))
+        return Arrivals(*(getattr(self.arrays, name)[:self.size].copy() for name in self.FIELDS))
 
 
 @dataclass
@@ -250,12 +266,18 @@ def _fan(params: SonarParams) -> _Rays:
 
 
 class SonarArray:
-    """The ring of transducers on the head, sharing one acoustic world."""
+    """The ring of transducers on the head, sharing one acoustic world.
+
+    What the compiled kernels read is this object's: :attr:`record` (the kernels'
+    ``SONAR_RECORD``, from :attr:`params`), :attr:`tables` (the fan), :attr:`detectors` (one
+    range-timer record per mode) and :attr:`kernel` (the three with the burst's scratch space, as
+    ``sonar_kernels.Sonar``). The parameters are fixed when the array is made (the threshold and
+    the calibration are derived from them): setting :attr:`params` afterwards is refused."""
 
     def __init__(self, model: mujoco.MjModel, params: SonarParams = SonarParams(), seed: int = 0,
-                 site_names: tuple[str, ...] = tuple(f"sonar_{n}" for n in range(1, 9))):
+                 site_names: tuple[str, ...] = tuple(f"sonar_{n}" for n in range(1, SONAR_COUNT + 1))):
         self.model = model
-        self.params = params
+        self._params = params
         self.rng = np.random.default_rng(seed)
         self.site_ids = [model.site(name).id for name in site_names]
         self.head_body = int(model.site_bodyid[self.site_ids[0]])
@@ -263,33 +285,50 @@ class SonarArray:
         self.directivity = _Directivity(params)
         self.tx_weight = self.directivity(self.rays.theta)
         self.geomgroup = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # the arena only
-        n = len(self.rays.theta)
-        self._geomid = np.zeros(n, dtype=np.int32)
-        self._dist = np.zeros(n)
-        self._normal = np.zeros(3 * n)
-        self._site_ids_array = np.asarray(self.site_ids, dtype=np.int64)
-        self._all_receivers = np.arange(len(self.site_ids), dtype=np.int64)
-        # scratch space of a burst: ray directions, normals, distances, geoms; the hits' directions,
-        # normals and (distance, roughness, weight, solid angle); the fan's origin
-        self._scratch = (np.zeros(3 * n), np.zeros(3 * n), self._dist, self._geomid, np.zeros((n, 3)),
-                         np.zeros((n, 3)), np.zeros((5, n)), np.zeros(3))
-        self._views = None  # (data, its site_xpos, its site_xmat): the bindings' views, made once
-        self._roughness = model.geom_user[:, USER_GEOM_ROUGHNESS].copy() if model.nuser_geom else np.zeros(model.ngeom)
-        self._threshold_value = self._threshold()
-        self._calibration = {name: self._reference_delay(mode) for name, mode in MODES.items()}
+        self._views: MjViews | None = None  # the bindings' views of one data, made once
+        self._views_of = None
+        roughness = model.geom_user[:, USER_GEOM_ROUGHNESS].copy() if model.nuser_geom else np.zeros(model.ngeom)
         p = params
         scatter = scatter_pattern(p.second_bounce_rays)
-        alone = (self._threshold_value / float(self.gain(np.array([p.gain_ramp_end_s]))[0])) ** 2
+        self.tables = FanTables(self.rays.directions, self.tx_weight, self.rays.solid_angle, self.rays.scatter_share,
+                                self.directivity.theta, self.directivity.intensity, scatter, roughness,
+                                self.geomgroup, np.asarray(self.site_ids, dtype=np.int64))
+        r = self.record = new_record(SONAR_RECORD)
+        r["start_offset_m"], r["head_body"], r["max_range_m"] = p.start_offset_m, self.head_body, p.max_range_m
+        r["wavelength_m"], r["speed_of_sound_m_s"] = p.wavelength_m, p.speed_of_sound_m_s
+        r["diffuse_albedo"], r["specular_reflectivity"] = p.diffuse_albedo, p.specular_reflectivity
+        r["transducer_radius_m"], r["fan_step_rad"] = p.transducer_radius_m, math.radians(p.fan_step_deg)
         # a pattern ray stands for 2 pi / n of the hemisphere: a cone of half-angle sqrt(2 / n)
-        echo2 = np.concatenate([[p.second_bounce_floor * alone, math.sqrt(2.0 / max(1, len(scatter)))],
-                                self.rays.scatter_share])
-        self._secondary_scratch = (np.zeros(7 * len(scatter) + 3), np.zeros(max(1, len(scatter)), dtype=np.int32))
+        r["scatter_acceptance_rad"], r["max_time_s"] = math.sqrt(2.0 / max(1, len(scatter))), p.max_time_s
+        self.kernel = Sonar(r, self.tables, BurstScratch.for_fan(len(self.rays.theta), len(scatter),
+                                                                 len(self.site_ids)))
+        self.detectors = {name: self._detector(mode) for name, mode in MODES.items()}
+        self._threshold_value = self._threshold()
+        for detector in self.detectors.values():
+            detector["threshold"] = self._threshold_value
+        self._calibration = {name: self._reference_delay(mode) for name, mode in MODES.items()}
+        alone = (self._threshold_value / float(self.gain(np.array([p.gain_ramp_end_s]))[0])) ** 2
+        r["second_bounce_floor_intensity"] = p.second_bounce_floor * alone
         self.arrivals_per_ray_and_receiver = 1 + len(scatter)
-        self._fan_arguments = (self.rays.directions, p.start_offset_m, self.geomgroup, self.head_body, p.max_range_m,
-                               self._roughness, self.tx_weight, self.rays.solid_angle, self.directivity.theta,
-                               self.directivity.intensity, p.wavelength_m, p.speed_of_sound_m_s, p.diffuse_albedo,
-                               p.specular_reflectivity, p.transducer_radius_m, math.radians(p.fan_step_deg), scatter,
-                               echo2)
+
+    @property
+    def params(self) -> SonarParams:
+        """The sonar's parameters (fixed: the threshold, the calibration and the fan follow from them)."""
+        return self._params
+
+    @params.setter
+    def params(self, value: SonarParams) -> None:
+        raise AttributeError("SonarArray.params is fixed once the sonar is made (its threshold and calibration "
+                             "follow from it): make the twin with TwinConfig(sonar=SonarParams(...)) instead")
+
+    def _detector(self, mode: SonarMode) -> np.void:
+        """The range timer's record in ``mode`` (its threshold set once the threshold is known)."""
+        p, d = self.params, new_record(DETECTOR_RECORD)
+        d["listen_from_s"], d["max_time_s"], d["tick_s"] = p.listen_from_s(mode), p.max_time_s, 1.0 / p.range_timer_hz
+        d["pulses"], d["frequency_hz"], d["q_cycles"] = mode.pulses, p.frequency_hz, p.q_cycles
+        d["gain_start_s"], d["gain_end_s"], d["gain_reference_s"] = (LONG_MODE.blanking_s, p.gain_ramp_end_s,
+                                                                     self._gain_reference)
+        return d
 
     # ------------------------------------------------------------------ geometry
 
@@ -307,44 +346,22 @@ class SonarArray:
         self.burst_into(store, data, transmitter, fire_time_s, receivers)
         return store.arrivals()
 
-    def _site_views(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """``data``'s site positions and orientations: the bindings' views, made once per data."""
-        if self._views is None or self._views[0] is not data:
-            self._views = (data, data.site_xpos, data.site_xmat)
-        return self._views[1], self._views[2]
-
-    def fan_loop_arguments(self, data: mujoco.MjData) -> tuple:
-        """The fixed arguments of a compiled burst (``sonar_kernels.fire_due``) on ``data``."""
-        site_xpos, site_xmat = self._site_views(data)
-        return (self.model._address, data._address, site_xpos, site_xmat, self._site_ids_array, *self._fan_arguments,
-                *self._scratch, *self._secondary_scratch)
+    def views(self, data: mujoco.MjData) -> MjViews:
+        """``data`` for the compiled kernels: the bindings' views, made once per data."""
+        if self._views is None or self._views_of is not data:
+            self._views, self._views_of = mj_views(self.model, data), data
+        return self._views
 
     def burst_into(self, store: ArrivalStore, data: mujoco.MjData, transmitter: int, fire_time_s: float,
                    receivers: np.ndarray | None = None) -> int:
         """:meth:`burst`, appending the arrivals to ``store``; returns how many."""
-        rx_index = self._all_receivers if receivers is None else np.asarray(receivers, dtype=np.int64)
+        rx_index = np.arange(len(self.site_ids), dtype=np.int64) if receivers is None else np.asarray(receivers, dtype=np.int64)
         if not 0 <= transmitter < len(self.site_ids):
             raise ValueError(f"no sonar {transmitter} (0..{len(self.site_ids) - 1})")
         store.reserve(len(self.rays.theta) * len(rx_index) * self.arrivals_per_ray_and_receiver)
-        site_xpos, site_xmat = self._site_views(data)
-        count = burst_into_store(self.model._address, data._address, site_xpos, site_xmat, self._site_ids_array,
-                                 transmitter, rx_index, *self._fan_arguments, fire_time_s, *self._scratch,
-                                 *self._secondary_scratch, store.receiver, store.time_s, store.intensity,
-                                 store.transmitter, store.path_m, store.size)
-        store.size += count
-        return count
+        return int(burst_into_store(self.views(data), self.kernel, transmitter, rx_index, fire_time_s, store.arrays))
 
     # ---------------------------------------------------------------- detection
-
-    def _envelope(self, tau: np.ndarray, mode: SonarMode) -> np.ndarray:
-        """Amplitude envelope (0..1 of a continuous tone) a time tau after an echo's leading edge."""
-        f, q = self.params.frequency_hz, self.params.q_cycles
-        burst = mode.pulses / f
-        rise = 1.0 - np.exp(-np.clip(tau, 0, burst) * f / q)
-        after = np.clip(tau - burst, 0, None)
-        env = rise * np.exp(-after * f / q)
-        env[tau < 0] = 0.0
-        return env
 
     @property
     def _gain_reference(self) -> float:
@@ -352,71 +369,50 @@ class SonarArray:
 
     def gain(self, t_since_init: np.ndarray) -> np.ndarray:
         """Receiver gain (relative): proportional to time after the module's internal blanking,
-        1 at the calibration range, constant after the ramp ends."""
-        t = np.clip(t_since_init, LONG_MODE.blanking_s, self.params.gain_ramp_end_s)
-        return t / self._gain_reference
+        1 at the calibration range, constant after the ramp ends (the kernels' receiver_level)."""
+        detector = self.detectors["long"]
+        return np.array([receiver_level(1.0, float(t), detector) for t in np.atleast_1d(t_since_init)])
 
     def reference_echo(self) -> Arrivals:
         """The calibration echo: a flat rough (cardboard) wall square on at the calibration range,
-        summed over this fan exactly as :meth:`burst` would."""
+        summed over this fan exactly as :meth:`burst` would (the kernels' square_wall_echo)."""
         p = self.params
-        cos_axis = self.rays.directions[:, 2]
-        dist = p.calibration_range_m / cos_axis
-        weight = self.tx_weight ** 2 * p.diffuse_albedo / math.pi * cos_axis * self.rays.solid_angle / dist ** 2
+        dist = p.calibration_range_m / self.rays.directions[:, 2]
         n = len(dist)
+        weight = np.zeros(n)
+        square_wall_echo(self.kernel, p.calibration_range_m, weight)
         return Arrivals(np.zeros(n, dtype=int), 2 * dist / p.speed_of_sound_m_s, weight, np.zeros(n, dtype=int), 2 * dist)
 
     def _threshold(self) -> float:
-        """The reference echo's envelope peaks at 1/detection_fraction of the threshold (long mode)."""
+        """The reference echo's level peaks at 1/detection_fraction of the threshold (long mode)."""
         ref = self.reference_echo()
-        span = (LONG_MODE.pulses + 4 * self.params.q_cycles) / self.params.frequency_hz
-        grid = np.arange(ref.time_s.min(), ref.time_s.min() + span, 1.0 / self.params.range_timer_hz)
-        env2 = (ref.intensity[None, :] * self._envelope(grid[:, None] - ref.time_s[None, :], LONG_MODE) ** 2).sum(axis=1)
-        level = np.sqrt(env2) * self.gain(grid)
-        return self.params.detection_fraction * float(level.max())
+        return self.params.detection_fraction * float(peak_level(ref.time_s, ref.intensity, self.detectors["long"]))
 
     def _reference_delay(self, mode: SonarMode) -> float:
-        detect = self._detect(self.reference_echo(), 0.0, mode, jitter=False)
-        if detect is None:
+        reading = self._detect(ArrivalStore.holding(self.reference_echo()), 0, 0.0, mode.name, jitter=False)
+        if reading is None:
             raise ValueError(f"sonar parameters cannot detect the calibration echo in {mode.name} mode")
-        return detect[0] - 2.0 * self.params.calibration_range_m / self.params.speed_of_sound_m_s
+        return reading[0] - 2.0 * self.params.calibration_range_m / self.params.speed_of_sound_m_s
 
-    def _detect(self, arrivals: Arrivals, init_time_s: float, mode: SonarMode, jitter: bool = True
+    def _detect(self, store: ArrivalStore, sensor: int, init_time_s: float, mode: str, jitter: bool = True
                 ) -> tuple[float, int] | None:
-        """First threshold crossing of the summed envelope after the blanking: (time, the
-        transmitter whose sound dominated), or None."""
-        if not len(arrivals):
-            return None
-        p = self.params
-        order = np.argsort(arrivals.time_s, kind="stable")
-        t, index = detect_kernel(np.ascontiguousarray(arrivals.time_s[order]),
-                                 np.ascontiguousarray(arrivals.intensity[order]), init_time_s, p.listen_from_s(mode),
-                                 p.max_time_s, 1.0 / p.range_timer_hz, mode.pulses, p.frequency_hz, p.q_cycles,
-                                 self._threshold_value, LONG_MODE.blanking_s, p.gain_ramp_end_s, self._gain_reference)
-        if index < 0:
+        """First threshold crossing of the summed envelope at ``sensor`` after the blanking:
+        (time, the transmitter whose sound dominated), or None (the kernels' detect_at)."""
+        t, source = detect_at(store.arrays, sensor, init_time_s, self.detectors[mode])
+        if source < 0:
             return None
         if jitter:
-            t += self.rng.normal(0.0, p.timing_jitter_s)
-        return float(t), int(arrivals.transmitter[order][index])
+            t += self.rng.normal(0.0, self.params.timing_jitter_s)
+        return float(t), int(source)
 
-    def reading(self, sensor: int, init_time_s: float, arrivals: Arrivals, mode: str = "long") -> SonarReading:
-        """What the range hardware reports for one firing: c (t - t_cal)/2, timer-quantised."""
-        return self._reading(sensor, init_time_s, self._detect(arrivals.select(arrivals.receiver == sensor),
-                                                              init_time_s, MODES[mode]), mode)
-
-    def reading_from(self, store: ArrivalStore, sensor: int, init_time_s: float, mode: str = "long") -> SonarReading:
-        """:meth:`reading` of what ``store`` holds for ``sensor`` (compiled: no copies)."""
-        p, m = self.params, MODES[mode]
-        t, source = detect_at(store.receiver, store.time_s, store.intensity, store.transmitter, store.size, sensor,
-                              init_time_s, p.listen_from_s(m), p.max_time_s, 1.0 / p.range_timer_hz, m.pulses,
-                              p.frequency_hz, p.q_cycles, self._threshold_value, LONG_MODE.blanking_s,
-                              p.gain_ramp_end_s, self._gain_reference)
-        detection = None
-        if source >= 0:
-            detection = (float(t + self.rng.normal(0.0, p.timing_jitter_s)), int(source))
-        return self._reading(sensor, init_time_s, detection, mode)
-
-    def _reading(self, sensor: int, init_time_s: float, detection: tuple[float, int] | None, mode: str) -> SonarReading:
+    def reading(self, sensor: int, init_time_s: float, heard: ArrivalStore | Arrivals, mode: str = "long"
+                ) -> SonarReading:
+        """What the range hardware reports for one firing of ``sensor`` at ``init_time_s``, from
+        what it hears (a store, or arrivals): c (t - t_cal)/2, timer-quantised."""
+        if mode not in MODES:
+            raise ValueError(f"sonar mode must be 'long' or 'short', got {mode!r}")
+        store = heard if isinstance(heard, ArrivalStore) else ArrivalStore.holding(heard)
+        detection = self._detect(store, sensor, init_time_s, mode)
         if detection is None:
             return SonarReading(sensor, init_time_s, None, None)
         t, source = detection

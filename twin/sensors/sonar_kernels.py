@@ -1,14 +1,146 @@
-"""Compiled inner loops of the sonar model (numba): the same equations as described in
+"""Compiled kernels of the sonar model (numba): the same equations as described in
 :mod:`twin.sensors.sonar`, written as loops so a burst costs microseconds, not a millisecond of
-numpy calls. Each kernel is tested against the physics through the sonar's own tests."""
+numpy calls; Python (:class:`twin.sensors.sonar.SonarArray`, EERUF) calls these same kernels.
+
+What they read, by name:
+
+* :data:`SONAR_RECORD`, the sonar's parameters (a :class:`SonarArray` is its view);
+* :class:`FanTables`, the fan's fixed tables (ray directions, weights, the directivity, the
+  second reflection's pattern, each geom's roughness, the transducers' sites);
+* :class:`BurstScratch`, a burst's working space;
+* :class:`StoreArrays`, the arrival store (the echoes still travelling);
+* :data:`DETECTOR_RECORD`, a range timer's constants in one mode;
+* the firing queue (:data:`FIRING_RECORD` and its rows, :data:`FIRING_ROW`, :data:`FIRED_ROW`);
+* :class:`twin.mujoco_c.MjViews`, the model and data.
+
+Each kernel is tested against the physics through the sonar's own tests."""
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from controllers.compiled import njit
+from model.thesis import SONAR_COUNT
 from twin.mujoco_c import mj_multi_ray
+
+SENSOR_SPACING_RAD = 2.0 * math.pi / SONAR_COUNT  # the transducers' spacing round the head
+
+# The sonar's parameters as the kernels read them (SonarArray's record; names as SonarParams's,
+# the angles in radians, and what SonarArray derives: the head body the rays ignore, the weakest
+# second-reflection arrival kept, the acceptance of a pattern ray at a specular second surface).
+SONAR_RECORD = np.dtype([
+    ("start_offset_m", np.float64), ("head_body", np.int64), ("max_range_m", np.float64),
+    ("wavelength_m", np.float64), ("speed_of_sound_m_s", np.float64), ("diffuse_albedo", np.float64),
+    ("specular_reflectivity", np.float64), ("transducer_radius_m", np.float64), ("fan_step_rad", np.float64),
+    ("second_bounce_floor_intensity", np.float64), ("scatter_acceptance_rad", np.float64),
+    ("max_time_s", np.float64),
+])
+
+# A range timer's constants in one mode (SonarArray makes one per mode): when the receiver opens
+# after INIT, how long it listens, the range timer's tick, the burst's pulses, the transducer's
+# frequency and ring-up, the detection threshold, the gain ramp (start, end, the time at which it
+# is 1), the calibration delay, the speed of sound and the timer's clock.
+DETECTOR_RECORD = np.dtype([
+    ("listen_from_s", np.float64), ("max_time_s", np.float64), ("tick_s", np.float64), ("pulses", np.int64),
+    ("frequency_hz", np.float64), ("q_cycles", np.float64), ("threshold", np.float64),
+    ("gain_start_s", np.float64), ("gain_end_s", np.float64), ("gain_reference_s", np.float64),
+])
+
+
+class FanTables(NamedTuple):
+    """The fan's fixed tables: per ray (sensor frame, z out of the face) its direction, the
+    transmitter's directivity that way, its solid angle and its share of a rough surface's
+    second reflection; the directivity's table (angle, intensity); the second reflection's
+    cosine-weighted pattern (z the normal); each geom's roughness; the geom group the rays see;
+    the transducers' sites."""
+
+    directions: np.ndarray
+    tx_weight: np.ndarray
+    solid_angle: np.ndarray
+    scatter_share: np.ndarray
+    directivity_theta: np.ndarray
+    directivity_intensity: np.ndarray
+    scatter_dirs: np.ndarray
+    roughness_by_geom: np.ndarray
+    geomgroup: np.ndarray
+    site_ids: np.ndarray
+
+
+class BurstScratch(NamedTuple):
+    """A burst's working space: the fan's origin, its rays' world directions (flattened) and
+    hits (normal, distance, geom); the hits packed (direction, normal, distance, roughness,
+    weight, solid angle, share); the second reflection's origin, rays and hits; the receivers'
+    positions and axes."""
+
+    origin: np.ndarray
+    vec: np.ndarray
+    normal: np.ndarray
+    dist: np.ndarray
+    geomid: np.ndarray
+    hit_dirs: np.ndarray
+    hit_normals: np.ndarray
+    hit_dist: np.ndarray
+    hit_roughness: np.ndarray
+    hit_weight: np.ndarray
+    hit_solid: np.ndarray
+    hit_share: np.ndarray
+    second_origin: np.ndarray
+    second_vec: np.ndarray
+    second_dist: np.ndarray
+    second_normal: np.ndarray
+    second_geomid: np.ndarray
+    rx_pos: np.ndarray
+    rx_axes: np.ndarray
+
+    @classmethod
+    def for_fan(cls, rays: int, scatter_rays: int, transducers: int) -> "BurstScratch":
+        m = max(1, scatter_rays)
+        z = np.zeros
+        return cls(z(3), z(3 * rays), z(3 * rays), z(rays), z(rays, dtype=np.int32), z((rays, 3)), z((rays, 3)),
+                   z(rays), z(rays), z(rays), z(rays), z(rays), z(3), z(3 * m), z(m), z(3 * m),
+                   z(m, dtype=np.int32), z((transducers, 3)), z((transducers, 3)))
+
+
+class StoreArrays(NamedTuple):
+    """The arrival store's arrays (twin.sensors.sonar.ArrivalStore): receiver, time (s),
+    intensity, transmitter and path (m) of each arrival, and ``size[0]``, how many are held."""
+
+    receiver: np.ndarray
+    time_s: np.ndarray
+    intensity: np.ndarray
+    transmitter: np.ndarray
+    path_m: np.ndarray
+    size: np.ndarray
+
+
+class Sonar(NamedTuple):
+    """What a burst needs: the sonar's record, its tables and its scratch space."""
+
+    params: np.void
+    tables: FanTables
+    scratch: BurstScratch
+
+
+# The firing queue's record: the queue's head and tail, the rows logged, and the host's pose
+# estimate the log notes at a firing (written before each run of the loop).
+FIRING_RECORD = np.dtype([("head", np.int64), ("tail", np.int64), ("logged", np.int64), ("x_m", np.float64),
+                          ("y_m", np.float64), ("theta_rad", np.float64), ("head_angle_rad", np.float64)])
+FIRING_ROW = np.dtype([("time_s", np.float64), ("sensor", np.int64), ("round", np.int64)])  # a firing queued
+FIRED_ROW = np.dtype([("time_s", np.float64), ("sensor", np.int64), ("round", np.int64), ("x_m", np.float64),
+                      ("y_m", np.float64), ("axis_rad", np.float64)])  # a firing made, with the host's pose
+
+
+class Firing(NamedTuple):
+    """EERUF's firing queue as the compiled loop reads it: its record, the firings queued
+    (:data:`FIRING_ROW`, in time order), those made (:data:`FIRED_ROW`) and each sensor's recent
+    and scheduled firing times (sensors x 3), which say who listens."""
+
+    state: np.void
+    queue: np.ndarray
+    log: np.ndarray
+    fire_times: np.ndarray
 
 
 @njit(cache=True)
@@ -24,9 +156,11 @@ def _interp(x: float, grid: np.ndarray, values: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _toward_receiver(px, py, pz, rx_pos, rx_axes, j, dir_grid, dir_values):
-    """From a reflecting point to receiver ``j``: the unit vector, the distance and the
-    receiver's directivity that way (0.0: the receiver cannot hear the point)."""
+def _toward_receiver(px, py, pz, j, scratch, tables):
+    """From a reflecting point to receiver ``j`` (``scratch.rx_pos``, ``scratch.rx_axes``): the
+    unit vector, the distance and the receiver's directivity that way (0.0: the receiver cannot
+    hear the point)."""
+    rx_pos, rx_axes = scratch.rx_pos, scratch.rx_axes
     ux, uy, uz = rx_pos[j, 0] - px, rx_pos[j, 1] - py, rx_pos[j, 2] - pz
     r_rx = math.sqrt(ux * ux + uy * uy + uz * uz)
     if r_rx < 1e-9:
@@ -40,7 +174,7 @@ def _toward_receiver(px, py, pz, rx_pos, rx_axes, j, dir_grid, dir_values):
     theta_rx = math.acos(c_rx)
     if theta_rx >= 0.5 * math.pi:
         return ux, uy, uz, r_rx, 0.0
-    return ux, uy, uz, r_rx, _interp(theta_rx, dir_grid, dir_values)
+    return ux, uy, uz, r_rx, _interp(theta_rx, tables.directivity_theta, tables.directivity_intensity)
 
 
 @njit(cache=True)
@@ -57,29 +191,56 @@ def _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min)
 
 
 @njit(cache=True)
-def burst_kernel(origin, dirs, dist, normals, roughness, tx_weight, solid, rx_pos, rx_axes, rx_index,
-                 dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius, fan_step,
-                 start_offset, fire_time, out_receiver, out_time, out_intensity, out_path):
-    """Arrivals of one burst at the receivers (see SonarArray.burst); returns how many."""
-    n_hits = dirs.shape[0]
-    n_rx = rx_pos.shape[0]
+def _store_arrival(store, at, receiver, time_s, intensity, path_m) -> None:
+    store.receiver[at], store.time_s[at], store.intensity[at], store.path_m[at] = receiver, time_s, intensity, path_m
+
+
+@njit(cache=True)
+def rough_echo(weight: float, d_rx: float, cos_out: float, solid: float, r_rx: float, albedo: float) -> float:
+    """The intensity a receiver hears from a ray's patch of a rough (Lambertian) surface: the
+    transmitter's directivity ``weight`` that way, the receiver's ``d_rx``, the patch's albedo and
+    solid angle, the cosine towards the receiver, over the square of its distance (at least 1 cm)."""
+    r_eff = r_rx if r_rx > 0.01 else 0.01
+    return weight * d_rx * albedo / math.pi * cos_out * solid / (r_eff * r_eff)
+
+
+@njit(cache=True)
+def square_wall_echo(sonar, range_m: float, intensity) -> None:
+    """Each ray's intensity back at its own transducer from a rough wall square on at
+    ``range_m`` (the calibration echo, SonarArray.reference_echo), by :func:`rough_echo`."""
+    t = sonar.tables
+    for i in range(t.directions.shape[0]):
+        cos_axis = t.directions[i, 2]
+        intensity[i] = rough_echo(t.tx_weight[i], t.tx_weight[i], cos_axis, t.solid_angle[i], range_m / cos_axis,
+                                  sonar.params.diffuse_albedo)
+
+
+@njit(cache=True)
+def first_echoes(sonar, hits: int, receivers, fire_time: float, store, start: int) -> int:
+    """The arrivals at ``receivers`` of the burst's first reflections (the ``hits`` packed in
+    ``sonar.scratch``; see SonarArray.burst), written into the store from ``start``; returns how
+    many."""
+    p, s, t = sonar.params, sonar.scratch, sonar.tables
+    origin, start_offset, wavelength = s.origin, p.start_offset_m, p.wavelength_m
+    albedo, reflectivity, speed = p.diffuse_albedo, p.specular_reflectivity, p.speed_of_sound_m_s
+    n_rx = receivers.shape[0]
     count = 0
-    for h in range(n_hits):
-        dx, dy, dz = dirs[h, 0], dirs[h, 1], dirs[h, 2]
-        nx, ny, nz = normals[h, 0], normals[h, 1], normals[h, 2]
-        r_in = dist[h]
+    for h in range(hits):
+        dx, dy, dz = s.hit_dirs[h, 0], s.hit_dirs[h, 1], s.hit_dirs[h, 2]
+        nx, ny, nz = s.hit_normals[h, 0], s.hit_normals[h, 1], s.hit_normals[h, 2]
+        r_in = s.hit_dist[h]
         px = origin[0] + dx * (r_in - start_offset)
         py = origin[1] + dy * (r_in - start_offset)
         pz = origin[2] + dz * (r_in - start_offset)
         cos_in = -(dx * nx + dy * ny + dz * nz)
         if cos_in < 1e-6:
             cos_in = 1e-6
-        rough = roughness[h] > wavelength / (8.0 * cos_in)
+        rough = s.hit_roughness[h] > wavelength / (8.0 * cos_in)
         if not rough:
             dn = dx * nx + dy * ny + dz * nz
             fx, fy, fz = dx - 2.0 * dn * nx, dy - 2.0 * dn * ny, dz - 2.0 * dn * nz
         for j in range(n_rx):
-            ux, uy, uz, r_rx, d_rx = _toward_receiver(px, py, pz, rx_pos, rx_axes, j, dir_grid, dir_values)
+            ux, uy, uz, r_rx, d_rx = _toward_receiver(px, py, pz, j, s, t)
             if d_rx <= 0.0:
                 continue
             path = r_in + r_rx
@@ -87,59 +248,53 @@ def burst_kernel(origin, dirs, dist, normals, roughness, tx_weight, solid, rx_po
                 cos_out = ux * nx + uy * ny + uz * nz
                 if cos_out <= 0.0:
                     continue
-                r_eff = r_rx if r_rx > 0.01 else 0.01
-                inten = tx_weight[h] * d_rx * albedo / math.pi * cos_out * solid[h] / (r_eff * r_eff)
+                inten = rough_echo(s.hit_weight[h], d_rx, cos_out, s.hit_solid[h], r_rx, albedo)
             else:
-                if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, 0.75 * fan_step):
+                if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, p.transducer_radius_m, 0.75 * p.fan_step_rad):
                     continue
-                inten = tx_weight[h] * d_rx * reflectivity / (path * path)
-            out_receiver[count] = rx_index[j]
-            out_time[count] = fire_time + path / speed
-            out_intensity[count] = inten
-            out_path[count] = path
+                inten = s.hit_weight[h] * d_rx * reflectivity / (path * path)
+            _store_arrival(store, start + count, receivers[j], fire_time + path / speed, inten, path)
             count += 1
     return count
 
 
 @njit(cache=True)
-def second_bounce(model_address, data_address, geomgroup, max_range, roughness_by_geom, origin, dirs, dist, normals,
-                  roughness, tx_weight, solid, share, rx_pos, rx_axes, rx_index, dir_grid, dir_values, wavelength, speed,
-                  albedo, reflectivity, transducer_radius, fan_step, start_offset, fire_time, scatter_dirs,
-                  echo2_params, sec_buf, sec_geomid, out_receiver, out_time, out_intensity, out_path) -> int:
+def second_echoes(mj, sonar, hits: int, receivers, fire_time: float, store, start: int) -> int:
     """The echoes that reach the receivers after a second reflection (SonarArray's docstring):
     from each first hit the sound goes on, along the mirrored ray from a smooth surface, along
-    ``scatter_dirs`` (a cosine-weighted pattern about the normal, z along it) from a rough one,
-    each secondary ray carrying its share of the scattered power; where it meets a second surface
-    the receivers hear it by the first bounce's rules. A rough hit scatters on only if its ray's
-    ``share`` is positive, carrying that many rays' power (the fan's middle elevation stands for
-    its three: the pattern hardly differs a few centimetres up or down, and it costs a third).
-    ``echo2_params``: the weakest arrival kept (weaker ones cannot reach the threshold), the
-    acceptance of a specular second surface for the pattern's rays (the half-angle of the cone
-    each ray stands for), then each ray's share.
-    Returns how many were written."""
-    n_hits = dirs.shape[0]
-    n_rx = rx_pos.shape[0]
+    ``tables.scatter_dirs`` (a cosine-weighted pattern about the normal, z along it) from a rough
+    one, each secondary ray carrying its share of the scattered power; where it meets a second
+    surface the receivers hear it by the first bounce's rules. A rough hit scatters on only if
+    its ray's share is positive, carrying that many rays' power (the fan's middle elevation
+    stands for its three: the pattern hardly differs a few centimetres up or down, and it costs
+    a third). Arrivals weaker than ``params.second_bounce_floor_intensity`` are dropped (they
+    cannot reach the threshold); a specular second surface accepts a pattern ray within
+    ``params.scatter_acceptance_rad`` (the half-angle of the cone each ray stands for).
+    Written into the store from ``start``; returns how many."""
+    p, s, t = sonar.params, sonar.scratch, sonar.tables
+    scatter_dirs, roughness_by_geom = t.scatter_dirs, t.roughness_by_geom
+    origin, start_offset, wavelength = s.origin, p.start_offset_m, p.wavelength_m
+    albedo, reflectivity, speed = p.diffuse_albedo, p.specular_reflectivity, p.speed_of_sound_m_s
+    n_rx = receivers.shape[0]
     n_scatter = scatter_dirs.shape[0]
-    floor = echo2_params[0]
-    scatter_accept = echo2_params[1]
-    vec = sec_buf[0:3 * n_scatter]
-    sdist = sec_buf[3 * n_scatter:4 * n_scatter]
-    snormal = sec_buf[4 * n_scatter:7 * n_scatter]
-    o2 = sec_buf[7 * n_scatter:7 * n_scatter + 3]
+    floor = p.second_bounce_floor_intensity
+    scatter_accept = p.scatter_acceptance_rad
+    vec, sdist, snormal, o2, sec_geomid = s.second_vec, s.second_dist, s.second_normal, s.second_origin, s.second_geomid
     count = 0
-    for h in range(n_hits):
-        dx, dy, dz = dirs[h, 0], dirs[h, 1], dirs[h, 2]
-        nx, ny, nz = normals[h, 0], normals[h, 1], normals[h, 2]
-        r_in = dist[h]
+    for h in range(hits):
+        dx, dy, dz = s.hit_dirs[h, 0], s.hit_dirs[h, 1], s.hit_dirs[h, 2]
+        nx, ny, nz = s.hit_normals[h, 0], s.hit_normals[h, 1], s.hit_normals[h, 2]
+        r_in = s.hit_dist[h]
         cos_in = -(dx * nx + dy * ny + dz * nz)
         if cos_in < 1e-6:
             continue
-        rough = roughness[h] > wavelength / (8.0 * cos_in)
-        power = tx_weight[h] * solid[h]
-        if rough and share[h] <= 0.0:
+        rough = s.hit_roughness[h] > wavelength / (8.0 * cos_in)
+        power = s.hit_weight[h] * s.hit_solid[h]
+        share = s.hit_share[h]
+        if rough and share <= 0.0:
             continue
         if rough:
-            power *= share[h]
+            power *= share
             # a tangent frame about the normal: t1 horizontal where it can be
             tx, ty, tz = -ny, nx, 0.0
             tn = math.sqrt(tx * tx + ty * ty)
@@ -161,8 +316,8 @@ def second_bounce(model_address, data_address, geomgroup, max_range, roughness_b
         py = origin[1] + dy * (r_in - start_offset) + 1e-4 * ny
         pz = origin[2] + dz * (r_in - start_offset) + 1e-4 * nz
         o2[0], o2[1], o2[2] = px, py, pz
-        mj_multi_ray(model_address, data_address, o2.ctypes.data, vec.ctypes.data, geomgroup.ctypes.data, 1, -1,
-                     sec_geomid.ctypes.data, sdist.ctypes.data, snormal.ctypes.data, m, max_range)
+        mj_multi_ray(mj.model_address, mj.data_address, o2.ctypes.data, vec.ctypes.data, t.geomgroup.ctypes.data, 1,
+                     -1, sec_geomid.ctypes.data, sdist.ctypes.data, snormal.ctypes.data, m, p.max_range_m)
         for i in range(m):
             g = sec_geomid[i]
             if g < 0:
@@ -182,14 +337,14 @@ def second_bounce(model_address, data_address, geomgroup, max_range, roughness_b
                 accept_min = scatter_accept
             else:
                 carried = power * reflectivity
-                source = tx_weight[h] * reflectivity  # the image of the transducer
+                source = s.hit_weight[h] * reflectivity  # the image of the transducer
                 source_distance = r_in
-                accept_min = 0.75 * fan_step
+                accept_min = 0.75 * p.fan_step_rad
             if not rough2:
                 vn = vx * mx + vy * my + vz * mz
                 fx, fy, fz = vx - 2.0 * vn * mx, vy - 2.0 * vn * my, vz - 2.0 * vn * mz
             for j in range(n_rx):
-                ux, uy, uz, r_rx, d_rx = _toward_receiver(qx, qy, qz, rx_pos, rx_axes, j, dir_grid, dir_values)
+                ux, uy, uz, r_rx, d_rx = _toward_receiver(qx, qy, qz, j, s, t)
                 if d_rx <= 0.0:
                     continue
                 if rough2:
@@ -199,25 +354,26 @@ def second_bounce(model_address, data_address, geomgroup, max_range, roughness_b
                     r_eff = r_rx if r_rx > 0.01 else 0.01
                     inten = carried * d_rx * albedo / math.pi * cos_out / (r_eff * r_eff)
                 else:
-                    if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min):
+                    if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, p.transducer_radius_m, accept_min):
                         continue
                     reach = source_distance + r2 + r_rx
                     inten = source * d_rx * reflectivity / (reach * reach)
                 if inten < floor:
                     continue
-                out_receiver[count] = rx_index[j]
-                out_time[count] = fire_time + (r_in + r2 + r_rx) / speed
-                out_intensity[count] = inten
-                out_path[count] = r_in + r2 + r_rx
+                _store_arrival(store, start + count, receivers[j], fire_time + (r_in + r2 + r_rx) / speed, inten,
+                               r_in + r2 + r_rx)
                 count += 1
     return count
 
 
 @njit(cache=True)
-def envelope(tau: float, pulses: int, frequency: float, q_cycles: float) -> float:
+def envelope(tau: float, detector) -> float:
+    """Amplitude envelope (0..1 of a continuous tone) a time ``tau`` after an echo's leading
+    edge: the transducer's ring-up (Q cycles) for the burst's pulses, its decay after."""
     if tau < 0.0:
         return 0.0
-    burst = pulses / frequency
+    frequency, q_cycles = detector.frequency_hz, detector.q_cycles
+    burst = detector.pulses / frequency
     if tau <= burst:
         return 1.0 - math.exp(-tau * frequency / q_cycles)
     rise = 1.0 - math.exp(-burst * frequency / q_cycles)
@@ -225,16 +381,53 @@ def envelope(tau: float, pulses: int, frequency: float, q_cycles: float) -> floa
 
 
 @njit(cache=True)
-def detect_kernel(times, intensity, init_time, blanking, max_time, dt, pulses, frequency, q_cycles, threshold,
-                  gain_start, gain_end, gain_reference):
-    """First threshold crossing of the summed envelope times the gain (times sorted); returns
-    (time, index of the strongest arrival heard by then) or (-1.0, -1)."""
+def receiver_level(env2: float, since_init_s: float, detector) -> float:
+    """The receiver's output for a summed squared envelope ``env2`` at ``since_init_s`` after
+    INIT: the amplitude times the gain, which rises in proportion to time from the module's
+    internal blanking to the ramp's end (1 at the calibration range)."""
+    g = since_init_s
+    if g < detector.gain_start_s:
+        g = detector.gain_start_s
+    if g > detector.gain_end_s:
+        g = detector.gain_end_s
+    return math.sqrt(env2) * g / detector.gain_reference_s
+
+
+@njit(cache=True)
+def peak_level(times, intensity, detector) -> float:
+    """The highest receiver level of a set of arrivals (INIT at time 0) over one ring-up and
+    decay from the first, on the range timer's ticks: what the threshold is set from."""
+    n = times.shape[0]
+    first = times[0]
+    for i in range(n):
+        if times[i] < first:
+            first = times[i]
+    span = (detector.pulses + 4.0 * detector.q_cycles) / detector.frequency_hz
+    ticks = int(math.ceil(((first + span) - first) / detector.tick_s))
+    best = 0.0
+    for k in range(ticks):
+        t = first + k * detector.tick_s
+        env2 = 0.0
+        for i in range(n):
+            e = envelope(t - times[i], detector)
+            env2 += intensity[i] * e * e
+        level = receiver_level(env2, t, detector)
+        if level > best:
+            best = level
+    return best
+
+
+@njit(cache=True)
+def detect_kernel(times, intensity, init_time, detector):
+    """First threshold crossing of the summed envelope times the gain (times sorted) after the
+    receiver opens; returns (time, index of the strongest arrival heard by then) or (-1.0, -1)."""
     n = times.shape[0]
     if n == 0:
         return -1.0, -1
-    span = (pulses + 4.0 * q_cycles) / frequency
-    start = init_time + blanking
-    end = init_time + max_time
+    dt, threshold = detector.tick_s, detector.threshold
+    span = (detector.pulses + 4.0 * detector.q_cycles) / detector.frequency_hz
+    start = init_time + detector.listen_from_s
+    end = init_time + detector.max_time_s
     k = 0
     while k < n and times[k] < start - span:
         k += 1
@@ -258,14 +451,9 @@ def detect_kernel(times, intensity, init_time, blanking, max_time, dt, pulses, f
             for i in range(lo, n):
                 if times[i] > t:
                     break
-                e = envelope(t - times[i], pulses, frequency, q_cycles)
+                e = envelope(t - times[i], detector)
                 env2 += intensity[i] * e * e
-            g = t - init_time
-            if g < gain_start:
-                g = gain_start
-            if g > gain_end:
-                g = gain_end
-            level = math.sqrt(env2) * g / gain_reference
+            level = receiver_level(env2, t - init_time, detector)
             if level >= threshold:
                 crossing = t
                 if previous_t >= 0.0 and level > previous_level:
@@ -287,178 +475,154 @@ def detect_kernel(times, intensity, init_time, blanking, max_time, dt, pulses, f
 
 
 @njit(cache=True)
-def cast_fan(model_address, data_address, site_xpos, site_xmat, site, directions, start_offset, geomgroup,
-             body_exclude, max_range, origin, vec, geomid, dist, normal) -> None:
-    """Cast a transducer's fan of rays (``directions`` in the sensor frame, z out of the face)
-    from just outside its face against the arena with ``mj_multiRay``: fills ``origin``, the
-    world directions ``vec`` (n x 3, flattened) and the hits (geom id or -1, distance, normal)."""
-    rot = site_xmat[site]
+def cast_fan(mj, sonar, site: int) -> None:
+    """Cast a transducer's fan of rays (``tables.directions`` in the sensor frame, z out of the
+    face) from just outside its face against the arena with ``mj_multiRay``: fills the scratch's
+    ``origin``, the world directions ``vec`` (n x 3, flattened) and the hits (geom id or -1,
+    distance, normal)."""
+    p, s, directions = sonar.params, sonar.scratch, sonar.tables.directions
+    rot = mj.site_xmat[site]
     for r in range(3):
-        origin[r] = site_xpos[site, r] + rot[3 * r + 2] * start_offset
+        s.origin[r] = mj.site_xpos[site, r] + rot[3 * r + 2] * p.start_offset_m
     n = directions.shape[0]
     for i in range(n):
         for r in range(3):
-            vec[3 * i + r] = directions[i, 0] * rot[3 * r] + directions[i, 1] * rot[3 * r + 1] + \
+            s.vec[3 * i + r] = directions[i, 0] * rot[3 * r] + directions[i, 1] * rot[3 * r + 1] + \
                 directions[i, 2] * rot[3 * r + 2]
-    mj_multi_ray(model_address, data_address, origin.ctypes.data, vec.ctypes.data, geomgroup.ctypes.data, 1,
-                 body_exclude, geomid.ctypes.data, dist.ctypes.data, normal.ctypes.data, n, max_range)
+    mj_multi_ray(mj.model_address, mj.data_address, s.origin.ctypes.data, s.vec.ctypes.data,
+                 sonar.tables.geomgroup.ctypes.data, 1, p.head_body, s.geomid.ctypes.data, s.dist.ctypes.data,
+                 s.normal.ctypes.data, n, p.max_range_m)
 
 
 @njit(cache=True)
-def gather_hits(geomid, dist, normal, vec, start_offset, roughness_by_geom, tx_weight, solid, share, hit_dirs, hit_dist,
-                hit_normals, hit_roughness, hit_weight, hit_solid, hit_share) -> int:
-    """The rays that hit something, packed to the front of the ``hit_*`` arrays (``share``: each
-    ray's share of the second reflection off a rough surface); returns how many."""
+def gather_hits(sonar) -> int:
+    """The rays that hit something, packed to the front of the scratch's ``hit_*`` arrays
+    (``hit_share``: each ray's share of the second reflection off a rough surface); returns how
+    many."""
+    p, s, t = sonar.params, sonar.scratch, sonar.tables
     count = 0
-    for i in range(geomid.shape[0]):
-        g = geomid[i]
+    for i in range(s.geomid.shape[0]):
+        g = s.geomid[i]
         if g < 0:
             continue
         for r in range(3):
-            hit_dirs[count, r] = vec[3 * i + r]
-            hit_normals[count, r] = normal[3 * i + r]
-        hit_dist[count] = dist[i] + start_offset
-        hit_roughness[count] = roughness_by_geom[g]
-        hit_weight[count] = tx_weight[i]
-        hit_solid[count] = solid[i]
-        hit_share[count] = share[i]
+            s.hit_dirs[count, r] = s.vec[3 * i + r]
+            s.hit_normals[count, r] = s.normal[3 * i + r]
+        s.hit_dist[count] = s.dist[i] + p.start_offset_m
+        s.hit_roughness[count] = t.roughness_by_geom[g]
+        s.hit_weight[count] = t.tx_weight[i]
+        s.hit_solid[count] = t.solid_angle[i]
+        s.hit_share[count] = t.scatter_share[i]
         count += 1
     return count
 
 
 @njit(cache=True)
-def forget_before(receiver, time_s, intensity, transmitter, path_m, size, horizon_s) -> int:
+def forget_before(store, horizon_s: float) -> None:
     """Drop the stored arrivals heard at or before ``horizon_s`` (they can no longer be
-    detected), keeping the others in their order; returns the new size."""
+    detected), keeping the others in their order."""
     kept = 0
-    for i in range(size):
-        if time_s[i] > horizon_s:
-            receiver[kept], time_s[kept], intensity[kept] = receiver[i], time_s[i], intensity[i]
-            transmitter[kept], path_m[kept] = transmitter[i], path_m[i]
+    for i in range(store.size[0]):
+        if store.time_s[i] > horizon_s:
+            store.receiver[kept], store.time_s[kept] = store.receiver[i], store.time_s[i]
+            store.intensity[kept], store.transmitter[kept] = store.intensity[i], store.transmitter[i]
+            store.path_m[kept] = store.path_m[i]
             kept += 1
-    return kept
+    store.size[0] = kept
 
 
 @njit(cache=True)
-def detect_at(receiver, time_s, intensity, transmitter, size, sensor, init_time, blanking, max_time, dt, pulses,
-              frequency, q_cycles, threshold, gain_start, gain_end, gain_reference):
+def detect_at(store, sensor: int, init_time: float, detector):
     """:func:`detect_kernel` over the stored arrivals at receiver ``sensor`` (stably sorted by
     time); returns (time, the transmitter whose sound dominated) or (-1.0, -1)."""
+    size = store.size[0]
     mine = 0
     for i in range(size):
-        if receiver[i] == sensor:
+        if store.receiver[i] == sensor:
             mine += 1
     times, power, source = np.empty(mine), np.empty(mine), np.empty(mine, dtype=np.int64)
     k = 0
     for i in range(size):
-        if receiver[i] == sensor:
-            times[k], power[k], source[k] = time_s[i], intensity[i], transmitter[i]
+        if store.receiver[i] == sensor:
+            times[k], power[k], source[k] = store.time_s[i], store.intensity[i], store.transmitter[i]
             k += 1
     order = np.argsort(times, kind="mergesort")
-    t, index = detect_kernel(times[order], power[order], init_time, blanking, max_time, dt, pulses, frequency,
-                             q_cycles, threshold, gain_start, gain_end, gain_reference)
+    t, index = detect_kernel(times[order], power[order], init_time, detector)
     if index < 0:
         return -1.0, -1
     return t, source[order][index]
 
 
 @njit(cache=True)
-def burst_into_store(model_address, data_address, site_xpos, site_xmat, site_ids, transmitter, receivers,
-                     directions, start_offset, geomgroup, body_exclude, max_range, roughness_by_geom, tx_weight,
-                     solid, dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius,
-                     fan_step, scatter_dirs, echo2_params, fire_time, scratch_vec, scratch_normal, scratch_dist,
-                     scratch_geomid, hit_dirs, hit_normals, hit_scalars, origin, sec_buf, sec_geomid, store_receiver,
-                     store_time, store_intensity, store_transmitter, store_path, start) -> int:
-    """One burst of ``transmitter`` heard at ``receivers`` (indices into ``site_ids``), its
-    arrivals written into the store's arrays from ``start``: :func:`cast_fan`, :func:`gather_hits`,
-    :func:`burst_kernel` and (unless ``scatter_dirs`` is empty) :func:`second_bounce` in one call.
-    Returns how many arrivals were written."""
-    cast_fan(model_address, data_address, site_xpos, site_xmat, site_ids[transmitter], directions, start_offset,
-             geomgroup, body_exclude, max_range, origin, scratch_vec, scratch_geomid, scratch_dist, scratch_normal)
-    hits = gather_hits(scratch_geomid, scratch_dist, scratch_normal, scratch_vec, start_offset, roughness_by_geom,
-                       tx_weight, solid, echo2_params[2:], hit_dirs, hit_scalars[0], hit_normals, hit_scalars[1],
-                       hit_scalars[2], hit_scalars[3], hit_scalars[4])
+def burst_into_store(mj, sonar, transmitter: int, receivers, fire_time: float, store) -> int:
+    """One burst of ``transmitter`` heard at ``receivers`` (indices into ``tables.site_ids``),
+    its arrivals appended to the store (which has room): :func:`cast_fan`, :func:`gather_hits`,
+    :func:`first_echoes` and (unless the pattern is empty) :func:`second_echoes` in one call.
+    Returns how many arrivals were appended."""
+    site_ids, s = sonar.tables.site_ids, sonar.scratch
+    cast_fan(mj, sonar, site_ids[transmitter])
+    hits = gather_hits(sonar)
     if hits == 0:
         return 0
-    n_rx = receivers.shape[0]
-    rx_pos, rx_axes = np.empty((n_rx, 3)), np.empty((n_rx, 3))
-    for j in range(n_rx):
+    for j in range(receivers.shape[0]):
         site = site_ids[receivers[j]]
         for r in range(3):
-            rx_pos[j, r] = site_xpos[site, r]
-            rx_axes[j, r] = site_xmat[site, 3 * r + 2]
-    count = burst_kernel(origin, hit_dirs[:hits], hit_scalars[0, :hits], hit_normals[:hits], hit_scalars[1, :hits],
-                         hit_scalars[2, :hits], hit_scalars[3, :hits], rx_pos, rx_axes, receivers, dir_grid,
-                         dir_values, wavelength, speed, albedo, reflectivity, transducer_radius, fan_step, start_offset,
-                         fire_time, store_receiver[start:], store_time[start:], store_intensity[start:],
-                         store_path[start:])
-    if scatter_dirs.shape[0] > 0:
-        at = start + count
-        count += second_bounce(model_address, data_address, geomgroup, max_range, roughness_by_geom, origin,
-                               hit_dirs[:hits], hit_scalars[0, :hits], hit_normals[:hits], hit_scalars[1, :hits],
-                               hit_scalars[2, :hits], hit_scalars[3, :hits], hit_scalars[4, :hits], rx_pos, rx_axes,
-                               receivers, dir_grid,
-                               dir_values, wavelength, speed, albedo, reflectivity, transducer_radius, fan_step,
-                               start_offset, fire_time, scatter_dirs, echo2_params, sec_buf, sec_geomid,
-                               store_receiver[at:], store_time[at:], store_intensity[at:], store_path[at:])
-    store_transmitter[start:start + count] = transmitter
+            s.rx_pos[j, r] = mj.site_xpos[site, r]
+            s.rx_axes[j, r] = mj.site_xmat[site, 3 * r + 2]
+    start = store.size[0]
+    count = first_echoes(sonar, hits, receivers, fire_time, store, start)
+    if sonar.tables.scatter_dirs.shape[0] > 0:
+        count += second_echoes(mj, sonar, hits, receivers, fire_time, store, start + count)
+    store.transmitter[start:start + count] = transmitter
+    store.size[0] = start + count
     return count
 
 
 @njit(cache=True)
 def sensor_axis_angle(base_angle_rad: float, head_angle_rad: float, sensor: int) -> float:
     """A sensor's direction in the odometric frame: the chassis's estimated angle, the head's
-    angle, and the sensor's place on the head (eight at 45 degrees)."""
-    return base_angle_rad + head_angle_rad + sensor * math.pi / 4
-
-
-# The firing queue's state (int64) and the host's estimate the loop reads at a firing (float).
-Q_HEAD, Q_TAIL, Q_LOGGED, Q_SIZE = range(4)
-H_X, H_Y, H_THETA, H_HEAD, H_SIZE = range(5)
+    angle, and the sensor's place on the head (SONAR_COUNT evenly round it)."""
+    return base_angle_rad + head_angle_rad + sensor * SENSOR_SPACING_RAD
 
 
 @njit(cache=True)
-def fire_due(horizon_s, queue, qstate, log, host, fire_table, max_time, model_address, data_address, site_xpos,
-             site_xmat, site_ids, directions, start_offset, geomgroup, body_exclude, max_range, roughness_by_geom,
-             tx_weight, solid, dir_grid, dir_values, wavelength, speed, albedo, reflectivity, transducer_radius,
-             fan_step, scatter_dirs, echo2_params, scratch_vec, scratch_normal, scratch_dist, scratch_geomid, hit_dirs,
-             hit_normals, hit_scalars, origin, sec_buf, sec_geomid, store_receiver, store_time, store_intensity,
-             store_transmitter, store_path, store_size) -> int:
-    """Fire every queued burst (rows of time, sensor, round) due by ``horizon_s``, in order: each
-    heard by the sensors listening then (those with a firing in ``fire_table`` within
-    ``max_time`` of it), its arrivals appended to the store, and a row (time, sensor, round, the
-    host's x, y and the sensor's axis) appended to ``log``. Returns how many fired."""
+def listening(fire_times, t: float, max_time_s: float):
+    """The receivers a burst at ``t`` can reach while they listen: those whose range timer runs
+    at some time during the burst's echoes (a firing in ``fire_times`` within ``max_time_s``)."""
+    n_sensors = fire_times.shape[0]
+    heard = np.zeros(n_sensors, dtype=np.bool_)
+    count = 0
+    for s in range(n_sensors):
+        for j in range(fire_times.shape[1]):
+            if abs(fire_times[s, j] - t) < max_time_s:
+                heard[s] = True
+                count += 1
+                break
+    receivers = np.empty(count, dtype=np.int64)
+    k = 0
+    for s in range(n_sensors):
+        if heard[s]:
+            receivers[k] = s
+            k += 1
+    return receivers
+
+
+@njit(cache=True)
+def fire_due(horizon_s: float, firing, mj, sonar, store) -> int:
+    """Fire every queued burst due by ``horizon_s``, in order: each heard by the sensors
+    :func:`listening` then, its arrivals appended to the store, and a row (time, sensor, round,
+    the host's x, y and the sensor's axis) appended to the firing log. Returns how many fired."""
     fired = 0
-    n_sensors = fire_table.shape[0]
-    while qstate[Q_HEAD] < qstate[Q_TAIL] and queue[qstate[Q_HEAD], 0] <= horizon_s:
-        row = qstate[Q_HEAD]
-        t, sensor = queue[row, 0], int(queue[row, 1])
-        listening = 0
-        for s in range(n_sensors):
-            for j in range(fire_table.shape[1]):
-                if abs(fire_table[s, j] - t) < max_time:
-                    listening += 1
-                    break
-        receivers = np.empty(listening, dtype=np.int64)
-        k = 0
-        for s in range(n_sensors):
-            for j in range(fire_table.shape[1]):
-                if abs(fire_table[s, j] - t) < max_time:
-                    receivers[k] = s
-                    k += 1
-                    break
-        start = store_size[0]
-        store_size[0] += burst_into_store(
-            model_address, data_address, site_xpos, site_xmat, site_ids, sensor, receivers, directions, start_offset,
-            geomgroup, body_exclude, max_range, roughness_by_geom, tx_weight, solid, dir_grid, dir_values, wavelength,
-            speed, albedo, reflectivity, transducer_radius, fan_step, scatter_dirs, echo2_params, t, scratch_vec,
-            scratch_normal, scratch_dist, scratch_geomid, hit_dirs, hit_normals, hit_scalars, origin, sec_buf,
-            sec_geomid, store_receiver, store_time, store_intensity, store_transmitter, store_path, start)
-        out = qstate[Q_LOGGED]
-        log[out, 0], log[out, 1], log[out, 2] = t, sensor, queue[row, 2]
-        log[out, 3], log[out, 4] = host[H_X], host[H_Y]
-        log[out, 5] = sensor_axis_angle(host[H_THETA], host[H_HEAD], sensor)
-        qstate[Q_LOGGED] = out + 1
-        qstate[Q_HEAD] = row + 1
+    q = firing.state
+    while q.head < q.tail and firing.queue[q.head].time_s <= horizon_s:
+        row = firing.queue[q.head]
+        t, sensor = row.time_s, row.sensor
+        burst_into_store(mj, sonar, sensor, listening(firing.fire_times, t, sonar.params.max_time_s), t, store)
+        out = firing.log[q.logged]
+        out.time_s, out.sensor, out.round = t, sensor, row.round
+        out.x_m, out.y_m = q.x_m, q.y_m
+        out.axis_rad = sensor_axis_angle(q.theta_rad, q.head_angle_rad, sensor)
+        q.logged += 1
+        q.head += 1
         fired += 1
     return fired
