@@ -21,13 +21,15 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from controllers.hctl1100 import PWM_FULL_SCALE
 from controllers.host_api import COMPENSATOR_CASES
 from model.drive_motor import drive_motor_constants
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.thesis import DESIGN_PREDICTIONS as THESIS_PREDICTIONS
 
 SAMPLE_PERIOD_S = DEFAULT_PARAMS.controller.chip_period_s  # §7.2: 2.048 ms
-AMPLIFIER_V_PER_COUNT = (12.0 - (-12.0)) / (100.0 - (-100.0))  # eq 7.3: K_a = 0.12
+_SUPPLY_V = DEFAULT_PARAMS.drive.supply_voltage_v  # §6.4, eq 7.3: 12 V across the bridge at full duty
+AMPLIFIER_V_PER_COUNT = (_SUPPLY_V - (-_SUPPLY_V)) / (PWM_FULL_SCALE - (-PWM_FULL_SCALE))  # eq 7.3: K_a = 0.12
 DRIVE_CASES = ("1", "2", "3")
 
 @dataclass(frozen=True)
@@ -134,7 +136,7 @@ def friction_dead_band_m(case: str, params: RobotParams = DEFAULT_PARAMS) -> flo
     friction (DriveParams.gearbox_breakaway_nm): the thesis's "static friction" (§7.2a)."""
     k_c = registers_to_continuous(*COMPENSATOR_CASES[case]).k_c
     motor = drive_motor_constants(params)
-    torque_per_count = motor.stall_torque_nm / 100.0
+    torque_per_count = motor.stall_torque_nm / PWM_FULL_SCALE
     counts = params.drive.gearbox_breakaway_nm / (torque_per_count * k_c)
     return counts / params.odometry.counts_per_m
 

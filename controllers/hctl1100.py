@@ -31,10 +31,11 @@ Behaviour the data sheet leaves open, and what this emulator does (each is teste
   Integral Velocity mode to zero velocity at the programmed acceleration.
 * Flag register R00H: writing ``0000 1fff`` sets flag ``fff``, ``0000 0fff`` clears it.
 
-One source of truth: a chip's whole state is one ``int64`` array (:attr:`HCTL1100.state_array`,
-its fields named by :data:`FIELDS`). The sample period's work is the compiled
-:func:`sample_chip`, which the twin's compiled inner loop (twin/inner_loop.py) calls on that
-array and :meth:`HCTL1100.sample` calls from Python (the unit tests): the same code either way.
+One source of truth: a chip's whole state is one record (:attr:`HCTL1100.record`, a numpy
+structured scalar of ``int64`` fields named by :data:`FIELDS`). The sample period's work is the
+compiled :func:`sample_chip`, which the twin's compiled inner loop (twin/inner_loop.py) calls on
+that record and :meth:`HCTL1100.sample` calls from Python (the unit tests): the same code either
+way.
 The register interface (``write``/``read``, the pins) is Python over the same array; the host
 calls it at its own, much lower, rate.
 """
@@ -47,7 +48,7 @@ import numpy as np
 
 from model.checks import whole_number
 from model.params import DEFAULT_PARAMS
-from controllers.compiled import njit
+from controllers.compiled import new_record, njit, record_property
 
 CLOCK_HZ = DEFAULT_PARAMS.controller.clock_hz  # the robot's 2 MHz clock (§7.2: 2.048 ms at T = 255)
 ALIGN_SAMPLES = 2048  # data sheet: each alignment phase held for 2048 sample periods
@@ -144,8 +145,8 @@ ALIGN_FIRST_PHASES = 0b0001  # phase A
 ALIGN_LAST_PHASES = 0b1000  # the last phase, D
 
 
-# The chip's state, one int64 each, in this order in its state array. The indices are module
-# constants, which the compiled code reads as constants.
+# The chip's state, one int64 each: the fields of its record (CHIP_RECORD), read by name by the
+# compiled code and by HCTL1100's attributes of the same names.
 FIELDS = (
     "flags", "state", "status_low", "limit_asserted", "stop_asserted", "a", "b", "k", "timer", "pending_timer",
     "counter", "last_counter", "latched_actual", "command", "preset", "motor_command", "x_prev", "mc_prev",
@@ -153,12 +154,7 @@ FIELDS = (
     "profile_v", "profile_p", "ring", "comm_x", "comm_y", "comm_offset", "comm_velocity_timer",
     "comm_max_advance", "ring_origin", "align_count", "phases", "mode",
 )
-(I_FLAGS, I_STATE, I_STATUS_LOW, I_LIMIT, I_STOP, I_A, I_B, I_K, I_TIMER, I_PENDING_TIMER, I_COUNTER,
- I_LAST_COUNTER, I_LATCHED_ACTUAL, I_COMMAND, I_PRESET, I_MOTOR_COMMAND, I_X_PREV, I_MC_PREV, I_VELOCITY_CMD,
- I_ACTUAL_VELOCITY, I_ACCEL, I_MAX_VELOCITY, I_FINAL, I_INTEGRAL_VELOCITY_CMD, I_PROFILE_V, I_PROFILE_P, I_RING,
- I_COMM_X, I_COMM_Y, I_COMM_OFFSET, I_COMM_VELOCITY_TIMER, I_COMM_MAX_ADVANCE, I_RING_ORIGIN, I_ALIGN_COUNT,
- I_PHASES, I_MODE) = range(len(FIELDS))
-STATE_SIZE = len(FIELDS)
+CHIP_RECORD = np.dtype([(name, np.int64) for name in FIELDS])
 
 # Plain-int copies of the enums' values, for the compiled code.
 _F_TRAPEZOIDAL = 1 << Flag.TRAPEZOIDAL
@@ -188,21 +184,23 @@ def sample_period_s(timer_register: int, clock_hz: float = CLOCK_HZ) -> float:
 class HCTL1100:
     """One HCTL-1100 chip. Clock it with :meth:`sample`; talk to it with :meth:`write`/:meth:`read`.
 
-    Each name of :data:`FIELDS` is an ``int`` attribute backed by :attr:`state_array`.
+    Each name of :data:`FIELDS` is an ``int`` attribute backed by the same field of
+    :attr:`record` (:data:`CHIP_RECORD`), which the compiled code reads.
     """
 
-    __slots__ = ("name", "state_array", "_staged_command", "_staged_preset", "_staged_final")
+    __slots__ = ("name", "record", "_staged_command", "_staged_preset", "_staged_final")
 
     def __init__(self, name: str = "hctl1100"):
         self.name = name
-        self.state_array = np.zeros(STATE_SIZE, dtype=np.int64)
+        self.record = new_record(CHIP_RECORD)
         self.reset()
 
     # ----------------------------------------------------------------- register interface
 
     def reset(self) -> None:
         """Hardware/software reset: registers to their reset values, then Init/Idle."""
-        self.state_array[:] = 0
+        for field in FIELDS:
+            self.record[field] = 0
         self.a, self.b, self.k = 0xE5, 0, 0x40  # data sheet reset values of the filter
         self.timer = self.pending_timer = 0x40
         self._staged_command = [0, 0, 0]
@@ -212,7 +210,7 @@ class HCTL1100:
         self._enter_init_idle()
 
     def _enter_init_idle(self) -> None:
-        _enter_init_idle(self.state_array)
+        _enter_init_idle(self.record)
 
     def _reset_profile(self) -> None:
         self.profile_v = 0
@@ -406,7 +404,7 @@ class HCTL1100:
     @property
     def pwm_duty(self) -> float:
         """Signed PWM duty in [-1, 1] (PWM port magnitude with the sign pin)."""
-        return float(pwm_duty(self.state_array))
+        return float(pwm_duty(self.record))
 
     # ---------------------------------------------------------------------- sample
 
@@ -415,27 +413,17 @@ class HCTL1100:
         command (-128..127). The chip decodes the count into its 24-bit wrapping counter."""
         if not whole_number(encoder_count):
             raise ChipError(f"{self.name}: the encoder count is an integer, got {encoder_count!r}")
-        return int(sample_chip(self.state_array, int(encoder_count) & MASK24))
+        return int(sample_chip(self.record, int(encoder_count) & MASK24))
 
 
-def _field_property(index: int, doc: str) -> property:
-    def get(self: HCTL1100) -> int:
-        return int(self.state_array[index])
-
-    def set_(self: HCTL1100, value: int) -> None:
-        self.state_array[index] = value
-
-    return property(get, set_, doc=doc)
-
-
-for _index, _name in enumerate(FIELDS):
+for _name in FIELDS:
     if _name not in ("state", "mode"):
-        setattr(HCTL1100, _name, _field_property(_index, f"the chip's {_name.replace('_', ' ')} (state array)"))
-HCTL1100.state = property(lambda self: State(int(self.state_array[I_STATE])),
-                          lambda self, value: self.state_array.__setitem__(I_STATE, int(value)),
+        setattr(HCTL1100, _name, record_property(_name, int, f"the chip's {_name.replace('_', ' ')} (its record's)"))
+HCTL1100.state = property(lambda self: State(int(self.record["state"])),
+                          lambda self, value: self.record.__setitem__("state", int(value)),
                           doc="the program counter's state (a State)")
-HCTL1100.mode = property(lambda self: Mode(int(self.state_array[I_MODE])),
-                         lambda self, value: self.state_array.__setitem__(I_MODE, int(value)),
+HCTL1100.mode = property(lambda self: Mode(int(self.record["mode"])),
+                         lambda self, value: self.record.__setitem__("mode", int(value)),
                          doc="the control mode (a Mode)")
 
 
@@ -486,21 +474,21 @@ _READERS = {int(register): reader for register, reader in _READERS.items()}
 
 @njit(cache=True)
 def _enter_init_idle(s) -> None:
-    s[I_STATE] = _S_INIT_IDLE
-    s[I_FLAGS] = (s[I_FLAGS] | _F_INIT_IDLE) & ~_F_TRAPEZOIDAL
-    s[I_MOTOR_COMMAND] = 0
-    s[I_X_PREV] = 0
-    s[I_MC_PREV] = 0
-    s[I_PHASES] = 0
-    s[I_ALIGN_COUNT] = 0
-    s[I_PROFILE_V] = 0
-    s[I_PROFILE_P] = s[I_COMMAND] << 8
+    s.state = _S_INIT_IDLE
+    s.flags = (s.flags | _F_INIT_IDLE) & ~_F_TRAPEZOIDAL
+    s.motor_command = 0
+    s.x_prev = 0
+    s.mc_prev = 0
+    s.phases = 0
+    s.align_count = 0
+    s.profile_v = 0
+    s.profile_p = s.command << 8
 
 
 @njit(cache=True)
 def pwm_duty(s) -> float:
     """Signed PWM duty in [-1, 1] of the chip whose state array is ``s``."""
-    mc = s[I_MOTOR_COMMAND]
+    mc = s.motor_command
     if mc >= PWM_FULL_SCALE:
         return 1.0
     if mc <= -PWM_FULL_SCALE:
@@ -513,52 +501,52 @@ def sample_chip(s, count24: int) -> int:
     """One sample period of the chip whose state array is ``s``, the encoder's running
     quadrature count ``count24`` already reduced to the chip's 24-bit counter; returns the motor
     command (-128..127)."""
-    delta = to_signed(count24 - s[I_LAST_COUNTER], 24)
-    s[I_LAST_COUNTER] = count24
-    s[I_COUNTER] = count24
-    s[I_ACTUAL_VELOCITY] = delta
-    s[I_TIMER] = s[I_PENDING_TIMER]
-    state = s[I_STATE]
+    delta = to_signed(count24 - s.last_counter, 24)
+    s.last_counter = count24
+    s.counter = count24
+    s.actual_velocity = delta
+    s.timer = s.pending_timer
+    state = s.state
     if state == _S_CONTROL:
-        mode = s[I_MODE]
+        mode = s.mode
         if mode == _M_POSITION:
-            mc = _position_filter(s, s[I_COMMAND] - to_signed(count24, 24))
+            mc = _position_filter(s, s.command - to_signed(count24, 24))
         elif mode == _M_TRAPEZOIDAL:
             _trapezoidal_step(s)
-            mc = _position_filter(s, s[I_COMMAND] - to_signed(count24, 24))
+            mc = _position_filter(s, s.command - to_signed(count24, 24))
         elif mode == _M_INTEGRAL:
             _integral_velocity_step(s)
-            mc = _position_filter(s, s[I_COMMAND] - to_signed(count24, 24))
+            mc = _position_filter(s, s.command - to_signed(count24, 24))
         else:
             # MC = (K/4) (command velocity - actual velocity), command in 12.4 fixed point.
-            mc = _clip8(_trunc_div(s[I_K] * (s[I_VELOCITY_CMD] - 16 * delta), 64))
-        s[I_MOTOR_COMMAND] = mc
-        if s[I_RING]:
-            s[I_PHASES] = _commutate(s, mc)
+            mc = _clip8(_trunc_div(s.k * (s.velocity_cmd_reg - 16 * delta), 64))
+        s.motor_command = mc
+        if s.ring:
+            s.phases = _commutate(s, mc)
     elif state == _S_ALIGN:
-        s[I_ALIGN_COUNT] += 1
-        s[I_MOTOR_COMMAND] = PWM_FULL_SCALE
-        s[I_PHASES] = ALIGN_FIRST_PHASES if s[I_ALIGN_COUNT] <= ALIGN_SAMPLES else ALIGN_LAST_PHASES
-        if s[I_ALIGN_COUNT] >= 2 * ALIGN_SAMPLES:
+        s.align_count += 1
+        s.motor_command = PWM_FULL_SCALE
+        s.phases = ALIGN_FIRST_PHASES if s.align_count <= ALIGN_SAMPLES else ALIGN_LAST_PHASES
+        if s.align_count >= 2 * ALIGN_SAMPLES:
             # The rotor rests in the last phase's detent: that is the start of its state in
             # the commutation cycle; then closed-loop commutation in Position Control.
-            s[I_RING_ORIGIN] = count24 - _ALIGN_LAST_STATE * _half_state(s[I_RING])
-            s[I_COMMAND] = to_signed(count24, 24)
-            s[I_STATE] = _S_CONTROL
-            s[I_X_PREV] = 0
-            s[I_MC_PREV] = 0
-            s[I_PROFILE_V] = 0
-            s[I_PROFILE_P] = s[I_COMMAND] << 8
-    return s[I_MOTOR_COMMAND]
+            s.ring_origin = count24 - _ALIGN_LAST_STATE * _half_state(s.ring)
+            s.command = to_signed(count24, 24)
+            s.state = _S_CONTROL
+            s.x_prev = 0
+            s.mc_prev = 0
+            s.profile_v = 0
+            s.profile_p = s.command << 8
+    return s.motor_command
 
 
 @njit(cache=True)
 def _position_filter(s, error: int) -> int:
     error = to_signed(error, 24)
-    k = s[I_K]
-    mc = _clip8(_trunc_div(256 * k * error - k * s[I_A] * s[I_X_PREV] - 4 * s[I_B] * s[I_MC_PREV], 1024))
-    s[I_X_PREV] = error
-    s[I_MC_PREV] = mc
+    k = s.k
+    mc = _clip8(_trunc_div(256 * k * error - k * s.a * s.x_prev - 4 * s.b * s.mc_prev, 1024))
+    s.x_prev = error
+    s.mc_prev = mc
     return mc
 
 
@@ -566,14 +554,14 @@ def _position_filter(s, error: int) -> int:
 def _trapezoidal_step(s) -> None:
     """One sample of the profile generator (module docstring): the largest of accelerate,
     hold, decelerate that still lets the profile stop within the distance left."""
-    target = s[I_FINAL] << 8
-    p = s[I_PROFILE_P]
+    target = s.final << 8
+    p = s.profile_p
     remaining = target - p
     direction = 1 if remaining >= 0 else -1
     remaining = abs(remaining)
-    a, v = s[I_ACCEL], s[I_PROFILE_V]
+    a, v = s.accel_reg, s.profile_v
     choice = max(v - a, 0)
-    faster = min(v + a, s[I_MAX_VELOCITY] << 8)
+    faster = min(v + a, s.max_velocity << 8)
     if faster > choice and faster + _braking_distance(faster, a) <= remaining:
         choice = faster
     elif v > choice and v + _braking_distance(v, a) <= remaining:
@@ -582,29 +570,29 @@ def _trapezoidal_step(s) -> None:
         choice = min(a, remaining)
     step = min(choice, remaining)
     p += direction * step
-    s[I_PROFILE_V] = choice
-    s[I_PROFILE_P] = p
+    s.profile_v = choice
+    s.profile_p = p
     if p == target:
-        s[I_COMMAND] = s[I_FINAL]
-        s[I_FLAGS] &= ~_F_TRAPEZOIDAL
-        s[I_MODE] = _M_POSITION
-        s[I_PROFILE_V] = 0
-        s[I_PROFILE_P] = s[I_COMMAND] << 8
+        s.command = s.final
+        s.flags &= ~_F_TRAPEZOIDAL
+        s.mode = _M_POSITION
+        s.profile_v = 0
+        s.profile_p = s.command << 8
     else:
-        s[I_COMMAND] = _round_shift8(p)
+        s.command = _round_shift8(p)
 
 
 @njit(cache=True)
 def _integral_velocity_step(s) -> None:
-    target = 0 if s[I_STOP] else s[I_INTEGRAL_VELOCITY_CMD] << 8
-    v = s[I_PROFILE_V]
+    target = 0 if s.stop_asserted else s.integral_velocity_cmd << 8
+    v = s.profile_v
     if v < target:
-        v = min(v + s[I_ACCEL], target)
+        v = min(v + s.accel_reg, target)
     elif v > target:
-        v = max(v - s[I_ACCEL], target)
-    s[I_PROFILE_V] = v
-    s[I_PROFILE_P] += v
-    s[I_COMMAND] = to_signed(_round_shift8(s[I_PROFILE_P]), 24)
+        v = max(v - s.accel_reg, target)
+    s.profile_v = v
+    s.profile_p += v
+    s.command = to_signed(_round_shift8(s.profile_p), 24)
 
 
 @njit(cache=True)
@@ -619,8 +607,8 @@ def _commutate(s, mc: int) -> int:
     degrees) ahead of the rotor in the direction of the command's sign."""
     if mc == 0:
         return 0
-    ring = s[I_RING]
-    e = (to_signed(s[I_COUNTER] - s[I_RING_ORIGIN], 24) + s[I_COMM_OFFSET]) % ring
+    ring = s.ring
+    e = (to_signed(s.counter - s.ring_origin, 24) + s.comm_offset) % ring
     rotor_state = (e // _half_state(ring)) % 8
     lead = 2 if mc > 0 else -2
     return _HALF_STEP[(rotor_state + lead) % 8]

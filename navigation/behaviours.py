@@ -9,9 +9,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from model.thesis import SONAR_COUNT
+
 WANDER_MAX_DEVIATION_RAD = math.radians(36.0)  # §3.6.1: +/-36 degrees
 MIN_RANGE_M = 0.05  # CHOSEN: avoid's repulsion is capped at this range (no infinite vectors)
-SENSOR_ANGLES = tuple(2 * math.pi * k / 8 for k in range(8))
+SENSOR_ANGLES = tuple(2 * math.pi * k / SONAR_COUNT for k in range(SONAR_COUNT))
 
 
 @dataclass(frozen=True)

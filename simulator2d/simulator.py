@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from model.thesis import SONAR_COUNT
 from simulator2d.environment import GridEnvironment
 
 CONTROL_INTERVAL_S = 0.5  # §3.4: the controller samples every 0.5 s
@@ -111,8 +112,8 @@ class Simulator2D:
         """Eight ranges from the robot (a point in the grown map) to the grown objects."""
         out = []
         step = self.env.fine_m / 2
-        for k in range(8):
-            a = k * math.pi / 4
+        for k in range(SONAR_COUNT):
+            a = k * 2 * math.pi / SONAR_COUNT
             dx, dy = math.cos(a), math.sin(a)
             r = 0.0
             while r < self.max_range_m and not self.env.blocked(self.x + r * dx, self.y + r * dy):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import controllers.compiled as compiled
-from controllers.hctl1100 import FIELDS, HCTL1100, I_LATCHED_ACTUAL
+from controllers.hctl1100 import FIELDS, HCTL1100
 from controllers.host_api import MotionController
 from twin.sensors.encoders import encoder_counts
 from twin.runtime import Twin, TwinConfig, chip_sample_steps
@@ -43,9 +43,10 @@ def test_the_loop_clocks_the_same_chip_code_the_register_tests_check():
         steering.sample(encoder_counts(before[k, q_steer], twin.encoders.steering_counts_per_rad))
         drive.sample(encoder_counts(before[k, q_odometry], twin.encoders.odometry_counts_per_rad))
     # every field but the latch of the actual position, which the host's reads set
-    fields = np.arange(len(FIELDS)) != I_LATCHED_ACTUAL
-    assert np.array_equal(drive.state_array[fields], twin.drive_chip.state_array[fields])
-    assert np.array_equal(steering.state_array[fields], twin.steer_chip.state_array[fields])
+    for field in FIELDS:
+        if field != "latched_actual":
+            assert drive.record[field] == twin.drive_chip.record[field], field
+            assert steering.record[field] == twin.steer_chip.record[field], field
     assert twin.drive_chip.command != 0 and twin.steer_chip.actual_position != 0
 
 

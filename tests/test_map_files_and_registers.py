@@ -121,4 +121,4 @@ def test_a_register_write_is_taken_or_refused_with_the_chips_own_error(register,
     except ChipError:
         return
     assert isinstance(value, int) and 0 <= value <= 255  # taken only as a byte
-    assert all(isinstance(int(v), int) for v in chip.state_array)
+    assert all(isinstance(int(v), int) for v in chip.record)

@@ -26,14 +26,15 @@ import numpy as np
 
 from model.checks import finite_number
 from model.params import DEFAULT_PARAMS, RobotParams
-from model.thesis import linearised_field_oe
+from model.thesis import SONAR_COUNT, linearised_field_oe
+from twin.host import HEAD_STEP_RATE_STEPS_PER_S
 from twin.recording import Recorder
 from twin.runtime import Twin, TwinConfig
 from twin.sensors.eeruf import EERUFParams
 
 STEER_SETTLED_S = 0.2  # CHOSEN: the steering has settled once the chip holds its position this long
 STEER_SETTLED_COUNTS = 2  # CHOSEN: ... within this many counts of its command
-HEAD_RATE_STEPS_PER_S = 100.0  # CHOSEN: the host's head-stepping rate (the twin's step_head default)
+HEAD_RATE_STEPS_PER_S = HEAD_STEP_RATE_STEPS_PER_S  # the host's head-stepping rate (twin/host.py)
 PROFILE_TIMEOUT_S = 120.0  # CHOSEN: a profile still running after this is reported, not waited for
 
 
@@ -67,8 +68,8 @@ class Sensors:
     EERUF's verdicts, the odometric pose (m, m, rad) and the wheels' and head's angles on the
     chassis (rad), the collision register (bit k: bumper k + 1), the round's time (s)."""
 
-    ranges_m: np.ndarray  # shape (8,)
-    valid: np.ndarray  # shape (8,), bool
+    ranges_m: np.ndarray  # shape (SONAR_COUNT,) = (8,)
+    valid: np.ndarray  # shape (SONAR_COUNT,), bool
     round_time_s: float | None
     odometry_m: tuple[float, float]
     odometry_theta_rad: float
@@ -227,8 +228,8 @@ class SynchroDrive:
         """The robot's own information now (see :class:`Sensors`)."""
         host = self.twin.host
         last = host.rounds[-1] if host.rounds else None
-        ranges = np.full(8, np.nan)
-        valid = np.zeros(8, dtype=bool)
+        ranges = np.full(SONAR_COUNT, np.nan)
+        valid = np.zeros(SONAR_COUNT, dtype=bool)
         if last is not None:
             ranges = np.array([np.nan if r is None else r for r in last.ranges_m], dtype=float)
             valid = np.array(last.valid, dtype=bool)

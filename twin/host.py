@@ -21,13 +21,14 @@ import numpy as np
 from model.checks import finite_number
 from controllers.compiled import new_record, njit, record_property
 from controllers.head_stepper import HeadStepperDriver
-from controllers.hctl1100 import I_COUNTER, I_LATCHED_ACTUAL, MASK24, State, to_signed
+from controllers.hctl1100 import MASK24, State, to_signed
 from controllers.host_api import MotionController
 from model.params import RobotParams
 from twin.sensors.bumpers import Bumpers
 from twin.sensors.eeruf import SensingRound
 from twin.sensors.sonar_kernels import sensor_axis_angle
 
+HEAD_STEP_RATE_STEPS_PER_S = 100.0  # CHOSEN: the host's head-stepping rate (full steps per second)
 KEPT_ROUNDS = 600  # CHOSEN: two minutes of rounds at EERUF's 200 ms default
 ODOMETRY_INTERRUPT_PULSES = 8  # CHOSEN: channel A interrupts every 8 pulses = 32 counts = 3.0 mm (§6.4.3)
 
@@ -82,11 +83,11 @@ def odometry_interrupt(odometry, drive, steering, t: float) -> None:
     chip's position and the steering chip's wheel angle read as the host reads them (R14H first,
     which latches each chip's counter), the step since the last interrupt integrated along the
     wheels' direction, and every VELOCITY_WINDOW_S the velocity estimate EERUF compensates with."""
-    drive[I_LATCHED_ACTUAL] = drive[I_COUNTER]
-    steering[I_LATCHED_ACTUAL] = steering[I_COUNTER]
-    position = to_signed(drive[I_LATCHED_ACTUAL] & MASK24, 24)
+    drive.latched_actual = drive.counter
+    steering.latched_actual = steering.counter
+    position = to_signed(drive.latched_actual & MASK24, 24)
     o = odometry
-    angle = to_signed(steering[I_LATCHED_ACTUAL] & MASK24, 24) * o.wheel_rad_per_count
+    angle = to_signed(steering.latched_actual & MASK24, 24) * o.wheel_rad_per_count
     step = (position - o.last_position) / o.counts_per_m
     o.last_position = position
     o.x_m += step * math.cos(angle + o.theta_rad)
@@ -104,7 +105,7 @@ def odometry_interrupt(odometry, drive, steering, t: float) -> None:
 @njit(cache=True)
 def interrupt_due(odometry, drive) -> bool:
     """Whether the drive chip has counted the interrupt's pulses since the last interrupt."""
-    return abs(to_signed(drive[I_COUNTER], 24) - odometry.last_position) >= odometry.interrupt_counts
+    return abs(to_signed(drive.counter, 24) - odometry.last_position) >= odometry.interrupt_counts
 
 
 @dataclass
@@ -190,7 +191,7 @@ class Host:
         """The encoder's interrupt (every n pulses): integrate the step since the last one (the
         compiled :func:`odometry_interrupt`, which the twin's loop runs itself)."""
         self.odometry.record["head_angle_now_rad"] = self.head_angle()
-        odometry_interrupt(self.odometry.record, self.drive.chip.state_array, self.steering.chip.state_array, t)
+        odometry_interrupt(self.odometry.record, self.drive.chip.record, self.steering.chip.record, t)
 
     def velocity(self) -> tuple[float, float]:
         """The host's velocity estimate (m/s) from its odometry, for EERUF's compensation."""

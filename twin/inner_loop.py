@@ -39,7 +39,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.compiled import njit
-from controllers.hctl1100 import I_COMMAND, I_COUNTER, I_MOTOR_COMMAND, I_PHASES, MASK24, pwm_duty, sample_chip, to_signed
+from controllers.hctl1100 import MASK24, pwm_duty, sample_chip, to_signed
 from controllers.motors import dc_motor_torque, gearbox_relief
 from controllers.stepper import phase_torque, phase_volts
 from twin.host import interrupt_due, odometry_interrupt
@@ -75,10 +75,10 @@ NEVER = 1 << 62  # a step no run reaches
 
 
 class Drives(NamedTuple):
-    """The chips (their int64 state arrays) and the records of the motors they drive."""
+    """The chips' records and the records of the motors they drive."""
 
-    drive_chip: np.ndarray
-    steer_chip: np.ndarray
+    drive_chip: np.void
+    steer_chip: np.void
     bridge: np.void
     dc_motor: np.void
     steer_stepper: np.void
@@ -113,10 +113,10 @@ def _log_chip_signals(loop, signals, drive, steer, step: int) -> bool:
     loop.signal_count = 0
     row = signals[loop.signal_rows]
     row.step = step
-    row.drive_command, row.drive_position = drive[I_COMMAND], to_signed(drive[I_COUNTER], 24)
-    row.drive_motor_command, row.drive_pwm_duty = drive[I_MOTOR_COMMAND], pwm_duty(drive)
-    row.steering_command, row.steering_position = steer[I_COMMAND], to_signed(steer[I_COUNTER], 24)
-    row.steering_motor_command, row.steering_pwm_duty = steer[I_MOTOR_COMMAND], pwm_duty(steer)
+    row.drive_command, row.drive_position = drive.command, to_signed(drive.counter, 24)
+    row.drive_motor_command, row.drive_pwm_duty = drive.motor_command, pwm_duty(drive)
+    row.steering_command, row.steering_position = steer.command, to_signed(steer.counter, 24)
+    row.steering_motor_command, row.steering_pwm_duty = steer.motor_command, pwm_duty(steer)
     loop.signal_rows += 1
     return loop.signal_rows >= signals.shape[0]
 
@@ -158,7 +158,7 @@ def advance(mj, loop, drives, sensors, firing, sonar, store, trace) -> int:
         drive_speed = qvel[loop.drive_speed_address]
         ctrl[loop.drive_actuator] = (dc_motor_torque(drives.dc_motor, drives.bridge, pwm_duty(drive), drive_speed, dt)
                                      + gearbox_relief(drives.dc_motor, drive_speed))
-        ctrl[loop.steer_actuator] = phase_torque(drives.steer_stepper, steer[I_PHASES],
+        ctrl[loop.steer_actuator] = phase_torque(drives.steer_stepper, steer.phases,
                                                  phase_volts(drives.steer_stepper, pwm_duty(steer)),
                                                  qpos[loop.steer_angle_address], qvel[loop.steer_speed_address])
         ctrl[loop.head_actuator] = phase_torque(drives.head_stepper, loop.head_phases,

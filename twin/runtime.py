@@ -31,7 +31,7 @@ from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
 from controllers.compiled import new_record
 from twin import inner_loop as loop
-from twin.host import Host
+from twin.host import HEAD_STEP_RATE_STEPS_PER_S, Host
 from twin.mujoco_c import mj_views
 from twin.robot import RobotConstants, RobotInterface
 from twin.scheduler import Scheduler
@@ -208,7 +208,7 @@ class Twin:
         self._signal_log = np.zeros(256, dtype=loop.SIGNAL_ROW)
         self._signal_sink: Callable[[np.ndarray, np.ndarray], None] | None = None
         self._views = mj_views(m, self.data)
-        self._drives = loop.Drives(self.drive_chip.state_array, self.steer_chip.state_array, self.bridge.record,
+        self._drives = loop.Drives(self.drive_chip.record, self.steer_chip.record, self.bridge.record,
                                    self.dc_motor.record, self.steer_stepper.record, self.head_stepper.record)
         self._sensors = loop.Sensors(self.encoders.record, self.bumpers.record, self.host.odometry.record)
         self._no_trace = loop.Trace(np.zeros((0, m.nu)), np.zeros((0, m.nq)), self._signal_log)
@@ -348,7 +348,7 @@ class Twin:
 
     # ------------------------------------------------------------------ head
 
-    def step_head(self, steps: int, rate_steps_per_s: float = 100.0) -> None:
+    def step_head(self, steps: int, rate_steps_per_s: float = HEAD_STEP_RATE_STEPS_PER_S) -> None:
         """Queue ``steps`` full head steps (signed) at a rate, as the host's stepping routine."""
         if not whole_number(steps):
             raise ValueError(f"step_head takes a whole number of steps, got {steps!r}")

@@ -22,6 +22,7 @@ from experiments.context import ExperimentContext
 from experiments.registry import SUITE
 from experiments.suite.resync import SPEED_M_S, START_XY, triangle_map
 from model.params import RobotParams
+from model.thesis import SONAR_COUNT
 from navigation.onboard.visiting import NodeVisitor, in_turn
 from navigation.topomap import TopoMap
 from twin.runtime import Twin, TwinConfig, TwinNumericalError
@@ -44,7 +45,7 @@ def square_map(side_m: float = SQUARE_SIDE_M) -> TopoMap:
     points = [(0, 0), (h, 0), (2 * h, 0), (2 * h, h), (2 * h, 2 * h), (h, 2 * h), (0, 2 * h), (0, h)]
     m = TopoMap(delta_m=h, epsilon=0.0, arena="rectangle")
     for x, y in points:
-        m.add_node(float(x), float(y), [0.0] * 8)
+        m.add_node(float(x), float(y), [0.0] * SONAR_COUNT)
     for a in range(len(points)):
         m.link(a, (a + 1) % len(points))
     return m

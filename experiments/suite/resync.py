@@ -19,6 +19,7 @@ from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
 from experiments.visits import plot_visit_errors, truth_scorer, write_visits_csv
+from model.thesis import SONAR_COUNT
 from navigation.onboard.visiting import NodeVisitor, in_turn
 from navigation.topomap import TopoMap
 from twin.runtime import TwinConfig
@@ -49,7 +50,7 @@ def triangle_map(side_m: float = TRIANGLE_SIDE_M) -> TopoMap:
     readings yet (the survey takes them)."""
     m = TopoMap(delta_m=side_m, epsilon=0.0, arena="rectangle")
     for x, y in ((0.0, 0.0), (side_m, 0.0), (side_m / 2, side_m * math.sqrt(3) / 2)):
-        m.add_node(x, y, [0.0] * 8)
+        m.add_node(x, y, [0.0] * SONAR_COUNT)
     for a, b in ((0, 1), (1, 2), (0, 2)):
         m.link(a, b)
     m.close_triangle(0, 1, 2)
