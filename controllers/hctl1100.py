@@ -487,7 +487,7 @@ def _enter_init_idle(s) -> None:
 
 @njit(cache=True)
 def pwm_duty(s) -> float:
-    """Signed PWM duty in [-1, 1] of the chip whose state array is ``s``."""
+    """Signed PWM duty in [-1, 1] of the chip whose record is ``s``."""
     mc = s.motor_command
     if mc >= PWM_FULL_SCALE:
         return 1.0
@@ -498,7 +498,7 @@ def pwm_duty(s) -> float:
 
 @njit(cache=True)
 def sample_chip(s, count24: int) -> int:
-    """One sample period of the chip whose state array is ``s``, the encoder's running
+    """One sample period of the chip whose record is ``s``, the encoder's running
     quadrature count ``count24`` already reduced to the chip's 24-bit counter; returns the motor
     command (-128..127)."""
     delta = to_signed(count24 - s.last_counter, 24)

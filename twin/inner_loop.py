@@ -19,6 +19,13 @@ The sonar's bursts are made here too, at the times EERUF queued them (the fan of
 ``mj_multiRay`` and the echoes at every listening receiver, compiled); EERUF reads the range
 timers when each round closes (twin/sensors/eeruf.py).
 
+What the loop reads and writes is the components' own records (numpy structured scalars, read
+by field name; twin/README.md lists them): the chips', the H-bridge's, the DC motor's, each
+stepper's, the encoders', the bumpers', the host's odometry, the sonar's and EERUF's firing
+queue, grouped in the named tuples below, and the loop's own :data:`LOOP_RECORD`. Each
+component's Python class is a view over its record, so what is set on the object is what the
+loop uses.
+
 Order within a step (the twin's one rule): the chips sample first, then the host's encoder
 interrupt and collision handling, then the sonar bursts due, then the scheduler's events due at that
 step, then the motors and the physics.
