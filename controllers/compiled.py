@@ -78,6 +78,16 @@ def new_record(dtype: np.dtype) -> np.void:
     return np.zeros(1, dtype=dtype)[0]
 
 
+def record_array(record: np.void) -> np.ndarray:
+    """The one-element array a record of :func:`new_record` is a view into. Compiled code that is
+    entered often (the twin's loop) takes its records so, and reads ``array[0]``: numba unboxes an
+    array argument several times faster than a structured scalar."""
+    array = record.base
+    if not (isinstance(array, np.ndarray) and array.shape == (1,) and array.dtype == record.dtype):
+        raise ValueError("not a record made by new_record")
+    return array
+
+
 def record_property(name: str, kind: type = float, doc: str = "", check=None) -> property:
     """A property over field ``name`` of the instance's ``record``, read as ``kind``; ``check``
     (value -> None, raising ValueError) is run on what is set."""
@@ -93,4 +103,4 @@ def record_property(name: str, kind: type = float, doc: str = "", check=None) ->
     return property(get, set_, doc=doc or f"the record's {name!r}")
 
 
-__all__ = ["njit", "TARGET_CPU", "new_record", "record_property"]
+__all__ = ["njit", "TARGET_CPU", "new_record", "record_array", "record_property"]

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers.compiled import record_array
 from controllers.hctl1100 import HCTL1100
 from controllers.motors import DCMotor, HBridge
 from controllers.stepper import StepperMotor
@@ -215,10 +216,12 @@ def test_the_loop_and_kernels_take_a_handful_of_arguments_and_no_numbered_field_
 def test_the_views_are_over_records_the_loop_holds():
     twin = Twin()
     drives, sensors = twin._drives, twin._sensors
-    assert drives.bridge is twin.bridge.record and drives.dc_motor is twin.dc_motor.record
-    assert drives.steer_stepper is twin.steer_stepper.record and drives.head_stepper is twin.head_stepper.record
-    assert sensors.encoders is twin.encoders.record and sensors.bumpers is twin.bumpers.record
-    assert sensors.odometry is twin.host.odometry.record
+    held = {"bridge": twin.bridge, "dc_motor": twin.dc_motor, "steer_stepper": twin.steer_stepper,
+            "head_stepper": twin.head_stepper, "drive_chip": twin.drive_chip, "steer_chip": twin.steer_chip}
+    for name, component in held.items():
+        assert getattr(drives, name) is record_array(component.record), name
+    for name, component in {"encoders": twin.encoders, "bumpers": twin.bumpers, "odometry": twin.host.odometry}.items():
+        assert getattr(sensors, name) is record_array(component.record), name
     for view in (HBridge(), DCMotor(0.1, 1.0), StepperMotor(twin.params.stepper), Bumpers(twin.model),
                  OdometryEstimate()):
         assert view.record.dtype.names  # a structured record, its fields named

@@ -82,22 +82,24 @@ NEVER = 1 << 62  # a step no run reaches
 
 
 class Drives(NamedTuple):
-    """The chips' records and the records of the motors they drive."""
+    """The chips' records and the records of the motors they drive (each as its one-element
+    array, controllers.compiled.record_array: the loop reads ``[0]``)."""
 
-    drive_chip: np.void
-    steer_chip: np.void
-    bridge: np.void
-    dc_motor: np.void
-    steer_stepper: np.void
-    head_stepper: np.void
+    drive_chip: np.ndarray
+    steer_chip: np.ndarray
+    bridge: np.ndarray
+    dc_motor: np.ndarray
+    steer_stepper: np.ndarray
+    head_stepper: np.ndarray
 
 
 class Sensors(NamedTuple):
-    """The records of the sensors the loop reads and of the host's odometry it updates."""
+    """The records of the sensors the loop reads and of the host's odometry it updates (each as
+    its one-element array)."""
 
-    encoders: np.void
-    bumpers: np.void
-    odometry: np.void
+    encoders: np.ndarray
+    bumpers: np.ndarray
+    odometry: np.ndarray
 
 
 class Trace(NamedTuple):
@@ -129,17 +131,23 @@ def _log_chip_signals(loop, signals, drive, steer, step: int) -> bool:
 
 
 @njit(cache=True)
-def advance(mj, loop, drives, sensors, firing, sonar, store, trace) -> int:
+def advance(mj, loop_record, drives, sensors, firing, sonar, store, trace) -> int:
     """Run physics steps from ``loop.step`` until one needs Python (module docstring); return
-    the reason (DONE, HOST, EVENTS, WARNING). ``loop`` (:data:`LOOP_RECORD`) carries the step
+    the reason (DONE, HOST, EVENTS, WARNING). ``loop_record`` (:data:`LOOP_RECORD`, as its
+    one-element array) carries the step
     and the handshake (HOST: a bump, or a full chip-signal log); ``mj`` is the model and data
     (twin.mujoco_c.MjViews), ``drives`` and ``sensors`` the components' records, ``firing``,
     ``sonar`` and ``store`` EERUF's firing queue, the sonar and its arrival store
     (sonar_kernels.fire_due), ``trace`` what the loop writes for the caller."""
+    loop = loop_record[0]
     step = loop.step
     dt = loop.timestep_s
     sample_steps = loop.chip_sample_steps
-    drive, steer = drives.drive_chip, drives.steer_chip
+    drive, steer = drives.drive_chip[0], drives.steer_chip[0]
+    bridge, dc_motor = drives.bridge[0], drives.dc_motor[0]
+    steer_stepper, head_stepper = drives.steer_stepper[0], drives.head_stepper[0]
+    encoders, bumpers, odometry = sensors.encoders[0], sensors.bumpers[0], sensors.odometry[0]
+    q = firing.state[0]
     qpos, qvel, ctrl, warnings = mj.qpos, mj.qvel, mj.ctrl, mj.warnings
     reason = DONE
     while True:
@@ -148,28 +156,27 @@ def advance(mj, loop, drives, sensors, firing, sonar, store, trace) -> int:
             break
         if step % sample_steps == 0 and not loop.sampled:
             loop.sampled = True
-            sample_chip(steer, steering_count(sensors.encoders, qpos) & MASK24)
-            sample_chip(drive, odometry_count(sensors.encoders, qpos) & MASK24)
+            sample_chip(steer, steering_count(encoders, qpos) & MASK24)
+            sample_chip(drive, odometry_count(encoders, qpos) & MASK24)
             log_full = _log_chip_signals(loop, trace.signals, drive, steer, step)
-            if interrupt_due(sensors.odometry, drive):
-                odometry_interrupt(sensors.odometry, drive, steer, step * dt)
-            loop.new_bumps = poll_bumpers(sensors.bumpers, mj.sensordata)
+            if interrupt_due(odometry, drive):
+                odometry_interrupt(odometry, drive, steer, step * dt)
+            loop.new_bumps = poll_bumpers(bumpers, mj.sensordata)
             if loop.new_bumps or log_full:
                 reason = HOST
                 break
-        if firing.state.head < firing.state.tail:
+        if q.head < q.tail and firing.queue[q.head].time_s <= (step + 0.5) * dt:  # a burst due
             fire_due((step + 0.5) * dt, firing, mj, sonar, store)
         if step >= loop.event_step:
             reason = EVENTS
             break
         drive_speed = qvel[loop.drive_speed_address]
-        ctrl[loop.drive_actuator] = (dc_motor_torque(drives.dc_motor, drives.bridge, pwm_duty(drive), drive_speed, dt)
-                                     + gearbox_relief(drives.dc_motor, drive_speed))
-        ctrl[loop.steer_actuator] = phase_torque(drives.steer_stepper, steer.phases,
-                                                 phase_volts(drives.steer_stepper, pwm_duty(steer)),
+        ctrl[loop.drive_actuator] = (dc_motor_torque(dc_motor, bridge, pwm_duty(drive), drive_speed, dt)
+                                     + gearbox_relief(dc_motor, drive_speed))
+        ctrl[loop.steer_actuator] = phase_torque(steer_stepper, steer.phases, phase_volts(steer_stepper, pwm_duty(steer)),
                                                  qpos[loop.steer_angle_address], qvel[loop.steer_speed_address])
-        ctrl[loop.head_actuator] = phase_torque(drives.head_stepper, loop.head_phases,
-                                                phase_volts(drives.head_stepper, 1.0),  # the register: full on
+        ctrl[loop.head_actuator] = phase_torque(head_stepper, loop.head_phases,
+                                                phase_volts(head_stepper, 1.0),  # the register: full on
                                                 qpos[loop.head_angle_address], qvel[loop.head_speed_address])
         mj_step(mj.model_address, mj.data_address)
         step += 1

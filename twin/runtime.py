@@ -29,7 +29,7 @@ from controllers.stepper import StepperMotor
 from model.arenas import FloorType, get_arena, get_floor
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
-from controllers.compiled import new_record
+from controllers.compiled import new_record, record_array
 from twin import inner_loop as loop
 from twin.host import HEAD_STEP_RATE_STEPS_PER_S, Host
 from twin.mujoco_c import mj_views
@@ -197,6 +197,7 @@ class Twin:
         encoders is what the loop uses from its next step."""
         m = self.model
         r = self._loop = new_record(loop.LOOP_RECORD)
+        self._loop_array = record_array(r)
         r["timestep_s"], r["chip_sample_steps"] = m.opt.timestep, self.chip_sample_steps
         for motor, joint in (("drive", "drive_motor"), ("steer", "steer_motor"), ("head", "head_motor")):
             if motor != "drive":
@@ -208,9 +209,9 @@ class Twin:
         self._signal_log = np.zeros(256, dtype=loop.SIGNAL_ROW)
         self._signal_sink: Callable[[np.ndarray, np.ndarray], None] | None = None
         self._views = mj_views(m, self.data)
-        self._drives = loop.Drives(self.drive_chip.record, self.steer_chip.record, self.bridge.record,
-                                   self.dc_motor.record, self.steer_stepper.record, self.head_stepper.record)
-        self._sensors = loop.Sensors(self.encoders.record, self.bumpers.record, self.host.odometry.record)
+        self._drives = loop.Drives(*(record_array(c.record) for c in (
+            self.drive_chip, self.steer_chip, self.bridge, self.dc_motor, self.steer_stepper, self.head_stepper)))
+        self._sensors = loop.Sensors(*(record_array(c.record) for c in (self.encoders, self.bumpers, self.host.odometry)))
         self._no_trace = loop.Trace(np.zeros((0, m.nu)), np.zeros((0, m.nq)), self._signal_log)
 
     # ------------------------------------------------------------------ clock
@@ -234,7 +235,7 @@ class Twin:
             odometry.record["head_angle_now_rad"] = head
             eeruf.queue.set_host_pose(odometry.x_m, odometry.y_m, odometry.theta_rad, head)
             firing, sonar, store = eeruf.kernel_arguments()
-            reason = loop.advance(self._views, r, self._drives, self._sensors, firing, sonar, store, traced)
+            reason = loop.advance(self._views, self._loop_array, self._drives, self._sensors, firing, sonar, store, traced)
             scheduler.steps = int(r["step"])
             eeruf.take_fired()
             if reason == loop.DONE:

@@ -22,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-from controllers.compiled import new_record
+from controllers.compiled import new_record, record_array
 from model.checks import finite_number
 from model.thesis import SONAR_COUNT
 from twin.scheduler import Scheduler
@@ -89,8 +89,8 @@ class FiringQueue:
 
     def __init__(self, sensors: int = SONAR_COUNT, capacity: int = 64):
         self.record = new_record(FIRING_RECORD)
-        self.arrays = Firing(self.record, np.zeros(capacity, dtype=FIRING_ROW), np.zeros(capacity, dtype=FIRED_ROW),
-                             np.full((sensors, 3), -np.inf))
+        self.arrays = Firing(record_array(self.record), np.zeros(capacity, dtype=FIRING_ROW),
+                             np.zeros(capacity, dtype=FIRED_ROW), np.full((sensors, 3), -np.inf))
 
     @property
     def pending(self) -> int:
@@ -114,7 +114,7 @@ class FiringQueue:
         need = len(live) + len(times)
         if need > capacity:
             capacity = 2 * need
-            self.arrays = Firing(self.record, np.zeros(capacity, dtype=FIRING_ROW),
+            self.arrays = Firing(self.arrays.state, np.zeros(capacity, dtype=FIRING_ROW),
                                  np.zeros(capacity, dtype=FIRED_ROW), self.arrays.fire_times)
         queue = self.arrays.queue
         queue[:len(live)] = live

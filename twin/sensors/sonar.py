@@ -47,7 +47,7 @@ import mujoco
 import numpy as np
 from scipy.special import j1
 
-from controllers.compiled import new_record
+from controllers.compiled import new_record, record_array
 from model.mjcf import USER_GEOM_ROUGHNESS
 from model.params import DEFAULT_PARAMS
 from model.thesis import SONAR_COUNT
@@ -300,7 +300,7 @@ class SonarArray:
         r["transducer_radius_m"], r["fan_step_rad"] = p.transducer_radius_m, math.radians(p.fan_step_deg)
         # a pattern ray stands for 2 pi / n of the hemisphere: a cone of half-angle sqrt(2 / n)
         r["scatter_acceptance_rad"], r["max_time_s"] = math.sqrt(2.0 / max(1, len(scatter))), p.max_time_s
-        self.kernel = Sonar(r, self.tables, BurstScratch.for_fan(len(self.rays.theta), len(scatter),
+        self.kernel = Sonar(record_array(r), self.tables, BurstScratch.for_fan(len(self.rays.theta), len(scatter),
                                                                  len(self.site_ids)))
         self.detectors = {name: self._detector(mode) for name, mode in MODES.items()}
         self._threshold_value = self._threshold()

@@ -116,9 +116,10 @@ class StoreArrays(NamedTuple):
 
 
 class Sonar(NamedTuple):
-    """What a burst needs: the sonar's record, its tables and its scratch space."""
+    """What a burst needs: the sonar's record (as its one-element array, read ``[0]``: see
+    controllers.compiled.record_array), its tables and its scratch space."""
 
-    params: np.void
+    params: np.ndarray
     tables: FanTables
     scratch: BurstScratch
 
@@ -133,11 +134,12 @@ FIRED_ROW = np.dtype([("time_s", np.float64), ("sensor", np.int64), ("round", np
 
 
 class Firing(NamedTuple):
-    """EERUF's firing queue as the compiled loop reads it: its record, the firings queued
+    """EERUF's firing queue as the compiled loop reads it: its record (as its one-element
+    array, read ``[0]``), the firings queued
     (:data:`FIRING_ROW`, in time order), those made (:data:`FIRED_ROW`) and each sensor's recent
     and scheduled firing times (sensors x 3), which say who listens."""
 
-    state: np.void
+    state: np.ndarray
     queue: np.ndarray
     log: np.ndarray
     fire_times: np.ndarray
@@ -156,11 +158,10 @@ def _interp(x: float, grid: np.ndarray, values: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _toward_receiver(px, py, pz, j, scratch, tables):
-    """From a reflecting point to receiver ``j`` (``scratch.rx_pos``, ``scratch.rx_axes``): the
-    unit vector, the distance and the receiver's directivity that way (0.0: the receiver cannot
-    hear the point)."""
-    rx_pos, rx_axes = scratch.rx_pos, scratch.rx_axes
+def _toward_receiver(px, py, pz, j, rx_pos, rx_axes, dir_grid, dir_values):
+    """From a reflecting point to receiver ``j`` (its position and axis): the unit vector, the
+    distance and the receiver's directivity that way (0.0: the receiver cannot hear the point).
+    Called per hit and receiver: it takes arrays, not the sonar's tuples, so the call stays cheap."""
     ux, uy, uz = rx_pos[j, 0] - px, rx_pos[j, 1] - py, rx_pos[j, 2] - pz
     r_rx = math.sqrt(ux * ux + uy * uy + uz * uz)
     if r_rx < 1e-9:
@@ -174,7 +175,7 @@ def _toward_receiver(px, py, pz, j, scratch, tables):
     theta_rx = math.acos(c_rx)
     if theta_rx >= 0.5 * math.pi:
         return ux, uy, uz, r_rx, 0.0
-    return ux, uy, uz, r_rx, _interp(theta_rx, tables.directivity_theta, tables.directivity_intensity)
+    return ux, uy, uz, r_rx, _interp(theta_rx, dir_grid, dir_values)
 
 
 @njit(cache=True)
@@ -190,7 +191,7 @@ def _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min)
     return math.acos(c_miss) < accept
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _store_arrival(store, at, receiver, time_s, intensity, path_m) -> None:
     store.receiver[at], store.time_s[at], store.intensity[at], store.path_m[at] = receiver, time_s, intensity, path_m
 
@@ -212,7 +213,7 @@ def square_wall_echo(sonar, range_m: float, intensity) -> None:
     for i in range(t.directions.shape[0]):
         cos_axis = t.directions[i, 2]
         intensity[i] = rough_echo(t.tx_weight[i], t.tx_weight[i], cos_axis, t.solid_angle[i], range_m / cos_axis,
-                                  sonar.params.diffuse_albedo)
+                                  sonar.params[0].diffuse_albedo)
 
 
 @njit(cache=True)
@@ -220,9 +221,11 @@ def first_echoes(sonar, hits: int, receivers, fire_time: float, store, start: in
     """The arrivals at ``receivers`` of the burst's first reflections (the ``hits`` packed in
     ``sonar.scratch``; see SonarArray.burst), written into the store from ``start``; returns how
     many."""
-    p, s, t = sonar.params, sonar.scratch, sonar.tables
+    p, s, t = sonar.params[0], sonar.scratch, sonar.tables
     origin, start_offset, wavelength = s.origin, p.start_offset_m, p.wavelength_m
     albedo, reflectivity, speed = p.diffuse_albedo, p.specular_reflectivity, p.speed_of_sound_m_s
+    transducer_radius, accept_min = p.transducer_radius_m, 0.75 * p.fan_step_rad
+    rx_pos, rx_axes, dir_grid, dir_values = s.rx_pos, s.rx_axes, t.directivity_theta, t.directivity_intensity
     n_rx = receivers.shape[0]
     count = 0
     for h in range(hits):
@@ -240,7 +243,7 @@ def first_echoes(sonar, hits: int, receivers, fire_time: float, store, start: in
             dn = dx * nx + dy * ny + dz * nz
             fx, fy, fz = dx - 2.0 * dn * nx, dy - 2.0 * dn * ny, dz - 2.0 * dn * nz
         for j in range(n_rx):
-            ux, uy, uz, r_rx, d_rx = _toward_receiver(px, py, pz, j, s, t)
+            ux, uy, uz, r_rx, d_rx = _toward_receiver(px, py, pz, j, rx_pos, rx_axes, dir_grid, dir_values)
             if d_rx <= 0.0:
                 continue
             path = r_in + r_rx
@@ -250,7 +253,7 @@ def first_echoes(sonar, hits: int, receivers, fire_time: float, store, start: in
                     continue
                 inten = rough_echo(s.hit_weight[h], d_rx, cos_out, s.hit_solid[h], r_rx, albedo)
             else:
-                if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, p.transducer_radius_m, 0.75 * p.fan_step_rad):
+                if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min):
                     continue
                 inten = s.hit_weight[h] * d_rx * reflectivity / (path * path)
             _store_arrival(store, start + count, receivers[j], fire_time + path / speed, inten, path)
@@ -271,10 +274,12 @@ def second_echoes(mj, sonar, hits: int, receivers, fire_time: float, store, star
     cannot reach the threshold); a specular second surface accepts a pattern ray within
     ``params.scatter_acceptance_rad`` (the half-angle of the cone each ray stands for).
     Written into the store from ``start``; returns how many."""
-    p, s, t = sonar.params, sonar.scratch, sonar.tables
+    p, s, t = sonar.params[0], sonar.scratch, sonar.tables
     scatter_dirs, roughness_by_geom = t.scatter_dirs, t.roughness_by_geom
     origin, start_offset, wavelength = s.origin, p.start_offset_m, p.wavelength_m
     albedo, reflectivity, speed = p.diffuse_albedo, p.specular_reflectivity, p.speed_of_sound_m_s
+    transducer_radius, smooth_accept = p.transducer_radius_m, 0.75 * p.fan_step_rad
+    rx_pos, rx_axes, dir_grid, dir_values = s.rx_pos, s.rx_axes, t.directivity_theta, t.directivity_intensity
     n_rx = receivers.shape[0]
     n_scatter = scatter_dirs.shape[0]
     floor = p.second_bounce_floor_intensity
@@ -339,12 +344,12 @@ def second_echoes(mj, sonar, hits: int, receivers, fire_time: float, store, star
                 carried = power * reflectivity
                 source = s.hit_weight[h] * reflectivity  # the image of the transducer
                 source_distance = r_in
-                accept_min = 0.75 * p.fan_step_rad
+                accept_min = smooth_accept
             if not rough2:
                 vn = vx * mx + vy * my + vz * mz
                 fx, fy, fz = vx - 2.0 * vn * mx, vy - 2.0 * vn * my, vz - 2.0 * vn * mz
             for j in range(n_rx):
-                ux, uy, uz, r_rx, d_rx = _toward_receiver(qx, qy, qz, j, s, t)
+                ux, uy, uz, r_rx, d_rx = _toward_receiver(qx, qy, qz, j, rx_pos, rx_axes, dir_grid, dir_values)
                 if d_rx <= 0.0:
                     continue
                 if rough2:
@@ -354,7 +359,7 @@ def second_echoes(mj, sonar, hits: int, receivers, fire_time: float, store, star
                     r_eff = r_rx if r_rx > 0.01 else 0.01
                     inten = carried * d_rx * albedo / math.pi * cos_out / (r_eff * r_eff)
                 else:
-                    if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, p.transducer_radius_m, accept_min):
+                    if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min):
                         continue
                     reach = source_distance + r2 + r_rx
                     inten = source * d_rx * reflectivity / (reach * reach)
@@ -480,7 +485,7 @@ def cast_fan(mj, sonar, site: int) -> None:
     face) from just outside its face against the arena with ``mj_multiRay``: fills the scratch's
     ``origin``, the world directions ``vec`` (n x 3, flattened) and the hits (geom id or -1,
     distance, normal)."""
-    p, s, directions = sonar.params, sonar.scratch, sonar.tables.directions
+    p, s, directions = sonar.params[0], sonar.scratch, sonar.tables.directions
     rot = mj.site_xmat[site]
     for r in range(3):
         s.origin[r] = mj.site_xpos[site, r] + rot[3 * r + 2] * p.start_offset_m
@@ -499,7 +504,7 @@ def gather_hits(sonar) -> int:
     """The rays that hit something, packed to the front of the scratch's ``hit_*`` arrays
     (``hit_share``: each ray's share of the second reflection off a rough surface); returns how
     many."""
-    p, s, t = sonar.params, sonar.scratch, sonar.tables
+    p, s, t = sonar.params[0], sonar.scratch, sonar.tables
     count = 0
     for i in range(s.geomid.shape[0]):
         g = s.geomid[i]
@@ -613,11 +618,11 @@ def fire_due(horizon_s: float, firing, mj, sonar, store) -> int:
     :func:`listening` then, its arrivals appended to the store, and a row (time, sensor, round,
     the host's x, y and the sensor's axis) appended to the firing log. Returns how many fired."""
     fired = 0
-    q = firing.state
+    q = firing.state[0]
     while q.head < q.tail and firing.queue[q.head].time_s <= horizon_s:
         row = firing.queue[q.head]
         t, sensor = row.time_s, row.sensor
-        burst_into_store(mj, sonar, sensor, listening(firing.fire_times, t, sonar.params.max_time_s), t, store)
+        burst_into_store(mj, sonar, sensor, listening(firing.fire_times, t, sonar.params[0].max_time_s), t, store)
         out = firing.log[q.logged]
         out.time_s, out.sensor, out.round = t, sensor, row.round
         out.x_m, out.y_m = q.x_m, q.y_m
