@@ -15,9 +15,9 @@ round, a behaviour, the magnetometer's window, logging), a newly pressed bumper,
 warning, or the end of the requested steps. The loop returns
 the reason, and the caller (:class:`twin.runtime.Twin`) handles it and calls again.
 
-The sonar's bursts are made here too, at the times EERUF queued them (the fan of rays cast with
-``mj_multiRay`` and the echoes at every listening receiver, compiled); EERUF reads the range
-timers when each round closes (twin/sensors/eeruf.py).
+The sonar's bursts are made here too, at the times EERUF queued them (the fan of rays cast against
+the arena's static geometry, twin/sensors/ray_caster.py, and the echoes at every listening
+receiver, compiled); EERUF reads the range timers when each round closes (twin/sensors/eeruf.py).
 
 What the loop reads and writes is the components' own records (numpy structured scalars, read
 by field name; twin/README.md lists them): the chips', the H-bridge's, the DC motor's, each

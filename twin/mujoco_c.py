@@ -1,6 +1,6 @@
-"""libmujoco's C functions for compiled (numba) code: ``mj_step`` and ``mj_multiRay``, resolved
-by name from the library the mujoco package ships, so that compiled loops call MuJoCo with no
-Python between and are cached like any other numba function. Pointers are passed as addresses
+"""libmujoco's C function for compiled (numba) code: ``mj_step``, resolved by name from the
+library the mujoco package ships, so that compiled loops call MuJoCo with no Python between and
+are cached like any other numba function. Pointers are passed as addresses
 (``MjModel._address``, ``MjData._address``, ``array.ctypes.data``), gathered with the arrays the
 compiled code reads in :class:`MjViews`."""
 
@@ -30,16 +30,10 @@ llvm.load_library_permanently(libmujoco_path())
 
 # void mj_step(const mjModel* m, mjData* d)
 mj_step = types.ExternalFunction("mj_step", types.void(types.voidptr, types.voidptr))
-# void mj_multiRay(m, d, const mjtNum pnt[3], const mjtNum* vec, const mjtByte* geomgroup, mjtBool flg_static,
-#                  int bodyexclude, int* geomid, mjtNum* dist, mjtNum* normal, int nray, mjtNum cutoff)
-mj_multi_ray = types.ExternalFunction("mj_multiRay", types.void(
-    types.voidptr, types.voidptr, types.voidptr, types.voidptr, types.voidptr, types.uint8, types.int32,
-    types.voidptr, types.voidptr, types.voidptr, types.int32, types.float64))
 
 
 class MjViews(NamedTuple):
-    """The model and data for compiled code: their addresses (for ``mj_step`` and
-    ``mj_multiRay``) and the bindings' views of the arrays the twin reads and writes."""
+    """The model and data for compiled code: their addresses (for ``mj_step``) and the bindings' views of the arrays the twin reads and writes."""
 
     model_address: int
     data_address: int

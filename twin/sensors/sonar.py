@@ -1,8 +1,8 @@
 """The eight Polaroid ultrasonic range finders, from the physics (§6.4.5, §7.3, sensors.md).
 
-One burst is a fan of rays cast with ``mj_multiRay`` from the transducer's face against the
-arena (group 0 geoms). Each hit returns sound to *every* transducer of the ring, which is how
-crosstalk arises:
+One burst is a fan of rays cast from the transducer's face against the arena (group 0 geoms, all
+static: :mod:`twin.sensors.ray_caster`, the same hits as MuJoCo's ``mj_multiRay``). Each hit
+returns sound to *every* transducer of the ring, which is how crosstalk arises:
 
 * the transducer's directivity is that of a circular piston, the Polaroid 600-series
   transducer's published model: D(theta) = 2 J1(k a sin theta) / (k a sin theta), a = 19.2 mm,
@@ -52,6 +52,7 @@ from model.mjcf import USER_GEOM_ROUGHNESS
 from model.params import DEFAULT_PARAMS
 from model.thesis import SONAR_COUNT
 from twin.mujoco_c import MjViews, mj_views
+from twin.sensors.ray_caster import arena_geometry
 from twin.sensors.sonar_kernels import (DETECTOR_RECORD, SONAR_RECORD, BurstScratch, FanTables, Sonar, StoreArrays,
                                         burst_into_store, detect_at, forget_before, peak_level, receiver_level,
                                         square_wall_echo)
@@ -280,11 +281,11 @@ class SonarArray:
         self._params = params
         self.rng = np.random.default_rng(seed)
         self.site_ids = [model.site(name).id for name in site_names]
-        self.head_body = int(model.site_bodyid[self.site_ids[0]])
         self.rays = _fan(params)
         self.directivity = _Directivity(params)
         self.tx_weight = self.directivity(self.rays.theta)
         self.geomgroup = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # the arena only
+        self.arena = arena_geometry(model, self.geomgroup)  # what the rays are cast against
         self._views: MjViews | None = None  # the bindings' views of one data, made once
         self._views_of = None
         roughness = model.geom_user[:, USER_GEOM_ROUGHNESS].copy() if model.nuser_geom else np.zeros(model.ngeom)
@@ -292,16 +293,16 @@ class SonarArray:
         scatter = scatter_pattern(p.second_bounce_rays)
         self.tables = FanTables(self.rays.directions, self.tx_weight, self.rays.solid_angle, self.rays.scatter_share,
                                 self.directivity.theta, self.directivity.intensity, scatter, roughness,
-                                self.geomgroup, np.asarray(self.site_ids, dtype=np.int64))
+                                np.asarray(self.site_ids, dtype=np.int64))
         r = self.record = new_record(SONAR_RECORD)
-        r["start_offset_m"], r["head_body"], r["max_range_m"] = p.start_offset_m, self.head_body, p.max_range_m
+        r["start_offset_m"], r["max_range_m"] = p.start_offset_m, p.max_range_m
         r["wavelength_m"], r["speed_of_sound_m_s"] = p.wavelength_m, p.speed_of_sound_m_s
         r["diffuse_albedo"], r["specular_reflectivity"] = p.diffuse_albedo, p.specular_reflectivity
         r["transducer_radius_m"], r["fan_step_rad"] = p.transducer_radius_m, math.radians(p.fan_step_deg)
         # a pattern ray stands for 2 pi / n of the hemisphere: a cone of half-angle sqrt(2 / n)
         r["scatter_acceptance_rad"], r["max_time_s"] = math.sqrt(2.0 / max(1, len(scatter))), p.max_time_s
         self.kernel = Sonar(r, self.tables, BurstScratch.for_fan(len(self.rays.theta), len(scatter),
-                                                                 len(self.site_ids)))
+                                                                 len(self.site_ids)), self.arena)
         self.detectors = {name: self._detector(mode) for name, mode in MODES.items()}
         self._threshold_value = self._threshold()
         for detector in self.detectors.values():

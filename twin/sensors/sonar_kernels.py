@@ -9,9 +9,11 @@ What they read, by name:
   second reflection's pattern, each geom's roughness, the transducers' sites);
 * :class:`BurstScratch`, a burst's working space;
 * :class:`StoreArrays`, the arrival store (the echoes still travelling);
+* the arena's geometry (:data:`twin.sensors.ray_caster.RAY_GEOM` rows), which the rays are cast
+  against by :func:`twin.sensors.ray_caster.cast_rays`;
 * :data:`DETECTOR_RECORD`, a range timer's constants in one mode;
 * the firing queue (:data:`FIRING_RECORD` and its rows, :data:`FIRING_ROW`, :data:`FIRED_ROW`);
-* :class:`twin.mujoco_c.MjViews`, the model and data.
+* :class:`twin.mujoco_c.MjViews`, the model and data (the transducers' sites).
 
 Each kernel is tested against the physics through the sonar's own tests."""
 
@@ -23,15 +25,15 @@ from typing import NamedTuple
 import numpy as np
 from controllers.compiled import njit
 from model.thesis import SONAR_COUNT
-from twin.mujoco_c import mj_multi_ray
+from twin.sensors.ray_caster import cast_rays
 
 SENSOR_SPACING_RAD = 2.0 * math.pi / SONAR_COUNT  # the transducers' spacing round the head
 
 # The sonar's parameters as the kernels read them (SonarArray's record; names as SonarParams's,
-# the angles in radians, and what SonarArray derives: the head body the rays ignore, the weakest
-# second-reflection arrival kept, the acceptance of a pattern ray at a specular second surface).
+# the angles in radians, and what SonarArray derives: the weakest second-reflection arrival kept,
+# the acceptance of a pattern ray at a specular second surface).
 SONAR_RECORD = np.dtype([
-    ("start_offset_m", np.float64), ("head_body", np.int64), ("max_range_m", np.float64),
+    ("start_offset_m", np.float64), ("max_range_m", np.float64),
     ("wavelength_m", np.float64), ("speed_of_sound_m_s", np.float64), ("diffuse_albedo", np.float64),
     ("specular_reflectivity", np.float64), ("transducer_radius_m", np.float64), ("fan_step_rad", np.float64),
     ("second_bounce_floor_intensity", np.float64), ("scatter_acceptance_rad", np.float64),
@@ -53,8 +55,7 @@ class FanTables(NamedTuple):
     """The fan's fixed tables: per ray (sensor frame, z out of the face) its direction, the
     transmitter's directivity that way, its solid angle and its share of a rough surface's
     second reflection; the directivity's table (angle, intensity); the second reflection's
-    cosine-weighted pattern (z the normal); each geom's roughness; the geom group the rays see;
-    the transducers' sites."""
+    cosine-weighted pattern (z the normal); each geom's roughness; the transducers' sites."""
 
     directions: np.ndarray
     tx_weight: np.ndarray
@@ -64,7 +65,6 @@ class FanTables(NamedTuple):
     directivity_intensity: np.ndarray
     scatter_dirs: np.ndarray
     roughness_by_geom: np.ndarray
-    geomgroup: np.ndarray
     site_ids: np.ndarray
 
 
@@ -116,11 +116,13 @@ class StoreArrays(NamedTuple):
 
 
 class Sonar(NamedTuple):
-    """What a burst needs: the sonar's record, its tables and its scratch space."""
+    """What a burst needs: the sonar's record, its tables, its scratch space and the arena's
+    geometry the rays are cast against (:data:`twin.sensors.ray_caster.RAY_GEOM` rows)."""
 
     params: np.void
     tables: FanTables
     scratch: BurstScratch
+    arena: np.ndarray
 
 
 # The firing queue's record: the queue's head and tail, the rows logged, and the host's pose
@@ -259,7 +261,7 @@ def first_echoes(sonar, hits: int, receivers, fire_time: float, store, start: in
 
 
 @njit(cache=True)
-def second_echoes(mj, sonar, hits: int, receivers, fire_time: float, store, start: int) -> int:
+def second_echoes(sonar, hits: int, receivers, fire_time: float, store, start: int) -> int:
     """The echoes that reach the receivers after a second reflection (SonarArray's docstring):
     from each first hit the sound goes on, along the mirrored ray from a smooth surface, along
     ``tables.scatter_dirs`` (a cosine-weighted pattern about the normal, z along it) from a rough
@@ -316,8 +318,7 @@ def second_echoes(mj, sonar, hits: int, receivers, fire_time: float, store, star
         py = origin[1] + dy * (r_in - start_offset) + 1e-4 * ny
         pz = origin[2] + dz * (r_in - start_offset) + 1e-4 * nz
         o2[0], o2[1], o2[2] = px, py, pz
-        mj_multi_ray(mj.model_address, mj.data_address, o2.ctypes.data, vec.ctypes.data, t.geomgroup.ctypes.data, 1,
-                     -1, sec_geomid.ctypes.data, sdist.ctypes.data, snormal.ctypes.data, m, p.max_range_m)
+        cast_rays(sonar.arena, o2, vec, m, p.max_range_m, sec_geomid, sdist, snormal)
         for i in range(m):
             g = sec_geomid[i]
             if g < 0:
@@ -477,7 +478,7 @@ def detect_kernel(times, intensity, init_time, detector):
 @njit(cache=True)
 def cast_fan(mj, sonar, site: int) -> None:
     """Cast a transducer's fan of rays (``tables.directions`` in the sensor frame, z out of the
-    face) from just outside its face against the arena with ``mj_multiRay``: fills the scratch's
+    face) from just outside its face against the arena (:func:`cast_rays`): fills the scratch's
     ``origin``, the world directions ``vec`` (n x 3, flattened) and the hits (geom id or -1,
     distance, normal)."""
     p, s, directions = sonar.params, sonar.scratch, sonar.tables.directions
@@ -489,9 +490,7 @@ def cast_fan(mj, sonar, site: int) -> None:
         for r in range(3):
             s.vec[3 * i + r] = directions[i, 0] * rot[3 * r] + directions[i, 1] * rot[3 * r + 1] + \
                 directions[i, 2] * rot[3 * r + 2]
-    mj_multi_ray(mj.model_address, mj.data_address, s.origin.ctypes.data, s.vec.ctypes.data,
-                 sonar.tables.geomgroup.ctypes.data, 1, p.head_body, s.geomid.ctypes.data, s.dist.ctypes.data,
-                 s.normal.ctypes.data, n, p.max_range_m)
+    cast_rays(sonar.arena, s.origin, s.vec, n, p.max_range_m, s.geomid, s.dist, s.normal)
 
 
 @njit(cache=True)
@@ -572,7 +571,7 @@ def burst_into_store(mj, sonar, transmitter: int, receivers, fire_time: float, s
     start = store.size[0]
     count = first_echoes(sonar, hits, receivers, fire_time, store, start)
     if sonar.tables.scatter_dirs.shape[0] > 0:
-        count += second_echoes(mj, sonar, hits, receivers, fire_time, store, start + count)
+        count += second_echoes(sonar, hits, receivers, fire_time, store, start + count)
     store.transmitter[start:start + count] = transmitter
     store.size[0] = start + count
     return count

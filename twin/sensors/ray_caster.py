@@ -1,0 +1,215 @@
+"""The sonar's rays against the arena's static geometry, cast analytically in compiled code.
+
+The sonar's rays see only the geoms of the group it casts against (group 0, the arena's: the
+robot's geoms are all in other groups), and every one of those lies on the world body: the floor
+plane, the wall boxes, the round objects and the floor's bumps (cylinders; model/arenas.py). So
+their poses are fixed, and one record of them (:data:`RAY_GEOM`, one row per geom, made once per
+model by :func:`arena_geometry`) is all a burst needs: :func:`cast_rays` intersects each ray with
+each row by the same formulas as MuJoCo's ``mj_multiRay`` (engine_ray.c: ``ray_plane``,
+``ray_box``, ``ray_cylinder``, their bounding spheres, its cut-off test) and returns the same
+(geom id, distance, normal), without the per-call set-up of ``mj_multiRay`` (its spherical
+bounding angles of every geom, its stack) that costs more than the intersections themselves.
+``tests/test_ray_caster.py`` compares the two on every arena."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from controllers.compiled import njit
+
+MJ_MINVAL = 1e-15  # MuJoCo's mjMINVAL (mjtnum.h), the smallest value its ray functions divide by
+PLANE, CYLINDER, BOX = int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(
+    mujoco.mjtGeom.mjGEOM_BOX)
+CAST_TYPES = {PLANE: "plane", CYLINDER: "cylinder", BOX: "box"}
+
+# One geom the rays can hit: its id in the model, MuJoCo type, world position and orientation
+# (geom_xpos, geom_xmat, row-major), size (geom_size) and bounding radius (geom_rbound).
+RAY_GEOM = np.dtype([("geom", np.int64), ("type", np.int64), ("pos", np.float64, 3), ("mat", np.float64, 9),
+                     ("size", np.float64, 3), ("rbound", np.float64)])
+
+
+def arena_geometry(model: mujoco.MjModel, geomgroup: np.ndarray) -> np.ndarray:
+    """The geoms ``mj_multiRay`` would test for ``geomgroup`` (static geoms included, visible
+    ones only, as its ``ray_eliminate``), in id order, as :data:`RAY_GEOM` rows.
+
+    Raises ValueError where one of them moves (it is not on the world body) or is of a type the
+    caster does not cast against (not a plane, box or cylinder): the caster would miss it."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    rows = []
+    for g in range(model.ngeom):
+        group = min(len(geomgroup) - 1, max(0, int(model.geom_group[g])))
+        material = int(model.geom_matid[g])
+        alpha = model.mat_rgba[material, 3] if material >= 0 else model.geom_rgba[g, 3]
+        if not geomgroup[group] or alpha == 0:
+            continue
+        name = model.geom(g).name or f"geom {g}"
+        if model.geom_bodyid[g] != 0:
+            raise ValueError(f"the sonar's rays see {name!r}, which is not on the world body: its caster "
+                             "casts against static geometry only (put the robot's geoms outside group 0)")
+        if int(model.geom_type[g]) not in CAST_TYPES:
+            raise ValueError(f"the sonar's rays see {name!r}, a {mujoco.mjtGeom(model.geom_type[g]).name}: its "
+                             f"caster casts against {', '.join(CAST_TYPES.values())} geoms only")
+        rows.append((g, int(model.geom_type[g]), data.geom_xpos[g], data.geom_xmat[g], model.geom_size[g],
+                     model.geom_rbound[g]))
+    return np.array(rows, dtype=RAY_GEOM)
+
+
+@njit(cache=True)
+def _ray_quad(a: float, b: float, c: float) -> float:
+    """The smallest non-negative root of a x^2 + 2 b x + c = 0, or -1 (MuJoCo's ray_quad)."""
+    det = b * b - a * c
+    if det < 0.0 or a < MJ_MINVAL:
+        return -1.0
+    det = math.sqrt(det)
+    x0 = (-b - det) / a
+    if x0 >= 0.0:
+        return x0
+    x1 = (-b + det) / a
+    if x1 >= 0.0:
+        return x1
+    return -1.0
+
+
+@njit(cache=True)
+def _misses_sphere(pos, radius_sqr: float, pnt, vec) -> bool:
+    """Whether the ray misses the sphere about ``pos`` (the box's and cylinder's first test)."""
+    d0, d1, d2 = pnt[0] - pos[0], pnt[1] - pos[1], pnt[2] - pos[2]
+    a = vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2]
+    b = vec[0] * d0 + vec[1] * d1 + vec[2] * d2
+    c = d0 * d0 + d1 * d1 + d2 * d2 - radius_sqr
+    return _ray_quad(a, b, c) < 0.0
+
+
+@njit(cache=True)
+def _to_local(row, pnt, vec, lpnt, lvec) -> None:
+    """The ray in the geom's frame (MuJoCo's ray_map)."""
+    mat, pos = row.mat, row.pos
+    d0, d1, d2 = pnt[0] - pos[0], pnt[1] - pos[1], pnt[2] - pos[2]
+    for k in range(3):
+        lpnt[k] = mat[k] * d0 + mat[3 + k] * d1 + mat[6 + k] * d2
+        lvec[k] = mat[k] * vec[0] + mat[3 + k] * vec[1] + mat[6 + k] * vec[2]
+
+
+@njit(cache=True)
+def _local_normal_to_world(row, n0: float, n1: float, n2: float, normal) -> None:
+    mat = row.mat
+    for k in range(3):
+        normal[k] = mat[3 * k] * n0 + mat[3 * k + 1] * n1 + mat[3 * k + 2] * n2
+
+
+@njit(cache=True)
+def _ray_plane(row, pnt, vec, lpnt, lvec, normal) -> float:
+    """Distance to the plane's front face within its rectangle (size <= 0: unbounded), or -1."""
+    _to_local(row, pnt, vec, lpnt, lvec)
+    if lvec[2] > -MJ_MINVAL:
+        return -1.0
+    x = -lpnt[2] / lvec[2]
+    if x < 0.0:
+        return -1.0
+    size = row.size
+    p0, p1 = lpnt[0] + x * lvec[0], lpnt[1] + x * lvec[1]
+    if (size[0] <= 0.0 or abs(p0) <= size[0]) and (size[1] <= 0.0 or abs(p1) <= size[1]):
+        normal[0], normal[1], normal[2] = row.mat[2], row.mat[5], row.mat[8]
+        return x
+    return -1.0
+
+
+@njit(cache=True)
+def _ray_box(row, pnt, vec, lpnt, lvec, normal) -> float:
+    """Distance to the nearest face of the box the ray meets at a non-negative distance, or -1."""
+    size = row.size
+    if _misses_sphere(row.pos, size[0] * size[0] + size[1] * size[1] + size[2] * size[2], pnt, vec):
+        return -1.0
+    _to_local(row, pnt, vec, lpnt, lvec)
+    x = -1.0
+    face_axis, face_side = -1, 0
+    for i in range(3):
+        if abs(lvec[i]) <= MJ_MINVAL:
+            continue
+        j, k = (1, 2) if i == 0 else ((0, 2) if i == 1 else (0, 1))
+        for side in (-1, 1):
+            sol = (side * size[i] - lpnt[i]) / lvec[i]
+            if sol < 0.0:
+                continue
+            if abs(lpnt[j] + sol * lvec[j]) <= size[j] and abs(lpnt[k] + sol * lvec[k]) <= size[k]:
+                if x < 0.0 or sol < x:
+                    x, face_axis, face_side = sol, i, side
+    if x >= 0.0:
+        side = float(face_side)
+        _local_normal_to_world(row, side if face_axis == 0 else 0.0, side if face_axis == 1 else 0.0,
+                               side if face_axis == 2 else 0.0, normal)
+    return x
+
+
+@njit(cache=True)
+def _ray_cylinder(row, pnt, vec, lpnt, lvec, normal) -> float:
+    """Distance to the cylinder (its flat ends and its round side), or -1."""
+    size = row.size
+    if _misses_sphere(row.pos, size[0] * size[0] + size[1] * size[1], pnt, vec):
+        return -1.0
+    _to_local(row, pnt, vec, lpnt, lvec)
+    x = -1.0
+    kind = 0  # -1 the bottom, 1 the top, 0 the round side
+    if abs(lvec[2]) > MJ_MINVAL:
+        for side in (-1, 1):
+            sol = (side * size[1] - lpnt[2]) / lvec[2]
+            if sol >= 0.0:
+                p0, p1 = lpnt[0] + sol * lvec[0], lpnt[1] + sol * lvec[1]
+                if p0 * p0 + p1 * p1 <= size[0] * size[0] and (x < 0.0 or sol < x):
+                    x, kind = sol, side
+    a = lvec[0] * lvec[0] + lvec[1] * lvec[1]
+    b = lvec[0] * lpnt[0] + lvec[1] * lpnt[1]
+    c = lpnt[0] * lpnt[0] + lpnt[1] * lpnt[1] - size[0] * size[0]
+    sol = _ray_quad(a, b, c)
+    if sol >= 0.0 and abs(lpnt[2] + sol * lvec[2]) <= size[1] and (x < 0.0 or sol < x):
+        x, kind = sol, 0
+    if x >= 0.0:
+        if kind == 0:
+            n0, n1 = lpnt[0] + lvec[0] * x, lpnt[1] + lvec[1] * x
+            norm = math.sqrt(n0 * n0 + n1 * n1)
+            if norm < MJ_MINVAL:
+                n0, n1 = 1.0, 0.0
+            else:
+                n0, n1 = n0 * (1.0 / norm), n1 * (1.0 / norm)
+            _local_normal_to_world(row, n0, n1, 0.0, normal)
+        else:
+            _local_normal_to_world(row, 0.0, 0.0, float(kind), normal)
+    return x
+
+
+@njit(cache=True)
+def cast_rays(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal) -> None:
+    """Cast ``n`` rays from ``pnt`` along ``vec`` (n x 3, flattened) against the :data:`RAY_GEOM`
+    rows ``geoms``, as ``mj_multiRay`` does: for each ray the nearest geom hit at a non-negative
+    distance (in units of the ray's length), its id in ``geomid`` (-1: none), the distance in
+    ``dist`` (-1: none) and the surface's normal in ``normal`` (n x 3, flattened; 0 where none).
+    A geom whose bounding sphere lies wholly beyond ``cutoff`` is not tested (MuJoCo's cut-off)."""
+    m = geoms.shape[0]
+    near = np.empty(m, dtype=np.bool_)
+    for g in range(m):
+        row = geoms[g]
+        d0, d1, d2 = row.pos[0] - pnt[0], row.pos[1] - pnt[1], row.pos[2] - pnt[2]
+        near[g] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= cutoff + row.rbound
+    lpnt, lvec, ray, found = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for i in range(n):
+        ray[0], ray[1], ray[2] = vec[3 * i], vec[3 * i + 1], vec[3 * i + 2]
+        best, hit = -1.0, -1
+        normal[3 * i], normal[3 * i + 1], normal[3 * i + 2] = 0.0, 0.0, 0.0
+        if ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2] >= MJ_MINVAL:
+            for g in range(m):
+                if not near[g]:
+                    continue
+                row = geoms[g]
+                if row.type == PLANE:
+                    x = _ray_plane(row, pnt, ray, lpnt, lvec, found)
+                elif row.type == BOX:
+                    x = _ray_box(row, pnt, ray, lpnt, lvec, found)
+                else:
+                    x = _ray_cylinder(row, pnt, ray, lpnt, lvec, found)
+                if x >= 0.0 and (x < best or best < 0.0):
+                    best, hit = x, row.geom
+                    normal[3 * i], normal[3 * i + 1], normal[3 * i + 2] = found[0], found[1], found[2]
+        geomid[i], dist[i] = hit, best
