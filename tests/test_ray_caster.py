@@ -88,7 +88,8 @@ def test_caster_finds_what_mj_multiray_finds_for_every_fan_and_second_reflection
 
 
 def test_caster_matches_mj_multiray_on_bumps_and_from_inside_geoms():
-    """Random rays from anywhere (inside walls and objects too) in a room with floor bumps."""
+    """Random rays from anywhere in a room with floor bumps (inside walls and objects too), and
+    from far outside it (MuJoCo's cut-off: geoms out of the sonar's range are not tested)."""
     arena = ARENAS["objects"]
     bumped = replace(arena, bumps=(Bump("bump_1", (0.5, -0.5), 0.01, 1.0, 30.0),
                                    Bump("bump_2", (-0.5, 1.0), 0.015, 0.6, 100.0)))
@@ -97,9 +98,15 @@ def test_caster_matches_mj_multiray_on_bumps_and_from_inside_geoms():
     sonar = SonarArray(model)
     assert CYLINDER in sonar.arena["type"] and len(sonar.arena) == model.ngeom - (model.geom_group != 0).sum()
     rng = np.random.default_rng(3)
-    for _ in range(200):
-        origin = np.array([rng.uniform(-3.1, 3.1), rng.uniform(-2.6, 2.6), rng.uniform(0.001, 0.6)])
-        rays = rng.normal(size=(60, 3))
+    for k in range(300):
+        if k < 200:
+            origin = np.array([rng.uniform(-3.1, 3.1), rng.uniform(-2.6, 2.6), rng.uniform(0.001, 0.6)])
+            rays = rng.normal(size=(60, 3))
+        else:  # from 8 to 25 m out, towards the room: walls beyond the cut-off are not tested
+            bearing = rng.uniform(-math.pi, math.pi)
+            origin = rng.uniform(8.0, 25.0) * np.array([math.cos(bearing), math.sin(bearing), 0.0])
+            origin[2] = 0.2
+            rays = -origin + rng.normal(scale=1.5, size=(60, 3))
         rays = (rays / np.linalg.norm(rays, axis=1)[:, None]).ravel()
         got, want = caster(sonar, origin, rays), multi_ray(model, data, sonar, origin, rays, -1)
         assert np.array_equal(got[0], want[0])

@@ -6,7 +6,8 @@ plane, the wall boxes, the round objects and the floor's bumps (cylinders; model
 their poses are fixed, and one record of them (:data:`RAY_GEOM`, one row per geom, made once per
 model by :func:`arena_geometry`) is all a burst needs: :func:`cast_rays` intersects each ray with
 each row by the same formulas as MuJoCo's ``mj_multiRay`` (engine_ray.c: ``ray_plane``,
-``ray_box``, ``ray_cylinder``, their bounding spheres, its cut-off test) and returns the same
+``ray_box``, ``ray_cylinder``, their bounding spheres, its cut-off test, as MuJoCo 4.1 makes
+it) and returns the same
 (geom id, distance, normal), without the per-call set-up of ``mj_multiRay`` (its spherical
 bounding angles of every geom, its stack) that costs more than the intersections themselves.
 ``tests/test_ray_caster.py`` compares the two on every arena."""
@@ -186,13 +187,14 @@ def cast_rays(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal) -> N
     rows ``geoms``, as ``mj_multiRay`` does: for each ray the nearest geom hit at a non-negative
     distance (in units of the ray's length), its id in ``geomid`` (-1: none), the distance in
     ``dist`` (-1: none) and the surface's normal in ``normal`` (n x 3, flattened; 0 where none).
-    A geom whose bounding sphere lies wholly beyond ``cutoff`` is not tested (MuJoCo's cut-off)."""
+    A geom whose bounding sphere lies wholly beyond ``cutoff`` is not tested, a plane always is
+    (MuJoCo 4.1's cut-off: a hit beyond ``cutoff`` on a geom that is tested is returned)."""
     m = geoms.shape[0]
     near = np.empty(m, dtype=np.bool_)
     for g in range(m):
         row = geoms[g]
         d0, d1, d2 = row.pos[0] - pnt[0], row.pos[1] - pnt[1], row.pos[2] - pnt[2]
-        near[g] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= cutoff + row.rbound
+        near[g] = row.type == PLANE or math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= cutoff + row.rbound
     lpnt, lvec, ray, found = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for i in range(n):
         ray[0], ray[1], ray[2] = vec[3 * i], vec[3 * i + 1], vec[3 * i + 2]
