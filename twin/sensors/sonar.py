@@ -271,9 +271,11 @@ class SonarArray:
 
     What the compiled kernels read is this object's: :attr:`record` (the kernels'
     ``SONAR_RECORD``, from :attr:`params`), :attr:`tables` (the fan), :attr:`detectors` (one
-    range-timer record per mode) and :attr:`kernel` (the three with the burst's scratch space, as
-    ``sonar_kernels.Sonar``). The parameters are fixed when the array is made (the threshold and
-    the calibration are derived from them): setting :attr:`params` afterwards is refused."""
+    range-timer record per mode), :attr:`arena` (the static geometry the rays are cast against,
+    ``ray_caster.RAY_GEOM`` rows, from the model) and :attr:`kernel` (the record, the tables and
+    the arena with the burst's scratch space, as ``sonar_kernels.Sonar``). The parameters are
+    fixed when the array is made (the threshold and the calibration are derived from them):
+    setting :attr:`params` afterwards is refused."""
 
     def __init__(self, model: mujoco.MjModel, params: SonarParams = SonarParams(), seed: int = 0,
                  site_names: tuple[str, ...] = tuple(f"sonar_{n}" for n in range(1, SONAR_COUNT + 1))):
