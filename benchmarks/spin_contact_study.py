@@ -3,21 +3,27 @@
 The robot on the open floor, its chips in the loop, turns its wheels through the issue's seven
 steering moves (0 -> 90, 180, 90, 0, 120, 240, 0 degrees), each run until the steering chip has
 settled, on each floor, with the spin resistance where ``simulation.spin_resistance`` puts it:
-on the steering shafts (the model as calibrated) or at each tyre-floor contact as MuJoCo's
-torsional friction, with MuJoCo's frictional impedance ratio and no-slip iterations varied.
+on the steering shafts (the model as calibrated), at each tyre-floor contact as MuJoCo's
+torsional friction (with MuJoCo's frictional impedance ratio and no-slip iterations varied), or
+as the compiled loop's contact-patch (bristle) model at each tyre (twin/tyre_patch.py).
 
 Per floor and variant, measured at every physics step of the moves:
 - the frame's yaw change over each move (degrees; the issue's measure of gyration);
 - lost contacts: steps at which a drive wheel has no contact with the floor (and, apart, the
   sprung odometry wheel);
 - chatter: reversals of a drive wheel's spin about the vertical while its steering is not being
-  commanded to reverse (per wheel per second of moving);
+  commanded to reverse (per wheel per second of moving), and how far a wheel swings back
+  against the move before it turns forward again (the median and the largest such swing, mrad):
+  a stepper's step ringing through the belt reverses the spin by fractions of a milliradian, a
+  tyre slipping back and forth by far more;
 - the smallest normal force on a drive wheel during the moves (N; the static share is about 13 N),
   and the median rise of a drive wheel above its rest height (mm; the tyres sink 0.02-0.04 mm);
 - MuJoCo warnings (the run stops at the first);
 - the steering torque at the stepper on a 90-degree turn (the calibration's own measure,
   calibration/targets.py; the tile's target is 57 mNm, spec §6.3);
-- the cost: wall time per physics step, relative to the shafts' variant on the same floor.
+- the cost: wall time per physics step of the moves above (stepped from Python, one step at a
+  time, so mostly Python's), and of the compiled loop alone (a 90-degree move run with
+  ``run_for``, the best of three), each relative to the shafts' variant on the same floor.
 
     python benchmarks/spin_contact_study.py [--floors smooth,tile,carpet] [--variants NAME,...]
 
@@ -46,6 +52,7 @@ VARIANTS = {
     "contact": {"spin_resistance": "contact"},
     "contact-impratio10": {"spin_resistance": "contact", "contact_impratio": 10.0},
     "contact-noslip10": {"spin_resistance": "contact", "noslip_iterations": 10},
+    "patch": {"spin_resistance": "patch"},
 }
 
 
@@ -69,6 +76,9 @@ class ContactWatch:
         self.reversals = 0
         self.moving_s = 0.0
         self._last_sign = [0, 0, 0]
+        self._back = [0.0, 0.0, 0.0]  # each wheel's angle turned against the move since it reversed
+        self.back_swings_rad: list[float] = []
+        self.direction = 0  # the sign of the move being made
         self._force = np.zeros(6)
 
     def sample(self) -> None:
@@ -95,6 +105,11 @@ class ContactWatch:
                 self.reversals += 1
             if sign:
                 self._last_sign[k] = sign
+            if self.direction and spin * self.direction < 0:
+                self._back[k] += abs(spin) * model.opt.timestep
+            elif self._back[k] > 0.0:
+                self.back_swings_rad.append(self._back[k])
+                self._back[k] = 0.0
         self.moving_s += model.opt.timestep
 
 
@@ -104,10 +119,11 @@ def steering_moves(params: RobotParams, floor: str) -> dict:
     twin = Twin(TwinConfig(arena="open", floor=floor, seed=0), params)
     twin.run_for(0.2)
     watch = ContactWatch(twin)
-    yaws, warning, steps = [], None, 0
+    yaws, warning, steps, previous = [], None, 0, 0.0
     start = time.perf_counter()
     try:
         for target in MOVES_DEG:
+            watch.direction, previous = int(np.sign(target - previous)), target
             before = float(twin.truth.yaw)
             twin.steering.move_to(round(target * params.steering.counts_per_wheel_degree))
             chip, since = twin.steer_chip, None
@@ -126,10 +142,27 @@ def steering_moves(params: RobotParams, floor: str) -> dict:
     except TwinNumericalError as error:
         warning = str(error)
     wall = time.perf_counter() - start
-    return {"yaw_deg": yaws, "lost_steps": watch.lost_steps, "odometry_lost_steps": watch.odometry_lost_steps,
+    swings = watch.back_swings_rad or [0.0]
+    return {"median_back_swing_mrad": 1000 * float(np.median(swings)), "largest_back_swing_mrad": 1000 * max(swings),
+            "yaw_deg": yaws, "lost_steps": watch.lost_steps, "odometry_lost_steps": watch.odometry_lost_steps,
             "steps": steps,
             "reversals_per_wheel_s": watch.reversals / 3 / max(watch.moving_s, 1e-9),
             "min_normal_n": watch.min_normal_n, "median_hop_mm": 1000 * float(np.median(watch.hops_m)), "warning": warning, "us_per_step": 1e6 * wall / max(steps, 1)}
+
+
+def compiled_cost_us(params: RobotParams, floor: str, seconds: float = 1.5) -> float:
+    """Wall time per physics step of the compiled loop alone through a 90-degree steering move
+    (the best of three runs, the first compiling)."""
+    best = math.inf
+    for _ in range(3):
+        twin = Twin(TwinConfig(arena="open", floor=floor, seed=0), params)
+        twin.run_for(0.2)
+        twin.steering.move_to(round(90.0 * params.steering.counts_per_wheel_degree))
+        steps = round(seconds / twin.model.opt.timestep)
+        start = time.perf_counter()
+        twin.run_for(seconds)
+        best = min(best, (time.perf_counter() - start) / steps)
+    return 1e6 * best
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,22 +175,26 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"unknown variants {unknown}; known: {', '.join(VARIANTS)}")
     print("| floor | spin resistance | frame yaw per move (deg) | steps with a drive wheel off (odometry wheel off) "
-          "| spin reversals per wheel-second "
+          "| spin reversals per wheel-second | back swing, median / largest (mrad) "
           "| least drive-wheel normal force (N) | median rise of a drive wheel (mm) | steering torque (mNm) "
-          "| us per step (ratio) | warning |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "| us per step (ratio) | compiled loop, us per step (ratio) | warning |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for floor in floors:
-        baseline = None
+        baseline = compiled_baseline = None
         for name in variants:
             params = variant_params(name)
             moves = steering_moves(params, floor)
             torque = measure_steering_torque(params, get_floor(floor))
+            compiled = compiled_cost_us(params, floor)
             baseline = baseline or moves["us_per_step"]
+            compiled_baseline = compiled_baseline or compiled
             yaws = ", ".join(f"{y:+.3f}" for y in moves["yaw_deg"])
             print(f"| {floor} | {name} | {yaws} | {moves['lost_steps']} ({moves['odometry_lost_steps']}) of {moves['steps']} | "
-                  f"{moves['reversals_per_wheel_s']:.1f} | {moves['min_normal_n']:.1f} | {moves['median_hop_mm']:.3f} | "
+                  f"{moves['reversals_per_wheel_s']:.1f} | "
+                  f"{moves['median_back_swing_mrad']:.3f} / {moves['largest_back_swing_mrad']:.2f} | {moves['min_normal_n']:.1f} | {moves['median_hop_mm']:.3f} | "
                   f"{1000 * torque:.1f} | "
-                  f"{moves['us_per_step']:.0f} ({moves['us_per_step'] / baseline:.2f}) | {moves['warning'] or 'none'} |",
+                  f"{moves['us_per_step']:.0f} ({moves['us_per_step'] / baseline:.2f}) | "
+                  f"{compiled:.0f} ({compiled / compiled_baseline:.2f}) | {moves['warning'] or 'none'} |",
                   flush=True)
     return 0
 

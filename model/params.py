@@ -404,7 +404,7 @@ class ControllerParams:
                  "ControllerParams.sample_timer", "the chip's sample timer register takes 15..255")
 
 
-SPIN_RESISTANCE_PLACES = ("shafts", "contact")
+SPIN_RESISTANCE_PLACES = ("shafts", "contact", "patch")
 
 
 @dataclass(frozen=True)
@@ -424,8 +424,16 @@ class SimulationParams:
     # Where the tyres' spin (scrub) resistance acts (issue 24's feasibility study,
     # benchmarks/spin_contact_study.py): "shafts", Coulomb friction on the steering shafts at the
     # static wheel load (the model as calibrated); "contact", MuJoCo's torsional friction at each
-    # tyre-floor contact, following that contact's normal force, its reaction on the floor.
+    # tyre-floor contact, following that contact's normal force, its reaction on the floor;
+    # "patch", a bristle (LuGre-type) contact-patch spin model in the compiled loop
+    # (twin/tyre_patch.py), from each tyre's normal force, its torque on the wheel body.
     spin_resistance: str = "shafts"
+    # The "patch" model's torsional compliance: the patch's twist (rad) at which it slides
+    # (CHOSEN: 0.02 rad, a tread's shear of about 0.1 mm at the edge of a patch about 5 mm in
+    # radius), and the damping ratio of the stuck patch on its steering assembly (CHOSEN: 0.5,
+    # rubber's hysteresis; enough to stop the stuck patch ringing, below the step's bound).
+    patch_spin_compliance_rad: float = 0.02
+    patch_spin_damping_ratio: float = 0.5
     # MuJoCo's ratio of frictional to normal constraint impedance (its default 1; higher makes
     # friction stiffer, elliptic cones only) and its no-slip post-iterations (default 0).
     contact_impratio: float = 1.0
@@ -433,7 +441,9 @@ class SimulationParams:
 
     def validate(self) -> None:
         _positive(self, "timestep_s", "coupling_timeconst_steps", "wheel_contact_solref_timeconst_steps",
-                  "contact_impratio")
+                  "contact_impratio", "patch_spin_compliance_rad")
+        _require(isinstance(self.patch_spin_damping_ratio, (int, float)) and 0.0 <= self.patch_spin_damping_ratio <= 2.0, "SimulationParams.patch_spin_damping_ratio",
+                 "a number from 0 to 2")
         _require(self.spin_resistance in SPIN_RESISTANCE_PLACES, "SimulationParams.spin_resistance",
                  f"one of {', '.join(SPIN_RESISTANCE_PLACES)}")
         _require(isinstance(self.noslip_iterations, int) and 0 <= self.noslip_iterations <= 100,

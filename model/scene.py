@@ -116,11 +116,19 @@ def apply_spin_friction(spec: mujoco.MjSpec, params: RobotParams, floor: FloorTy
     ``"contact"``: the floor's spin coefficient as MuJoCo's torsional friction at every contact of
     a floor-class geom (condim 4, or 6 with rolling resistance), so each tyre's resistance follows
     its own normal force and reacts on the floor; the steering shafts keep no friction (their
-    bearings' is not modelled). Issue 24's feasibility study compares the two
+    bearings' is not modelled). Issue 24's feasibility study compares the three
     (benchmarks/spin_contact_study.py).
+
+    ``"patch"``: no friction on the shafts and none about the normal at the floor (its condim 3,
+    its torsional coefficient MuJoCo's minimum, as in ``"shafts"``); a contact sensor per tyre
+    gives the compiled loop's contact-patch model (twin/tyre_patch.py) that tyre's normal force.
     """
-    if params.simulation.spin_resistance == "contact":
+    place = params.simulation.spin_resistance
+    if place == "contact":
         _spin_friction_at_the_contacts(spec, floor)
+        return
+    if place == "patch":
+        _tyre_normal_sensors(spec)
         return
     torque = spin_friction_torque_nm(params, floor)
     # as stiff as the contacts: MuJoCo's default (0.02 s) lets a Coulomb joint creep well below its limit
@@ -139,6 +147,28 @@ def _spin_friction_at_the_contacts(spec: mujoco.MjSpec, floor: FloorType) -> Non
         if geom.classname.name == FLOOR_CLASS:
             geom.condim = 6 if floor.friction[2] > 0 else 4
             geom.friction = list(floor.friction)
+
+
+# The tyres of the contact-patch model: (contact geom, wheel body, the joint its spin about the
+# vertical turns), the three drive wheels and the odometry wheel.
+PATCH_TYRES = tuple((f"wheel_contact_{k}", f"wheel_{k}", f"steer_{k}") for k in range(1, 4)) + (
+    ("odometry_contact", "odometry_wheel", "odometry_steer"),)
+
+
+def tyre_normal_sensor(geom: str) -> str:
+    """The name of the contact sensor that gives the net floor force on tyre ``geom`` (world frame)."""
+    return f"{geom}_floor_force"
+
+
+def _tyre_normal_sensors(spec: mujoco.MjSpec) -> None:
+    """A contact sensor per tyre: the net force (world frame, data "force", reduce "netforce")
+    between the tyre's geom and the floor."""
+    force = 1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE)
+    netforce = 3  # mjtConReduce's mjCONREDUCE_NETFORCE (the bindings export no enum for it)
+    for geom, _, _ in PATCH_TYRES:
+        spec.add_sensor(name=tyre_normal_sensor(geom), type=mujoco.mjtSensor.mjSENS_CONTACT,
+                        objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=geom,
+                        reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="floor", intprm=[force, netforce, 1])
 
 
 def build_scene_spec(params: RobotParams, arena: Arena, floor: FloorType,

@@ -5,8 +5,9 @@ Per physics step of ``dt``: at every ``chip_sample_steps``-th step the two HCTL-
 their encoders (the chips' own compiled :func:`controllers.hctl1100.sample_chip`), the host's
 encoder-interrupt condition and the bumpers' microswitches are tested; then the H-bridge and DC
 motor (with the gearbox's Stribeck relief), the steering stepper and the head stepper give their
-torques (the compiled kernels of ``controllers/``), and ``mj_step`` advances the physics, called
-straight from compiled code.
+torques (the compiled kernels of ``controllers/``), the tyres' contact patches theirs where the
+spin resistance is modelled there (twin/tyre_patch.py), and ``mj_step`` advances the physics,
+called straight from compiled code.
 MuJoCo's warning counters are checked after every step. The host's encoder interrupt (every 8
 pulses, twin/host.py) runs here too, compiled.
 
@@ -21,7 +22,7 @@ timers when each round closes (twin/sensors/eeruf.py).
 
 What the loop reads and writes is the components' own records (numpy structured scalars, read
 by field name; twin/README.md lists them): the chips', the H-bridge's, the DC motor's, each
-stepper's, the encoders', the bumpers', the host's odometry, the sonar's and EERUF's firing
+stepper's, the encoders', the bumpers', the host's odometry, the tyres' patches, the sonar's and EERUF's firing
 queue, grouped in the named tuples below, and the loop's own :data:`LOOP_RECORD`. Each
 component's Python class is a view over its record, so what is set on the object is what the
 loop uses.
@@ -54,6 +55,7 @@ from twin.mujoco_c import mj_step
 from twin.sensors.bumpers import poll_bumpers
 from twin.sensors.encoders import odometry_count, steering_count
 from twin.sensors.sonar_kernels import fire_due
+from twin.tyre_patch import apply_patches
 
 # Why the loop returned.
 DONE, HOST, EVENTS, WARNING = 0, 1, 2, 3
@@ -129,11 +131,12 @@ def _log_chip_signals(loop, signals, drive, steer, step: int) -> bool:
 
 
 @njit(cache=True)
-def advance(mj, loop, drives, sensors, firing, sonar, store, trace) -> int:
+def advance(mj, loop, drives, sensors, patches, firing, sonar, store, trace) -> int:
     """Run physics steps from ``loop.step`` until one needs Python (module docstring); return
     the reason (DONE, HOST, EVENTS, WARNING). ``loop`` (:data:`LOOP_RECORD`) carries the step
     and the handshake (HOST: a bump, or a full chip-signal log); ``mj`` is the model and data
-    (twin.mujoco_c.MjViews), ``drives`` and ``sensors`` the components' records, ``firing``,
+    (twin.mujoco_c.MjViews), ``drives`` and ``sensors`` the components' records, ``patches``
+    the tyres' contact patches (twin.tyre_patch; none modelled: nothing applied), ``firing``,
     ``sonar`` and ``store`` EERUF's firing queue, the sonar and its arrival store
     (sonar_kernels.fire_due), ``trace`` what the loop writes for the caller."""
     step = loop.step
@@ -171,6 +174,7 @@ def advance(mj, loop, drives, sensors, firing, sonar, store, trace) -> int:
         ctrl[loop.head_actuator] = phase_torque(drives.head_stepper, loop.head_phases,
                                                 phase_volts(drives.head_stepper, 1.0),  # the register: full on
                                                 qpos[loop.head_angle_address], qvel[loop.head_speed_address])
+        apply_patches(patches, qvel, mj.xmat, mj.sensordata, mj.xfrc_applied)
         mj_step(mj.model_address, mj.data_address)
         step += 1
         loop.sampled = False

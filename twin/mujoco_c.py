@@ -50,9 +50,11 @@ class MjViews(NamedTuple):
     warnings: np.ndarray  # the warning counters (data.warning.number)
     site_xpos: np.ndarray
     site_xmat: np.ndarray
+    xmat: np.ndarray  # the bodies' orientations
+    xfrc_applied: np.ndarray  # the forces and torques applied to the bodies (world frame)
 
 
 def mj_views(model: mujoco.MjModel, data: mujoco.MjData) -> MjViews:
     """:class:`MjViews` of ``model`` and ``data`` (views: made once, valid while ``data`` lives)."""
     return MjViews(model._address, data._address, data.qpos, data.qvel, data.ctrl, data.sensordata,
-                   data.warning.number, data.site_xpos, data.site_xmat)
+                   data.warning.number, data.site_xpos, data.site_xmat, data.xmat, data.xfrc_applied)

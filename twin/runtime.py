@@ -40,6 +40,7 @@ from twin.sensors.eeruf import EERUF, EERUFParams
 from twin.sensors.encoders import Encoders
 from twin.sensors.magnetometer import Magnetometer, MagnetometerParams
 from twin.sensors.sonar import SonarArray, SonarParams
+from twin.tyre_patch import TyrePatches
 
 CHIP_PERIOD_S = DEFAULT_PARAMS.controller.chip_period_s  # 2.048 ms (§7.2), the default parameter set's
 
@@ -169,6 +170,7 @@ class Twin:
         self.head_driver.energise()
 
         self.encoders = Encoders(self.model, params)
+        self.tyre_patches = TyrePatches(self.model, self.data, params, self.scene.floor)
         self.bumpers = Bumpers(self.model)
         arena = self.scene.arena
         north = math.radians(arena.magnetic_north_deg)
@@ -234,7 +236,7 @@ class Twin:
             odometry.record["head_angle_now_rad"] = head
             eeruf.queue.set_host_pose(odometry.x_m, odometry.y_m, odometry.theta_rad, head)
             firing, sonar, store = eeruf.kernel_arguments()
-            reason = loop.advance(self._views, r, self._drives, self._sensors, firing, sonar, store, traced)
+            reason = loop.advance(self._views, r, self._drives, self._sensors, self.tyre_patches.record, firing, sonar, store, traced)
             scheduler.steps = int(r["step"])
             eeruf.take_fired()
             if reason == loop.DONE:

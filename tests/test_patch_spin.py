@@ -1,0 +1,149 @@
+"""The tyres' contact-patch spin model (SimulationParams.spin_resistance = "patch", twin/tyre_patch.py):
+the bristle law sticks below breakaway with the stated compliance, slides at mu N above it and
+follows the load; its discretisation is stable on the lightest assembly; in the loop, a steering
+move gyrates the frame on every floor with no tyre off the floor and no MuJoCo warning."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from model.arenas import FLOOR_TYPES
+from model.params import DEFAULT_PARAMS, ParameterError
+from model.scene import PATCH_TYRES, load_scene, tyre_normal_sensor
+from twin.runtime import Twin, TwinConfig
+from twin.tyre_patch import TYRE_COUNT, TyrePatches
+
+PATCH = DEFAULT_PARAMS.with_changes(simulation={"spin_resistance": "patch"})
+STEERING_JOINTS = ("steer_1", "steer_2", "steer_3", "odometry_steer")
+LOAD_N = 13.0
+ODOMETRY = TYRE_COUNT - 1
+
+
+@pytest.fixture(scope="module")
+def tile_twin() -> Twin:
+    return Twin(TwinConfig(arena="open", floor="tile"), PATCH)
+
+
+def turn(patches: TyrePatches, tyre: int, angle_rad: float, normal_n: float = LOAD_N, steps: int = 1000,
+         twist: float = 0.0) -> tuple[float, float]:
+    """Turn ``tyre`` through ``angle_rad`` slowly (so the damping is negligible): the twist and torque after."""
+    dt = patches.record["timestep_s"]
+    omega = angle_rad / (steps * dt)
+    torque = 0.0
+    for _ in range(steps):
+        twist, torque = patches.step(tyre, twist, omega, normal_n)
+    return twist, torque
+
+
+def slide_torque(patches: TyrePatches, tyre: int, normal_n: float = LOAD_N) -> float:
+    return float(patches.record["spin_coefficient_m"][tyre]) * normal_n
+
+
+def test_below_breakaway_the_patch_sticks_as_a_spring_of_the_stated_compliance(tile_twin):
+    patches = tile_twin.tyre_patches
+    theta_max = PATCH.simulation.patch_spin_compliance_rad
+    assert patches.compliance_rad == theta_max
+    twist, torque = turn(patches, 0, 0.05 * theta_max)
+    stiffness = slide_torque(patches, 0) / theta_max
+    assert torque == pytest.approx(-stiffness * 0.05 * theta_max, rel=0.03)
+    assert abs(torque) < 0.06 * slide_torque(patches, 0)
+    held = patches.step(0, twist, 0.0, LOAD_N)  # stopped: the twist holds, its spring's torque with it
+    assert held == pytest.approx((twist, -stiffness * twist), rel=1e-12)
+
+
+def test_above_breakaway_the_patch_slides_at_mu_n_and_follows_the_load(tile_twin):
+    patches = tile_twin.tyre_patches
+    theta_max = PATCH.simulation.patch_spin_compliance_rad
+    for tyre in (0, ODOMETRY):
+        for load in (LOAD_N, 2 * LOAD_N, 0.3 * LOAD_N):
+            twist, torque = turn(patches, tyre, 30 * theta_max, load)
+            assert torque == pytest.approx(-slide_torque(patches, tyre, load), rel=1e-3)
+            if tyre == 0:  # (the castor's compliance widens at twice the load: the step's bound)
+                assert twist == pytest.approx(theta_max, rel=1e-3)
+            _, back = turn(patches, tyre, -30 * theta_max, load, twist=twist)
+            assert back == pytest.approx(slide_torque(patches, tyre, load), rel=1e-3)
+    twist, torque = turn(patches, 0, 10 * theta_max)
+    assert patches.step(0, twist, 1.0, 0.0) == (0.0, 0.0)  # off the floor: no torque, the tread relaxes
+    # the load halved under a full twist: the torque follows it at once (the stiffness is mu N / theta_max)
+    assert patches.step(0, twist, 0.0, LOAD_N / 2)[1] == pytest.approx(torque / 2, rel=1e-4)
+
+
+@pytest.mark.parametrize("tyre", [0, ODOMETRY])
+@pytest.mark.parametrize("load", [LOAD_N, 20 * LOAD_N])
+def test_the_discretisation_is_stable_on_the_bare_assembly(tile_twin, tyre, load):
+    """The patch alone on its assembly's inertia (the odometry castor's is 6e-6 kg m^2),
+    integrated as MuJoCo does (semi-implicit Euler, the torque explicit): the swing dies out at
+    any load, where a plain explicit spring and damper would grow."""
+    patches = tile_twin.tyre_patches
+    inertia, dt = float(patches.record["inertia_kg_m2"][tyre]), float(patches.record["timestep_s"])
+    omega, twist, angle, peak_late = 0.5, 0.0, 0.0, 0.0
+    for n in range(3000):
+        twist, torque = patches.step(tyre, twist, omega, load)
+        omega += dt * torque / inertia
+        angle += dt * omega
+        if n >= 2000:
+            peak_late = max(peak_late, abs(omega))
+    assert math.isfinite(angle) and peak_late < 1e-3
+    assert abs(twist) <= max(patches.compliance_rad, slide_torque(patches, tyre, load) * dt * dt / inertia) + 1e-15
+
+
+def test_the_patch_mode_moves_the_resistance_off_the_shafts_and_reads_each_tyres_load():
+    scene = load_scene("open", "tile", PATCH)
+    model, data = scene.model, scene.make_data()
+    assert all(model.dof_frictionloss[model.joint(j).dofadr[0]] == 0.0 for j in STEERING_JOINTS)
+    floor = model.geom("floor").id
+    assert model.geom_condim[floor] == 3 and model.geom_friction[floor][1] < 1e-4
+    for _ in range(100):
+        mujoco.mj_step(model, data)
+    force = np.zeros(6)
+    for geom, _, _ in PATCH_TYRES:
+        normal = sum(mujoco.mj_contactForce(model, data, i, force) or force[0] for i in range(data.ncon)
+                     if {data.contact[i].geom1, data.contact[i].geom2} == {floor, model.geom(geom).id})
+        address = model.sensor_adr[model.sensor(tyre_normal_sensor(geom)).id]
+        assert normal > 3.0
+        assert -data.sensordata[address + 2] == pytest.approx(normal, rel=1e-6)
+
+
+def test_elsewhere_the_loop_applies_no_patch_torque():
+    twin = Twin(TwinConfig(arena="open", floor="tile"))
+    assert twin.tyre_patches.count == 0
+    twin.steering.move_to(round(90 * DEFAULT_PARAMS.steering.counts_per_wheel_degree))
+    twin.run_for(0.3)
+    assert not twin.data.xfrc_applied.any()
+
+
+@pytest.mark.parametrize("floor", list(FLOOR_TYPES))
+def test_a_steering_move_on_the_patches_gyrates_the_frame_with_every_tyre_on_the_floor(floor):
+    twin = Twin(TwinConfig(arena="open", floor=floor), PATCH)
+    patches = twin.tyre_patches
+    twin.run_for(0.2)
+    assert patches.count == TYRE_COUNT and np.all(patches.stiffness_bound_margin(patches.normal_n) > 1)
+    yaw = twin.truth.yaw
+    target = round(90 * PATCH.steering.counts_per_wheel_degree)
+    twin.steering.move_to(target)
+    least, largest_ratio = math.inf, 0.0
+    for _ in range(round(1.4 / twin.model.opt.timestep)):
+        twin.step()  # a MuJoCo warning raises here
+        normal = patches.normal_n
+        least = min(least, float(normal.min()))
+        largest_ratio = max(largest_ratio, float(np.max(np.abs(patches.torque_nm) / (FLOOR_TYPES[floor].friction[1] * normal))))
+    assert least > 1.0  # no tyre off the floor at any step
+    assert 0.95 < largest_ratio <= 1.0 + 1e-12  # the tyres slid, at mu N, never beyond
+    assert abs(math.degrees(twin.truth.yaw - yaw)) > 0.01  # the frame gyrated (on the shafts: under 0.003)
+    assert twin.steer_chip.actual_position > 0.6 * target  # the wheels turned
+
+
+def test_the_patch_parameters_are_validated():
+    assert PATCH.simulation.spin_resistance == "patch"
+    with pytest.raises(ParameterError, match="one of shafts, contact, patch"):
+        DEFAULT_PARAMS.with_changes(simulation={"spin_resistance": "tyres"})
+    with pytest.raises(ParameterError, match="patch_spin_compliance_rad"):
+        DEFAULT_PARAMS.with_changes(simulation={"patch_spin_compliance_rad": 0.0})
+    with pytest.raises(ParameterError, match="patch_spin_damping_ratio"):
+        DEFAULT_PARAMS.with_changes(simulation={"patch_spin_damping_ratio": -0.1})
+    with pytest.raises(ParameterError, match="patch_spin_damping_ratio"):
+        DEFAULT_PARAMS.with_changes(simulation={"patch_spin_damping_ratio": "high"})
