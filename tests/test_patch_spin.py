@@ -66,6 +66,9 @@ def test_above_breakaway_the_patch_slides_at_mu_n_and_follows_the_load(tile_twin
                 assert twist == pytest.approx(theta_max, rel=1e-3)
             _, back = turn(patches, tyre, -30 * theta_max, load, twist=twist)
             assert back == pytest.approx(slide_torque(patches, tyre, load), rel=1e-3)
+    # spun fast (omega h / theta_max = 2): the twist is advanced exactly, never beyond theta_max
+    fast = 2 * theta_max / float(patches.record["timestep_s"])
+    assert patches.step(0, 0.0, fast, LOAD_N)[0] == pytest.approx(theta_max * (1 - math.exp(-2)), rel=1e-12)
     twist, torque = turn(patches, 0, 10 * theta_max)
     assert patches.step(0, twist, 1.0, 0.0) == (0.0, 0.0)  # off the floor: no torque, the tread relaxes
     # the load halved under a full twist: the torque follows it at once (the stiffness is mu N / theta_max)
