@@ -25,9 +25,19 @@ Per floor and variant, measured at every physics step of the moves:
   time, so mostly Python's), and of the compiled loop alone (a 90-degree move run with
   ``run_for``, the best of three), each relative to the shafts' variant on the same floor.
 
-    python benchmarks/spin_contact_study.py [--floors smooth,tile,carpet] [--variants NAME,...]
+With ``--discretisation`` instead, why a plain explicit contact-patch model fails where the
+compiled one (twin/tyre_patch.py) does not: each tyre's patch alone on the inertia its spin turns
+(the odometry castor's 6e-6 kg m^2, a drive wheel's steering assembly's 8e-5), integrated as
+MuJoCo integrates an applied torque (semi-implicit Euler, the torque explicit), started spinning
+at 0.5 rad/s on tile, at the static load and at three times it, for damping ratios 0.5-2: the
+largest spin rate left after 2-3 s (rad/s; a stable patch leaves none) for the compiled law, for
+the twist updated by Euler instead of exactly, for the damping and stiffness unbounded by the
+step, and for the spin rate read one step late (``data.cvel`` after ``mj_step`` is the state
+the step started from).
 
-Prints a Markdown table; every number from this run.
+    python benchmarks/spin_contact_study.py [--floors smooth,tile,carpet] [--variants NAME,...] [--discretisation]
+
+Prints Markdown tables; every number from this run.
 """
 
 from __future__ import annotations
@@ -43,6 +53,7 @@ from calibration.targets import measure_steering_torque
 from model.arenas import get_floor
 from model.params import DEFAULT_PARAMS, RobotParams
 from twin.runtime import Twin, TwinConfig, TwinNumericalError
+from twin.tyre_patch import patch_law
 
 MOVES_DEG = (90.0, 180.0, 90.0, 0.0, 120.0, 240.0, 0.0)  # the issue's seven steering moves, from 0
 SETTLE_TIMEOUT_S = 6.0
@@ -165,11 +176,67 @@ def compiled_cost_us(params: RobotParams, floor: str, seconds: float = 1.5) -> f
     return 1e6 * best
 
 
+def _plain_law(twist: float, omega: float, normal_n: float, mu: float, theta_max: float, zeta: float,
+               inertia: float, dt: float, euler: bool) -> tuple[float, float]:
+    """The bristle law with no bound from the step, the twist by Euler or exactly (the study's foil)."""
+    k = mu * normal_n / theta_max
+    if euler:
+        after = twist + dt * (omega - abs(omega) * twist / theta_max)
+    else:
+        target = math.copysign(theta_max, omega)
+        after = target + (twist - target) * math.exp(-abs(omega) * dt / theta_max) if omega else twist
+    return after, -(k * after + 2 * zeta * math.sqrt(k * inertia) * (after - twist) / dt)
+
+
+def bare_assembly(inertia: float, normal_n: float, mu: float, theta_max: float, zeta: float, dt: float,
+                  law: str, stale: bool = False, seconds: float = 3.0) -> str:
+    """The largest spin rate (rad/s) in the last second of a patch alone on ``inertia`` started at
+    0.5 rad/s, ``law`` the compiled one ("compiled"), "unbounded" or "euler" (unbounded, Euler twist)."""
+    omega = previous = 0.5
+    twist, late = 0.0, 0.0
+    steps = round(seconds / dt)
+    for n in range(steps):
+        read = previous if stale else omega
+        if law == "compiled":
+            twist, torque = patch_law(twist, read, normal_n, mu, theta_max, zeta, inertia, dt)
+        else:
+            twist, torque = _plain_law(twist, read, normal_n, mu, theta_max, zeta, inertia, dt, law == "euler")
+        previous, omega = omega, omega + dt * torque / inertia
+        if not math.isfinite(omega) or abs(omega) > 1e6:
+            return f"diverges ({n} steps)"
+        if n >= steps - round(1.0 / dt):
+            late = max(late, abs(omega))
+    return f"{late:.0e}" if late < 1e-6 else f"{late:.1f}"
+
+
+def discretisation_table(params: RobotParams) -> None:
+    """Print the bare-assembly table (module docstring)."""
+    twin = Twin(TwinConfig(arena="open", floor="tile", seed=0), params.with_changes(simulation={"spin_resistance": "patch"}))
+    twin.run_for(0.2)
+    record, theta_max = twin.tyre_patches.record, params.simulation.patch_spin_compliance_rad
+    print("| tyre | load | damping ratio | compiled law | compiled law, spin read a step late "
+          "| unbounded by the step | unbounded, twist by Euler |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for tyre, name in ((0, "drive wheel 1"), (3, "odometry wheel")):
+        inertia, mu, static = float(record["inertia_kg_m2"][tyre]), float(record["spin_coefficient_m"][tyre]), \
+            float(record["normal_n"][tyre])
+        for scale in (1.0, 3.0):
+            for zeta in (0.5, 1.0, 2.0):
+                cells = [bare_assembly(inertia, scale * static, mu, theta_max, zeta, record["timestep_s"], law, stale)
+                         for law, stale in (("compiled", False), ("compiled", True), ("unbounded", False), ("euler", False))]
+                print(f"| {name} (J {inertia:.1e} kg m^2) | {scale * static:.1f} N | {zeta} | " + " | ".join(cells) + " |",
+                      flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--floors", default="smooth,tile,carpet")
     parser.add_argument("--variants", default=",".join(VARIANTS))
+    parser.add_argument("--discretisation", action="store_true", help="print only the bare-assembly table")
     args = parser.parse_args(argv)
+    if args.discretisation:
+        discretisation_table(DEFAULT_PARAMS)
+        return 0
     floors, variants = args.floors.split(","), args.variants.split(",")
     unknown = [v for v in variants if v not in VARIANTS]
     if unknown:
