@@ -5,6 +5,7 @@ move gyrates the frame on every floor with no tyre off the floor and no MuJoCo w
 
 from __future__ import annotations
 
+import copy
 import math
 
 import mujoco
@@ -109,6 +110,32 @@ def test_the_patch_mode_moves_the_resistance_off_the_shafts_and_reads_each_tyres
         address = model.sensor_adr[model.sensor(tyre_normal_sensor(geom)).id]
         assert normal > 3.0
         assert -data.sensordata[address + 2] == pytest.approx(normal, rel=1e-6)
+
+
+def test_the_loop_applies_the_law_to_each_tyres_spin_and_load():
+    """Replay: the loop's twist and torque at each step are the law's for the wheel body's spin
+    about the vertical (MuJoCo's own, from a forward pass) and the contact sensor's load."""
+    twin = Twin(TwinConfig(arena="open", floor="tile"), PATCH)
+    patches, model = twin.tyre_patches, twin.model
+    twin.run_for(0.2)
+    twin.steering.move_to(round(90 * PATCH.steering.counts_per_wheel_degree))
+    twin.run_for(0.3)
+    velocity, compared = np.zeros(6), 0
+    for _ in range(20):
+        probe = copy.copy(twin.data)
+        mujoco.mj_forward(model, probe)
+        expected = []
+        for tyre, (_, body, _) in enumerate(PATCH_TYRES):
+            mujoco.mj_objectVelocity(model, probe, mujoco.mjtObj.mjOBJ_BODY, model.body(body).id, velocity, 0)
+            normal = -twin.data.sensordata[patches.record["normal_address"][tyre] + 2]
+            expected.append(patches.step(tyre, patches.twist_rad[tyre], velocity[2], normal))
+        twin.step()
+        for tyre, (twist, torque) in enumerate(expected):
+            assert patches.twist_rad[tyre] == pytest.approx(twist, rel=1e-3, abs=1e-7)
+            assert patches.torque_nm[tyre] == pytest.approx(torque, rel=1e-3, abs=1e-6)
+            assert twin.data.xfrc_applied[patches.record["body"][tyre], 5] == patches.torque_nm[tyre]
+            compared += abs(torque) > 1e-3
+    assert compared > 40  # the tyres were turning under load, not idle
 
 
 def test_elsewhere_the_loop_applies_no_patch_torque():
