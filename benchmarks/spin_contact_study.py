@@ -258,7 +258,8 @@ def main(argv: list[str] | None = None) -> int:
             yaws = ", ".join(f"{y:+.3f}" for y in moves["yaw_deg"])
             print(f"| {floor} | {name} | {yaws} | {moves['lost_steps']} ({moves['odometry_lost_steps']}) of {moves['steps']} | "
                   f"{moves['reversals_per_wheel_s']:.1f} | "
-                  f"{moves['median_back_swing_mrad']:.3f} / {moves['largest_back_swing_mrad']:.2f} | {moves['min_normal_n']:.1f} | {moves['median_hop_mm']:.3f} | "
+                  f"{moves['median_back_swing_mrad']:.3f} / {moves['largest_back_swing_mrad']:.2f} | "
+                  f"{moves['min_normal_n']:.1f} | {moves['median_hop_mm']:.3f} | "
                   f"{1000 * torque:.1f} | "
                   f"{moves['us_per_step']:.0f} ({moves['us_per_step'] / baseline:.2f}) | "
                   f"{compiled:.0f} ({compiled / compiled_baseline:.2f}) | {moves['warning'] or 'none'} |",

@@ -442,7 +442,8 @@ class SimulationParams:
     def validate(self) -> None:
         _positive(self, "timestep_s", "coupling_timeconst_steps", "wheel_contact_solref_timeconst_steps",
                   "contact_impratio", "patch_spin_compliance_rad")
-        _require(isinstance(self.patch_spin_damping_ratio, (int, float)) and 0.0 <= self.patch_spin_damping_ratio <= 2.0, "SimulationParams.patch_spin_damping_ratio",
+        ratio = self.patch_spin_damping_ratio
+        _require(isinstance(ratio, (int, float)) and 0.0 <= ratio <= 2.0, "SimulationParams.patch_spin_damping_ratio",
                  "a number from 0 to 2")
         _require(self.spin_resistance in SPIN_RESISTANCE_PLACES, "SimulationParams.spin_resistance",
                  f"one of {', '.join(SPIN_RESISTANCE_PLACES)}")

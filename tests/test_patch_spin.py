@@ -160,7 +160,8 @@ def test_a_steering_move_on_the_patches_gyrates_the_frame_with_every_tyre_on_the
         twin.step()  # a MuJoCo warning raises here
         normal = patches.normal_n
         least = min(least, float(normal.min()))
-        largest_ratio = max(largest_ratio, float(np.max(np.abs(patches.torque_nm) / (FLOOR_TYPES[floor].friction[1] * normal))))
+        slide = FLOOR_TYPES[floor].friction[1] * normal
+        largest_ratio = max(largest_ratio, float(np.max(np.abs(patches.torque_nm) / slide)))
     assert least > 1.0  # no tyre off the floor at any step
     assert 0.95 < largest_ratio <= 1.0 + 1e-12  # the tyres slid, at mu N, never beyond
     assert abs(math.degrees(twin.truth.yaw - yaw)) > 0.01  # the frame gyrated (on the shafts: under 0.003)
