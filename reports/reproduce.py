@@ -59,9 +59,16 @@ def run_experiments(results: Results, chapters: tuple[int, ...], jobs: int) -> t
     names = experiments_for(chapters)
     if jobs <= 1:
         results.run_all(names, 1)
-        return check_all(fit=False) if 7 in chapters else None
-    extra = {"calibration-check": partial(check_all, fit=False)} if 7 in chapters else {}
+        return calibration_check() if 7 in chapters else None
+    extra = {"calibration-check": calibration_check} if 7 in chapters else {}
     return results.run_all(names, jobs, extra).get("calibration-check")
+
+
+def calibration_check() -> tuple[list, dict]:
+    """The calibration targets measured with the committed parameter set (no fit): the
+    targets and the fitted values they were measured with."""
+    targets, fitted, _ = check_all(fit=False)
+    return targets, fitted
 
 
 def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = AVAILABLE_CHAPTERS,
