@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import sys
 import time
-from functools import partial
 from pathlib import Path
 
 from calibration.targets import check_all
