@@ -1,8 +1,11 @@
 import sys
 
+from cli.common import DeferredInterrupt
+
 try:
-    from cli.main import main
-except KeyboardInterrupt:  # Ctrl-C before the command line itself has loaded
+    with DeferredInterrupt():  # Ctrl-C before the command line itself has loaded: held, then one line
+        from cli.main import main
+except KeyboardInterrupt:
     print("twin: stopped by SIGINT", file=sys.stderr)
     raise SystemExit(130) from None
 

@@ -1,10 +1,12 @@
 """What the commands share: the exit codes, the parser that words its errors plainly, the
-checks of options several commands take."""
+checks of options several commands take, Ctrl-C held while a command's stack loads."""
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 
 EXIT_USAGE = 2  # a user's mistake: one line on stderr, nothing written
 EXIT_FAILED = 1  # the command ran and failed (a run's physics, rendering, the file system)
@@ -26,3 +28,30 @@ def check_out(text: str | None) -> str | None:
     if text == "":
         raise ValueError("--out must name a folder (got an empty name)")
     return text
+
+
+class DeferredInterrupt:
+    """Ctrl-C held while the command line's modules load, raised as KeyboardInterrupt once they
+    have: a KeyboardInterrupt inside a compiled extension's module initialisation (mujoco's,
+    numba's) comes out as an ImportError with a traceback, or kills the process by the signal,
+    depending on the instant; held, it is always the one-line stop (exit 130). Only the main
+    thread has signal handlers; elsewhere this does nothing."""
+
+    def __init__(self) -> None:
+        self.pending = False
+        self._previous = None
+
+    def __enter__(self) -> "DeferredInterrupt":
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._hold)
+        return self
+
+    def _hold(self, signum, frame) -> None:
+        self.pending = True
+
+    def __exit__(self, kind, error, trace) -> bool:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        if self.pending and kind is None:
+            raise KeyboardInterrupt
+        return False

@@ -31,7 +31,7 @@ from typing import Sequence
 
 import twin  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from cli.commands import COMMANDS
-from cli.common import EXIT_FAILED, EXIT_USAGE, Parser
+from cli.common import EXIT_FAILED, EXIT_USAGE, DeferredInterrupt, Parser
 from experiments.output import Interrupted, raise_interrupted
 
 
@@ -76,7 +76,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, raise_interrupted) if threading.current_thread() is threading.main_thread() \
         else None
     try:  # the command's import too: Ctrl-C while numba or mujoco loads is a stop, not a traceback
-        parser, module = build_parser(argv)
+        with DeferredInterrupt():
+            parser, module = build_parser(argv)
         args = parser.parse_args(argv)
         return module.run(args)
     except (KeyboardInterrupt, Interrupted) as stop:

@@ -238,7 +238,7 @@ def test_help_and_version_start_at_once_without_the_commands_stacks(argv):
     assert min(times) < 1.0, times  # 0.2-0.4 s on the 2-core machine; loose for a loaded one
 
 
-@pytest.mark.parametrize("delay_s", [0.5, 1.5])
+@pytest.mark.parametrize("delay_s", [0.2, 0.5, 1.5])
 def test_ctrl_c_while_the_command_loads_is_one_line_and_exit_130(tmp_path, delay_s):
     import signal
     import time
