@@ -1,2 +1,4 @@
-"""Identification of the model's unknown physical parameters against the thesis's calibration
-targets, and the linear design model of the drive (spec controllers.md, experiments.md)."""
+"""Calibration: the model's unknown physical parameters fitted once to the calibration targets
+the spec names (spec experiments.md, sensors.md) on mujoco.sysid (`targets.py`, `identify.py`),
+with their intervals and identifiability (`fit_report.py`, RESULTS.md), and the same unknowns
+fitted to a user's own robot logs (`logs.py`)."""

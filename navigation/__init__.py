@@ -1,6 +1,7 @@
-"""The thesis's mapping and navigation on the robot's own data (spec algorithms.md). So far:
-the extrapolative topological map (`topomap`: growth, adaptation, link on traverse, save and
-load), A* (`astar`), coverage and the coverage vector (`coverage`), the behaviours and their
-fusion (`behaviours`) and odometric correction (`correction`). Active linking, the
-exploration/navigation switch, the exhaustive mesh search and the Chapter 8 experiments on the
-twin are the open part of the issue "Mapping and navigation on the twin"."""
+"""The robot's software (spec algorithms.md), which sees the robot only through its interface
+(twin/robot.py): the extrapolative topological map (`topomap`), A* (`astar`), coverage
+(`coverage`), the behaviours and their fusion (`behaviours`), odometric correction
+(`correction`), active linking (`linking`), the explorer (`explorer`), the exhaustive mesh
+search (`mesh_search`), the growing cell structure of Ch 4 (`gcs`); `onboard/` holds what
+runs on the robot each sensing round (sensing, behaviour, mapping, node visiting, the
+magnetometer's calibration)."""
