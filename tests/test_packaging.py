@@ -67,6 +67,14 @@ def test_the_readme_tool_reads_the_checkout_it_is_run_in_not_the_installed_packa
                               text=True, timeout=120, env=dict(os.environ, PYTHONPATH=str(ROOT)))
 
     assert check(ROOT).returncode == 0
+    copy = tmp_path / "checkout"
+    (copy / "results").mkdir(parents=True)
+    for name in ("README.md", "results/summary.json", "results/distributions.json"):
+        (copy / name).write_text((ROOT / name).read_text())
+    assert check(copy).returncode == 0
+    readme = copy / "README.md"
+    readme.write_text(readme.read_text().replace("<!-- end table -->", "| stale |\n<!-- end table -->", 1))
+    assert check(copy).returncode == 1  # the checkout's own README was read, not the package's
     elsewhere = check(tmp_path)
     assert elsewhere.returncode == 2
     assert "results/summary.json" in elsewhere.stderr and "checkout" in elsewhere.stderr
