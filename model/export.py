@@ -79,12 +79,15 @@ def _move_into_start_frame(spec: mujoco.MjSpec, arena: Arena) -> None:
     """Move every geom and light of the arena so that its start pose becomes the origin."""
     x, y, yaw = arena.start_pose
     cos, sin = math.cos(-yaw), math.sin(-yaw)
-    turn = yaw_quat(-yaw)
+
+    def turned(vx: float, vy: float) -> tuple[float, float]:
+        return cos * vx - sin * vy, sin * vx + cos * vy
+
     for element in list(spec.worldbody.geoms) + list(spec.worldbody.lights):
         px, py, pz = (float(v) for v in element.pos)
-        element.pos = [cos * (px - x) - sin * (py - y), sin * (px - x) + cos * (py - y), pz]
-        if hasattr(element, "quat"):
-            element.quat = list(quat_mul(turn, tuple(float(v) for v in element.quat)))
-        else:
-            dx, dy, dz = (float(v) for v in element.dir)
-            element.dir = np.array([cos * dx - sin * dy, sin * dx + cos * dy, dz])
+        element.pos = [*turned(px - x, py - y), pz]
+    for geom in spec.worldbody.geoms:
+        geom.quat = list(quat_mul(yaw_quat(-yaw), tuple(float(v) for v in geom.quat)))
+    for light in spec.worldbody.lights:
+        dx, dy, dz = (float(v) for v in light.dir)
+        light.dir = np.array([*turned(dx, dy), dz])
