@@ -43,12 +43,11 @@ class FloorType:
     """A floor's contact parameters: ``friction`` = (sliding, spin m, rolling m).
 
     Sliding and rolling friction go into MuJoCo's contacts (condim 3, or 6 where there is
-    rolling resistance). The spin coefficient (torque per newton of wheel load) is the tyre's
-    scrub resistance to steering a loaded wheel; the scene applies it as Coulomb friction on the
-    steering shafts (see :func:`model.scene.spin_friction_torque_nm` and the model card for why
-    not as MuJoCo torsional contact friction). On tile it is CHOSEN so that three wheels of
-    about 15 N need about 0.14 N m each at their shafts, i.e. the 57 mNm at the stepper of §6.3
-    through 7.5:1; calibration (issue 5) refits it. Smooth floors need "much less" (§6.3).
+    rolling resistance). The spin coefficient (torque per newton of a tyre's load) is the tyre's
+    scrub resistance to steering; the compiled loop's contact-patch model applies it at each
+    tyre from that tyre's normal force (twin/tyre_patch.py, :func:`model.scene.apply_spin_friction`).
+    On tile it is fitted by `twin calibrate` to the 57 mNm at the stepper of §6.3; the other
+    floors' values are CHOSEN from it (:data:`FLOOR_TYPES`), fitted to nothing else.
     """
 
     name: str
@@ -63,7 +62,8 @@ class FloorType:
 
     @property
     def contact_friction(self) -> list[float]:
-        """MuJoCo's geom friction: spin resistance is carried by the steering shafts instead."""
+        """MuJoCo's geom friction: none about the normal (the contact patches carry the spin
+        resistance, or the shafts in the earlier model; :func:`model.scene.apply_spin_friction`)."""
         return [self.friction[0], MIN_CONTACT_SPIN_FRICTION, self.friction[2]]
 
 
@@ -71,13 +71,26 @@ MIN_CONTACT_SPIN_FRICTION = 1e-5  # MuJoCo's smallest friction coefficient (mjMI
 FLOOR_CLASS = "floor"  # the default class of the floor's geoms (and of the floor's bumps)
 
 
+TILE_SLIDING_FRICTION = 0.6
+CARPET_SLIDING_FRICTION = 0.8
+# A tyre's spin torque on a flat patch is mu x N x (2/3 of the patch's radius, for an even
+# pressure), so the spin coefficient is the sliding coefficient times an effective radius. The
+# tile's fit fixes that radius (about 23 mm with the scrub of the tread); carpet is CHOSEN at the
+# same radius with its own sliding coefficient (the pile grips the tread as the tile does, and
+# the 4 mm pile widens the patch more than it softens it: the same radius is the neutral choice).
+CARPET_SPIN_M = FITTED["floor.tile.spin_m"] * CARPET_SLIDING_FRICTION / TILE_SLIDING_FRICTION
+# CHOSEN: "much less on smooth floors" (§6.3): a quarter of the tile's torque at the stepper
+# (about 14 mNm), a glazed or varnished surface whose dust film lets the tread slip in twist
+# well below its sliding coefficient's share (0.35 / 0.6 would give 0.58 of tile's).
+SMOOTH_SPIN_M = 0.002
+
 FLOOR_TYPES: dict[str, FloorType] = {
-    "smooth": FloorType("smooth", (0.35, 0.002, 0.0), 0.0001, (0.55, 0.55, 0.6, 1.0),
+    "smooth": FloorType("smooth", (0.35, SMOOTH_SPIN_M, 0.0), 0.0001, (0.55, 0.55, 0.6, 1.0),
                         "smooth lino or varnished wood: low grip, little steering resistance"),
     # the tile's spin coefficient is fitted by `twin calibrate` to the 57 mNm of §6.3 (first guess 0.0095)
-    "tile": FloorType("tile", (0.6, FITTED["floor.tile.spin_m"], 0.0), 0.0003, (0.75, 0.72, 0.65, 1.0),
+    "tile": FloorType("tile", (TILE_SLIDING_FRICTION, FITTED["floor.tile.spin_m"], 0.0), 0.0003, (0.75, 0.72, 0.65, 1.0),
                       "office floor tile: the §6.3 steering-torque reference floor"),
-    "carpet": FloorType("carpet", (0.8, 0.012, 0.0004), 0.004, (0.35, 0.3, 0.45, 1.0),
+    "carpet": FloorType("carpet", (CARPET_SLIDING_FRICTION, CARPET_SPIN_M, 0.0004), 0.004, (0.35, 0.3, 0.45, 1.0),
                         "short-pile carpet: high grip and rolling resistance"),
 }
 

@@ -303,6 +303,13 @@ class SteeringParams:
     # §7.2: wheels 2 and 3 point 0.24 and 0.48 degrees from wheel 1 (as fitted; sign CHOSEN:
     # anticlockwise).
     misalignment_deg: tuple[float, float, float] = (0.0, 0.24, 0.48)
+    # CHOSEN: the Coulomb friction of each steering shaft's bearings (the three drive shafts and
+    # the odometry wheel's), all that turns against the frame once the tyres' spin resistance
+    # sits at the floor (issue 24). A pair of small ball bearings (friction coefficient about
+    # 0.002 at a bore radius of about 5 mm) under the wheel's 15 N and the belt's pull gives
+    # a few tenths of a mN m; 1 mN m per shaft also covers the seals and the pulley's grease,
+    # and is under 1% of the 57 mNm the stepper needs on tile (§6.3).
+    shaft_bearing_friction_nm: float = 0.001
 
     @property
     def counts_per_wheel_degree(self) -> float:
@@ -311,6 +318,8 @@ class SteeringParams:
 
     def validate(self) -> None:
         _positive(self, "gear_ratio", "pulley_radius_m", "belt_axial_stiffness_n", "belt_damping_ratio")
+        _require(0.0 <= self.shaft_bearing_friction_nm < 0.05, "SteeringParams.shaft_bearing_friction_nm",
+                 "a bearing's friction from 0 to 50 mN m")
         _require(self.encoder_counts_per_rev > 0, "SteeringParams.encoder_counts_per_rev", "must be positive")
         _require(0.0 < self.stepper_span_fraction < 1.0, "SteeringParams.stepper_span_fraction",
                  "the stepper must sit between wheels 1 and 3 on the belt")
@@ -422,12 +431,14 @@ class SimulationParams:
     wheel_contact_solref_timeconst_steps: float = 2.0
     wheel_contact_solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     # Where the tyres' spin (scrub) resistance acts (issue 24's feasibility study,
-    # benchmarks/spin_contact_study.py): "shafts", Coulomb friction on the steering shafts at the
-    # static wheel load (the model as calibrated); "contact", MuJoCo's torsional friction at each
-    # tyre-floor contact, following that contact's normal force, its reaction on the floor;
-    # "patch", a bristle (LuGre-type) contact-patch spin model in the compiled loop
-    # (twin/tyre_patch.py), from each tyre's normal force, its torque on the wheel body.
-    spin_resistance: str = "shafts"
+    # benchmarks/spin_contact_study.py, the model card): "patch" (the model), a bristle
+    # (LuGre-type) contact-patch spin model in the compiled loop (twin/tyre_patch.py), from each
+    # tyre's normal force, its torque on the wheel body and its reaction on the floor: it sticks
+    # without chatter and no tyre leaves the floor; "contact", MuJoCo's torsional friction at
+    # each tyre-floor contact (its convex model lifts the tyres while they spin); "shafts", the
+    # earlier model's Coulomb friction on the steering shafts at the static wheel load, inside
+    # the robot (kept as the comparison of the drift budget).
+    spin_resistance: str = "patch"
     # The "patch" model's torsional compliance: the patch's twist (rad) at which it slides
     # (CHOSEN: 0.02 rad, a tread's shear of about 0.1 mm at the edge of a patch about 5 mm in
     # radius), and the damping ratio of the stuck patch on its steering assembly (CHOSEN: 0.5,

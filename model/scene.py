@@ -106,38 +106,41 @@ def spin_friction_torque_nm(params: RobotParams, floor: FloorType) -> float:
 def apply_spin_friction(spec: mujoco.MjSpec, params: RobotParams, floor: FloorType) -> None:
     """The tyres' scrub resistance to steering, where ``params.simulation.spin_resistance`` puts it.
 
-    ``"shafts"`` (the model as calibrated): Coulomb friction on the steering shafts at the static
-    wheel load. MuJoCo's torsional contact friction (condim 4) at this size (0.14 N m per wheel
-    on tile) stick-slipped against the elastic belts in an earlier attempt and lifted the wheels
-    (3 degrees of chassis yaw per steering turn, contacts lost); lumping it into the shafts keeps
-    the torque the stepper must supply without the chatter, but the torque then acts inside the
-    robot and does not follow load transfer (model card, simplifications).
+    ``"patch"`` (the model): no friction about the normal at the floor (its condim 3, its
+    torsional coefficient MuJoCo's minimum); a contact sensor per tyre gives the compiled loop's
+    contact-patch model (twin/tyre_patch.py) that tyre's normal force, and the patch's torque
+    acts on the wheel with its reaction on the floor. The steering shafts keep their bearings'
+    friction (``SteeringParams.shaft_bearing_friction_nm``).
 
     ``"contact"``: the floor's spin coefficient as MuJoCo's torsional friction at every contact of
-    a floor-class geom (condim 4, or 6 with rolling resistance), so each tyre's resistance follows
-    its own normal force and reacts on the floor; the steering shafts keep no friction (their
-    bearings' is not modelled). Issue 24's feasibility study compares the three
-    (benchmarks/spin_contact_study.py).
+    a floor-class geom (condim 4, or 6 with rolling resistance); the shafts keep their bearings'
+    friction. MuJoCo's convex contact model separates a spinning tyre from the floor (by
+    mu_spin x omega x the friction's time constant), so the tyres hop while they steer.
 
-    ``"patch"``: no friction on the shafts and none about the normal at the floor (its condim 3,
-    its torsional coefficient MuJoCo's minimum, as in ``"shafts"``); a contact sensor per tyre
-    gives the compiled loop's contact-patch model (twin/tyre_patch.py) that tyre's normal force.
+    ``"shafts"`` (the earlier model, the drift budget's comparison): Coulomb friction on the
+    steering shafts at the static wheel load, inside the robot, so it cannot turn the frame
+    against the floor nor follow load transfer. Issue 24's feasibility study compares the three
+    (benchmarks/spin_contact_study.py).
     """
     place = params.simulation.spin_resistance
     if place == "contact":
         _spin_friction_at_the_contacts(spec, floor)
-        return
     if place == "patch":
         _tyre_normal_sensors(spec)
-        return
-    torque = spin_friction_torque_nm(params, floor)
+    if place == "shafts":
+        wheel = spin_friction_torque_nm(params, floor)
+        limits = [wheel] * 3 + [floor.friction[1] * params.odometry.spring_preload_n]
+    else:
+        limits = [params.steering.shaft_bearing_friction_nm] * 4
     # as stiff as the contacts: MuJoCo's default (0.02 s) lets a Coulomb joint creep well below its limit
     solref = [params.simulation.wheel_contact_solref_timeconst_steps * params.simulation.timestep_s, 1.0]
-    for name, limit in [(f"steer_{k}", torque) for k in range(1, 4)] + [
-            ("odometry_steer", floor.friction[1] * params.odometry.spring_preload_n)]:
+    for name, limit in zip(STEERING_SHAFTS, limits):
         joint = spec.joint(name)
         joint.frictionloss = limit
         joint.solref_friction = solref
+
+
+STEERING_SHAFTS = ("steer_1", "steer_2", "steer_3", "odometry_steer")  # the joints the steering turns
 
 
 def _spin_friction_at_the_contacts(spec: mujoco.MjSpec, floor: FloorType) -> None:

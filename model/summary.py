@@ -47,6 +47,7 @@ def scene_summary(scene: Scene) -> dict[str, Any]:
             "bridge_off_state": p.drive.bridge_off_state,
         },
         "steering_spin_friction_nm": spin_friction_torque_nm(p, scene.floor),
+        "spin_resistance": p.simulation.spin_resistance,
         "steering_belt_stiffness_nm_per_rad": {
             m.tendon(i).name: float(m.tendon_stiffness[i]) for i in range(m.ntendon) if m.tendon_stiffness[i] > 0
         },
@@ -69,7 +70,8 @@ def format_summary(summary: dict[str, Any]) -> str:
                         f"{summary['drive_motor']['top_robot_speed_m_s']:.3f} m/s at 12 V "
                         f"({summary['drive_motor']['no_load_robot_speed_m_s']:.3f} without the friction), "
                         f"bridge {summary['drive_motor']['bridge_off_state']} in the PWM's off-time"),
-        ("steering spin friction", f"{summary['steering_spin_friction_nm'] * 1000:.1f} mN m per wheel"),
+        ("steering spin friction", f"{summary['steering_spin_friction_nm'] * 1000:.1f} mN m per wheel at its static load, "
+                                   f"at the {summary['spin_resistance']}"),
     ]
     for key in ("bodies", "joints", "actuators", "sensors", "tendons", "equalities"):
         rows.append((f"{key} ({len(summary[key])})", ", ".join(summary[key])))

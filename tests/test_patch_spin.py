@@ -14,12 +14,12 @@ import pytest
 
 from model.arenas import FLOOR_TYPES
 from model.params import DEFAULT_PARAMS, ParameterError
-from model.scene import PATCH_TYRES, load_scene, tyre_normal_sensor
+from model.scene import PATCH_TYRES, STEERING_SHAFTS, load_scene, tyre_normal_sensor
 from twin.runtime import Twin, TwinConfig
 from twin.tyre_patch import TYRE_COUNT, TyrePatches
 
-PATCH = DEFAULT_PARAMS.with_changes(simulation={"spin_resistance": "patch"})
-STEERING_JOINTS = ("steer_1", "steer_2", "steer_3", "odometry_steer")
+PATCH = DEFAULT_PARAMS  # the model's spin resistance (test_the_patch_parameters_are_validated)
+SHAFTS = DEFAULT_PARAMS.with_changes(simulation={"spin_resistance": "shafts"})
 LOAD_N = 13.0
 ODOMETRY = TYRE_COUNT - 1
 
@@ -95,10 +95,11 @@ def test_the_discretisation_is_stable_on_the_bare_assembly(tile_twin, tyre, load
     assert abs(twist) <= max(patches.compliance_rad, slide_torque(patches, tyre, load) * dt * dt / inertia) + 1e-15
 
 
-def test_the_patch_mode_moves_the_resistance_off_the_shafts_and_reads_each_tyres_load():
+def test_the_patch_mode_leaves_the_shafts_their_bearings_and_reads_each_tyres_load():
     scene = load_scene("open", "tile", PATCH)
     model, data = scene.model, scene.make_data()
-    assert all(model.dof_frictionloss[model.joint(j).dofadr[0]] == 0.0 for j in STEERING_JOINTS)
+    bearings = PATCH.steering.shaft_bearing_friction_nm
+    assert all(model.dof_frictionloss[model.joint(j).dofadr[0]] == bearings for j in STEERING_SHAFTS)
     floor = model.geom("floor").id
     assert model.geom_condim[floor] == 3 and model.geom_friction[floor][1] < 1e-4
     for _ in range(100):
@@ -139,7 +140,7 @@ def test_the_loop_applies_the_law_to_each_tyres_spin_and_load():
 
 
 def test_elsewhere_the_loop_applies_no_patch_torque():
-    twin = Twin(TwinConfig(arena="open", floor="tile"))
+    twin = Twin(TwinConfig(arena="open", floor="tile"), SHAFTS)
     assert twin.tyre_patches.count == 0
     twin.steering.move_to(round(90 * DEFAULT_PARAMS.steering.counts_per_wheel_degree))
     twin.run_for(0.3)
