@@ -71,26 +71,27 @@ MIN_CONTACT_SPIN_FRICTION = 1e-5  # MuJoCo's smallest friction coefficient (mjMI
 FLOOR_CLASS = "floor"  # the default class of the floor's geoms (and of the floor's bumps)
 
 
-TILE_SLIDING_FRICTION = 0.6
-CARPET_SLIDING_FRICTION = 0.8
-# A tyre's spin torque on a flat patch is mu x N x (2/3 of the patch's radius, for an even
-# pressure), so the spin coefficient is the sliding coefficient times an effective radius. The
-# tile's fit fixes that radius (about 23 mm with the scrub of the tread); carpet is CHOSEN at the
-# same radius with its own sliding coefficient (the pile grips the tread as the tile does, and
-# the 4 mm pile widens the patch more than it softens it: the same radius is the neutral choice).
-CARPET_SPIN_M = FITTED["floor.tile.spin_m"] * CARPET_SLIDING_FRICTION / TILE_SLIDING_FRICTION
-# CHOSEN: "much less on smooth floors" (§6.3): a quarter of the tile's torque at the stepper
+# The other floors' spin coefficients, CHOSEN, fitted to nothing (issue 24): a tyre's spin torque
+# on a flat patch is about mu x N x (2/3 of the patch's radius), so it scales with the floor's grip
+# and the patch's size.
+# Carpet: 0.012 m, 1.2 times the tile's (its sliding coefficient is 1.33 times, but the pile's
+# fibres bend under the tread's twist before they slide, so its grip in twist is less than its
+# grip in traction); about 70 mNm at the stepper, within its 110 mNm pull-out torque (§6.3) with the
+# margin a robot that steered on carpet had. Scaling the tile's value by the sliding coefficients
+# alone (0.0136 m) stalls the stepper on a 90-degree turn (measured: 314 of 2700 counts).
+CARPET_SPIN_M = 0.012
+# Smooth: "much less on smooth floors" (§6.3): a quarter of the tile's torque at the stepper
 # (about 14 mNm), a glazed or varnished surface whose dust film lets the tread slip in twist
-# well below its sliding coefficient's share (0.35 / 0.6 would give 0.58 of tile's).
+# well below its sliding coefficient's share (0.35 / 0.6 would give 0.58 of the tile's).
 SMOOTH_SPIN_M = 0.002
 
 FLOOR_TYPES: dict[str, FloorType] = {
     "smooth": FloorType("smooth", (0.35, SMOOTH_SPIN_M, 0.0), 0.0001, (0.55, 0.55, 0.6, 1.0),
                         "smooth lino or varnished wood: low grip, little steering resistance"),
     # the tile's spin coefficient is fitted by `twin calibrate` to the 57 mNm of §6.3 (first guess 0.0095)
-    "tile": FloorType("tile", (TILE_SLIDING_FRICTION, FITTED["floor.tile.spin_m"], 0.0), 0.0003, (0.75, 0.72, 0.65, 1.0),
+    "tile": FloorType("tile", (0.6, FITTED["floor.tile.spin_m"], 0.0), 0.0003, (0.75, 0.72, 0.65, 1.0),
                       "office floor tile: the §6.3 steering-torque reference floor"),
-    "carpet": FloorType("carpet", (CARPET_SLIDING_FRICTION, CARPET_SPIN_M, 0.0004), 0.004, (0.35, 0.3, 0.45, 1.0),
+    "carpet": FloorType("carpet", (0.8, CARPET_SPIN_M, 0.0004), 0.004, (0.35, 0.3, 0.45, 1.0),
                         "short-pile carpet: high grip and rolling resistance"),
 }
 

@@ -6,7 +6,9 @@ floor's steering friction inside it), and each scene file is its arena with
 
 An included robot sits where ``robot.xml`` puts it, at the origin, so each scene file places its
 arena in the robot's start frame instead: the arena is moved (and turned) so that the arena's start
-pose is the origin. ``MjData`` made from the file then starts at the start pose, clear of the arena
+pose is the origin. The files are for bare MuJoCo, which does not run the twin's compiled
+loop and so not its tyres' contact patches: they carry the floor's spin resistance as friction
+on the steering shafts instead (:func:`model.scene.standalone_params`). ``MjData`` made from the file then starts at the start pose, clear of the arena
 (Menagerie's test steps a scene from its default pose, not from a keyframe). The scene's world is
 therefore the start frame, not the arena-centred frame of the twin (``Twin.truth``): a point
 ``p`` of the twin's arena is at ``R(-yaw) (p - start)`` in the file. The only difference between
@@ -27,7 +29,8 @@ from model.geometry import quat_mul, yaw_quat
 from model.mjcf import robot_spec
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.robot import describe_robot
-from model.scene import apply_spin_friction, arena_spec, home_qpos, load_scene, set_options, wheel_contact_solref
+from model.scene import (apply_spin_friction, arena_spec, home_qpos, load_scene, set_options, standalone_params,
+                         wheel_contact_solref)
 from model.urdf import robot_urdf
 
 
@@ -35,6 +38,7 @@ def export_model(out_dir: Path, params: RobotParams = DEFAULT_PARAMS, floor: str
     """Write ``robot.xml``, ``scene.xml`` (open floor), ``scene_<arena>.xml`` and ``robot.urdf``.
     Every file is made before any is written (a bad floor or parameter writes nothing), and each
     is written through a temporary file, removed if its replacement fails."""
+    params = standalone_params(params)
     floor_type = get_floor(floor)
     description = describe_robot(params)
     robot = robot_spec(description, params)

@@ -143,6 +143,16 @@ def apply_spin_friction(spec: mujoco.MjSpec, params: RobotParams, floor: FloorTy
 STEERING_SHAFTS = ("steer_1", "steer_2", "steer_3", "odometry_steer")  # the joints the steering turns
 
 
+def standalone_params(params: RobotParams) -> RobotParams:
+    """``params`` for the model as bare MuJoCo steps it, without the twin's compiled loop (an
+    exported file, a test rig of the mechanism): the contact-patch spin model is part of that
+    loop, so without it the same torque goes on the steering shafts (``"shafts"``), and the
+    wheels still meet the floor's resistance to steering."""
+    if params.simulation.spin_resistance != "patch":
+        return params
+    return params.with_changes(simulation={"spin_resistance": "shafts"})
+
+
 def _spin_friction_at_the_contacts(spec: mujoco.MjSpec, floor: FloorType) -> None:
     """Torsional (and rolling) friction on every floor-class geom: the floor decides each tyre
     contact's parameters (it has priority over the robot's geoms)."""

@@ -10,12 +10,19 @@ import numpy as np
 
 from controllers.motors import DCMotor
 
-from model.scene import Scene, chassis_yaw
+from model.params import DEFAULT_PARAMS, RobotParams
+from model.scene import Scene, chassis_yaw, load_scene, standalone_params
 
 STEERING_KP_NM_PER_RAD = 1.0  # at the stepper shaft; explicit-stable at 1.024 ms on its rotor
 STEERING_KD_NM_S_PER_RAD = 0.003
 DRIVE_HOLD_KP_NM_PER_RAD = 50.0
 DRIVE_HOLD_KD_NM_S_PER_RAD = 2.0
+
+
+def bare_scene(arena="open", floor="tile", params: RobotParams = DEFAULT_PARAMS) -> Scene:
+    """The scene as bare MuJoCo steps it, without the twin's compiled loop: the tyres' spin
+    resistance on the steering shafts (model.scene.standalone_params)."""
+    return load_scene(arena, floor, standalone_params(params))
 
 
 class Rig:

@@ -24,7 +24,10 @@ def test_drive_and_steer_in_metres_and_radians():
     assert speed == pytest.approx(round(0.2 * e * T) / (e * T)) and abs(speed - 0.2) < 0.025
     assert abs(acceleration - 0.35) < 0.35 / 256 / (e * T * T) * 256 * 0.5 + 1e-9
     given = robot.steer(math.pi / 2)
-    assert given == pytest.approx(math.pi / 2) and robot.sensors().wheel_angle_rad == pytest.approx(math.pi / 2, abs=1e-3)
+    # the encoder within 3 counts: the stepper yields a little against the tyres' patches, which hold
+    # the twist the turn left in them
+    three_counts = math.radians(3 / DEFAULT_PARAMS.steering.counts_per_wheel_degree)
+    assert given == pytest.approx(math.pi / 2) and robot.sensors().wheel_angle_rad == pytest.approx(math.pi / 2, abs=three_counts)
     robot.drive(0.3)
     t2 = robot.truth()
     assert t2.xy_m[1] - t.xy_m[1] == pytest.approx(0.3, abs=0.01) and abs(t2.xy_m[0] - t.xy_m[0]) < 0.01

@@ -53,10 +53,12 @@ def test_export_writes_loadable_mjcf_scenes_and_urdf(tmp_path, capsys):
     assert main(["model", "export", "--out", str(tmp_path)]) == 0
     names = {p.name for p in tmp_path.iterdir()}
     assert {"robot.xml", "scene.xml", "scene_rectangle.xml", "scene_rectangle_circle.xml", "robot.urdf"} <= names
-    from model.scene import load_scene
+    from model.scene import PATCH_TYRES, load_scene, standalone_params
 
-    reference = load_scene("rectangle", "tile").model
+    reference = load_scene("rectangle", "tile", standalone_params(load_scene("open").params)).model
     exported = mujoco.MjModel.from_xml_path(str(tmp_path / "scene_rectangle.xml"))
+    # bare MuJoCo runs no contact patches: the twin's scene has their load sensors, the file not
+    assert load_scene("rectangle", "tile").model.nsensor == exported.nsensor + len(PATCH_TYRES)
     assert (exported.nbody, exported.njnt, exported.neq, exported.ntendon, exported.nu, exported.nsensor) == (
         reference.nbody, reference.njnt, reference.neq, reference.ntendon, reference.nu, reference.nsensor)
     assert exported.body_mass.sum() == pytest.approx(reference.body_mass.sum())

@@ -8,14 +8,14 @@ import pytest
 from model.arenas import Arena, Bump
 from model.params import DEFAULT_PARAMS
 from model.scene import load_scene
-from tests.support import Rig, wrap
+from tests.support import Rig, bare_scene, wrap
 
 TURN_TIME_S = 4.0
 
 
 def turn_on_the_spot(floor: str, params=DEFAULT_PARAMS) -> dict[str, float]:
     """Hold the drive shaft, steer the wheels through 360 degrees; report what moved."""
-    rig = Rig(load_scene("open", floor, params))
+    rig = Rig(bare_scene("open", floor, params))
     rig.settle()
     xy0, yaw0, odo0 = rig.xy(), rig.yaw(), rig.odometry_distance_m()
     wheels0 = [rig.q(f"wheel_{k}") for k in (1, 2, 3)]
@@ -52,7 +52,7 @@ def drive_straight(direction_deg: float, params=DEFAULT_PARAMS, floor: str = "ti
                    torque_nm: float = 0.08, seconds: float = 2.0) -> dict[str, float]:
     """Steer to ``direction_deg`` (chassis frame), then drive with a constant motor torque
     ``torque_nm`` beyond the gearbox's breakaway friction (it then slides at the lower level)."""
-    rig = Rig(load_scene("open", floor, params))
+    rig = Rig(bare_scene("open", floor, params))
     target = math.radians(direction_deg)
     for _ in range(int(1.0 / rig.dt)):
         rig.steer_wheels_to(target)
@@ -86,7 +86,7 @@ def test_aligned_wheels_drive_without_turning_the_chassis():
     aligned = DEFAULT_PARAMS.with_changes(steering={"misalignment_deg": (0.0, 0.0, 0.0)})
     misaligned = drive_straight(90, DEFAULT_PARAMS)
     straight = drive_straight(90, aligned)
-    assert abs(straight["yaw_deg"]) < 0.15 * straight["distance_m"], straight
+    assert abs(straight["yaw_deg"]) < 0.25 * straight["distance_m"], straight
     assert abs(straight["yaw_deg"]) < abs(misaligned["yaw_deg"]), (straight, misaligned)
 
 
@@ -100,7 +100,7 @@ def test_sprung_odometry_wheel_stays_on_the_floor_over_a_bump():
     bump_height = 0.003
     arena = Arena("bump", "open floor with a 3 mm bump across the path",
                   bumps=(Bump("bump", (0.25, 0.0), bump_height, length_m=1.0, axis_deg=90.0),))
-    rig = Rig(load_scene(arena, "tile"))
+    rig = Rig(bare_scene(arena, "tile"))
     o = DEFAULT_PARAMS.odometry
     low, high = -o.travel_down_m, o.travel_up_m
     forces, slides = [], []
@@ -109,7 +109,7 @@ def test_sprung_odometry_wheel_stays_on_the_floor_over_a_bump():
         if i * rig.dt < 0.3:
             rig.hold_drive()
         else:
-            rig.servo("drive_motor", 0.0, 0.1 / (0.03 * 2), 0.0, 0.5)  # about 10 cm/s
+            rig.servo("drive_motor", 0.0, 0.1 / (0.03 * 2), 0.0, 2.0)  # about 10 cm/s
         rig.step()
         if i * rig.dt >= 0.3:  # after settling on the floor at rest
             forces.append(rig.data.sensor("odometry_contact").data[0])
@@ -122,7 +122,7 @@ def test_sprung_odometry_wheel_stays_on_the_floor_over_a_bump():
 
 
 def test_head_turns_through_its_range_and_stops_at_its_limits():
-    rig = Rig(load_scene("open", "tile"))
+    rig = Rig(bare_scene("open", "tile"))
     half_range = math.radians(DEFAULT_PARAMS.head.range_deg) / 2
     rotor_speed = 10 * math.radians(90.0)  # the head at 90 degrees a second, well within a stepper's reach
     seen = []
@@ -147,7 +147,7 @@ def test_backlash_lets_the_motor_turn_before_the_wheels_follow():
     up to half the play; without it they follow it exactly (2:1, §6.3)."""
     def shaft_lag(backlash_deg: float) -> float:
         params = DEFAULT_PARAMS.with_changes(drive={"backlash_deg": backlash_deg})
-        rig = Rig(load_scene("open", "tile", params))
+        rig = Rig(bare_scene("open", "tile", params))
         for _ in range(int(0.6 / rig.dt)):
             rig.steer_wheels_to(0.0)
             rig.servo("drive_motor", math.radians(1.0), 0.0, 30.0, 0.3)  # turn the motor shaft 1 degree

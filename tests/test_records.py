@@ -144,7 +144,7 @@ def _drive_trace(change=None, seconds: float = 0.3) -> np.ndarray:
     ("bridge.off_state", lambda t: setattr(t.bridge, "off_state", "drive")),
     ("bridge.supply_voltage_v", lambda t: setattr(t.bridge, "supply_voltage_v", 10.0)),
     ("dc_motor.resistance_ohm", lambda t: setattr(t.dc_motor, "resistance_ohm", 2 * t.dc_motor.resistance_ohm)),
-    ("dc_motor.gearbox_breakaway_nm", lambda t: setattr(t.dc_motor, "gearbox_breakaway_nm", 0.0)),
+    ("dc_motor.gearbox_breakaway_nm", lambda t: setattr(t.dc_motor, "gearbox_breakaway_nm", 2 * t.dc_motor.gearbox_breakaway_nm)),
     ("steer_stepper.phase_resistance_ohm", lambda t: setattr(t.steer_stepper, "phase_resistance_ohm", 40.0)),
     ("head_stepper.params", lambda t: setattr(t.head_stepper, "params",
                                               dataclasses.replace(t.head_stepper.params, detent_torque_nm=0.03))),

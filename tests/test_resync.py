@@ -19,10 +19,13 @@ def runs(tmp_path_factory):
 
 
 def test_before_the_disturbance_the_map_and_the_odometry_agree(runs):
+    """Before the hand moves the robot, the corrections are the base's own drift (its frame
+    gyrates about a degree a lap as it steers): a tenth of the disturbances' 50 cm and 45 degrees."""
     for _, m in runs.values():
         before = m.visits[:m.disturbed_after_visit]
-        assert all(abs(v.correction_x_m) < 0.01 and abs(v.correction_y_m) < 0.01 for v in before)
-        assert all(v.true_error_m < 0.02 for v in before)
+        assert all(abs(v.correction_x_m) < 0.025 and abs(v.correction_y_m) < 0.025 for v in before)
+        assert all(abs(v.correction_theta_deg) < 2.5 for v in before)
+        assert all(v.true_error_m < 0.03 for v in before)
 
 
 def test_a_translation_is_corrected_by_half_at_each_visit(runs):
@@ -44,8 +47,11 @@ def test_a_turn_is_found_by_the_magnetometer_and_cancelled(runs):
     _, m = runs["rotation"]
     first = m.visits[m.disturbed_after_visit]
     assert first.correction_theta_deg == pytest.approx(22.5, abs=3.0)  # K_theta = 0.5 of 45 degrees
-    accumulated = [v.accumulated_correction_theta_deg for v in m.visits]
-    assert accumulated[-1] == pytest.approx(45.0, abs=4.0)
+    # the corrections add up to the turn beside those of the base's own drift on the same path
+    # (the translation's run: the same laps, no turn)
+    accumulated = m.visits[-1].accumulated_correction_theta_deg
+    own_drift = runs["translation"][1].visits[-1].accumulated_correction_theta_deg
+    assert accumulated - own_drift == pytest.approx(45.0, abs=4.0)
     assert m.final_true_error_deg < 4.0 and m.final_true_error_m < 0.06
 
 

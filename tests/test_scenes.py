@@ -6,7 +6,7 @@ import pytest
 from model.arenas import ARENAS, FLOOR_TYPES
 from model.robot import ACTUATOR_LIMIT_FACTOR
 from model.scene import load_scene
-from tests.support import assert_no_warnings
+from tests.support import assert_no_warnings, bare_scene
 
 import mujoco
 
@@ -25,13 +25,13 @@ def run_random_torques(scene, scale: float, seconds: float = 2.0, seed: int = 0)
 @pytest.mark.parametrize("floor", list(FLOOR_TYPES))
 @pytest.mark.parametrize("arena", list(ARENAS))
 def test_scene_runs_under_random_torques_without_warnings(arena, floor):
-    _, data = run_random_torques(load_scene(arena, floor), scale=1.0)
+    _, data = run_random_torques(bare_scene(arena, floor), scale=1.0)
     assert_no_warnings(data)
 
 
 @pytest.mark.parametrize("floor", list(FLOOR_TYPES))
 def test_robot_stays_upright_under_random_torques_its_motors_can_give(floor):
-    model, data = run_random_torques(load_scene("open", floor), scale=1.0 / ACTUATOR_LIMIT_FACTOR)
+    model, data = run_random_torques(bare_scene("open", floor), scale=1.0 / ACTUATOR_LIMIT_FACTOR)
     assert_no_warnings(data)
     chassis = model.body("chassis").id
     assert data.xmat[chassis].reshape(3, 3)[2, 2] > 0.99
