@@ -101,6 +101,15 @@ class ExperimentContext:
         """The Rerun stream recording ``twin`` (to add the robot's map beside it), or None."""
         return next((r.rec for r in self.recorders if getattr(r, "twin", None) is twin), None)
 
+    def record_series(self, twin: Twin, group: str, times_s, series: dict) -> None:
+        """Add an experiment's own time series (name -> values at ``times_s``, the twin's
+        simulated time) to ``twin``'s recording under ``/signals/<group>/``; nothing when the run
+        records none."""
+        recorder = next((r for r in self.recorders if getattr(r, "twin", None) is twin), None)
+        if recorder is not None:
+            for name, values in series.items():
+                recorder.send_series(f"{group}/{name}", times_s, values)
+
     def progress_bar(self, label: str, total_s: float, counting: str | None = None) -> Progress:
         return Progress(label, total_s, self.progress, counting)
 

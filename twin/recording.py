@@ -11,7 +11,8 @@ in columns, SONAR_BATCH readings at a time); ``/world/paths/truth/<k>`` and
 ``/world/paths/odometry/<k>`` (the paths in pieces of PATH_PIECE_S, so that logging them costs
 linear, not quadratic, time); ``/signals/<chip>/<signal>`` the chips' command, position, error,
 motor command and PWM, and ``/signals/magnetometer/A|B`` its counts, as time series (the chips'
-sent in columns, a batch at a time). Simulated time is the ``sim_time`` timeline.
+sent in columns, a batch at a time); an experiment's own series (:meth:`Recorder.send_series`)
+under ``/signals/<its name>``. Simulated time is the ``sim_time`` timeline.
 
 Beside the recording, a plain table of the truth's and the odometry's poses at POSE_RATE_HZ
 (:func:`trajectories_path`; columns TRAJECTORY_COLUMNS), readable without Rerun.
@@ -286,6 +287,12 @@ class Recorder:
             self.rec.send_columns(f"{JOINTS}/{joint.name}", indexes=times,
                                   columns=joint.compute_transform_columns(values[:, k].tolist(), clamp=False))
         self._pose_times, self._root_poses, self._joint_values = [], [], []
+
+    def send_series(self, name: str, times_s, values) -> None:
+        """A time series of the caller's (an experiment's traces) as ``/signals/<name>`` on the
+        ``sim_time`` timeline, in one column."""
+        self.rec.send_columns(f"/signals/{name}", indexes=[rr.TimeColumn("sim_time", duration=np.asarray(times_s, float))],
+                              columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
 
     def _on_reading(self, reading, accepted) -> None:
         """Buffer the reading's beam (green accepted, red rejected, grey first reading or no
