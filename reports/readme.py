@@ -51,6 +51,10 @@ class Figures:
             raise KeyError(f"summary.json has no figure {path!r} of {experiment!r}: run `twin reproduce` "
                            "(every chapter) and copy its summary.json to results/") from None
 
+    def has(self, experiment: str, path: str) -> bool:
+        """Whether the summary holds that figure of that experiment."""
+        return path in self.summary.get("experiments", {}).get(experiment, {})
+
     def target(self, name: str) -> dict:
         rows = self.summary.get("calibration") or {}
         found = [row for key, row in rows.items() if key.startswith(name)]
@@ -126,6 +130,48 @@ def calibration_table(f: Figures) -> list[str]:
     return _table(("target", "thesis", "twin", ""), rows)
 
 
+TURN_FLOORS = ("smooth", "tile", "carpet")  # experiments/suite/turn_test.py's
+
+
+def turn_test_rows(f: Figures) -> list[tuple[str, str, str]]:
+    """§7.2b's rows: the drive loop off (what the floor does to the frame) and cases 1, 2, 3, each
+    verdict chosen by the figures. A summary written before the turn test ran with the loop off
+    (results/summary.json until the main job rewrites it) gets its one row, as it was rendered."""
+    e = f.e
+    if not f.has("turn-test", "loop_off.smooth.frame_yaw_deg"):
+        return [("7.2b turn test, smooth / carpet floor", "the loop holds if fast enough; on carpet the frame gyrates",
+                 "at most " + " and ".join(" / ".join(str(e("turn-test", f"cases.{floor}.{c}.max_abs_error_counts"))
+                                                      for c in "123") for floor in ("smooth", "carpet"))
+                 + " counts (cases 1 / 2 / 3; smooth and carpet), inside every case's dead band: no case moves the "
+                 "motor (**alike**)")]
+    off = lambda floor, name: e("turn-test", f"loop_off.{floor}.{name}")  # noqa: E731
+    case = lambda floor, c, name: e("turn-test", f"cases.{floor}.{c}.{name}")  # noqa: E731
+    floors = " / ".join(TURN_FLOORS)
+    turn = e("turn-test", "turn_deg")
+    short = [(floor, min(off(floor, "steering_turned_deg"), *(case(floor, c, "steering_turned_deg") for c in "123")))
+             for floor in TURN_FLOORS]
+    short = [(floor, turned) for floor, turned in short if turned < turn - 1.0]
+    yaws = " / ".join(f"{off(floor, 'frame_yaw_deg'):.2f}" for floor in TURN_FLOORS)
+    dragged = " / ".join(str(off(floor, "odometry_counts")) for floor in TURN_FLOORS)
+    loop_off = (f"frame yaw {yaws} degrees ({floors}); the odometry wheel dragged {dragged} counts"
+                + "".join(f"; on {floor} the wheels turn only {turned:.0f} of {turn:.0f} degrees in the record"
+                          for floor, turned in short))
+    errors = " and ".join(" / ".join(str(case(floor, c, "max_abs_error_counts")) for c in "123") for floor in TURN_FLOORS)
+    inside = all(case(floor, c, "max_abs_error_counts") < case(floor, c, "dead_band_counts")
+                 for floor in TURN_FLOORS for c in "123")
+    motor = max(case(floor, c, "drive_motor_turned_deg") for floor in TURN_FLOORS for c in "123")
+    moves = motor > e("turn-test", "backlash_deg")
+    alike = all(abs(case(floor, c, "frame_yaw_deg") - off(floor, "frame_yaw_deg"))
+                <= max(0.05 * off(floor, "frame_yaw_deg"), 0.01) for floor in TURN_FLOORS for c in "123")
+    loop_on = (f"error at most {errors} counts (cases 1 / 2 / 3; {floors}), "
+               + ("inside" if inside else "beyond") + " the dead bands; the drive motor turns at most "
+               f"{motor:.2f} degrees: " + ("a case moves the motor" if moves else "no case moves the motor")
+               + ("; the frame yaws as with the loop off (**alike**)" if alike
+                  else "; the cases' frame yaws differ from the loop off's"))
+    return [("7.2b turn test, drive loop off", "on a high-friction floor the wheels pin and the frame gyrates", loop_off),
+            ("7.2b turn test, cases 1 / 2 / 3", "the loop holds the frame if fast enough", loop_on)]
+
+
 def chapter_7_table(f: Figures) -> list[str]:
     e = f.e
     c1 = "step-response"
@@ -154,11 +200,7 @@ def chapter_7_table(f: Figures) -> list[str]:
          + " (smooth / carpet): K = 40 below both"),
         ("7.2a on carpet", "-", f"case-1 overshoot {e('step-response-carpet', 'cases.1.overshoot_pct'):.1f}%, at rest "
          f"{1000 * e('step-response-carpet', 'cases.1.final_value_m'):.1f} mm (a prediction)"),
-        ("7.2b turn test, smooth / carpet floor", "the loop holds if fast enough; on carpet the frame gyrates",
-         "at most " + " and ".join(" / ".join(str(e("turn-test", f"cases.{floor}.{c}.max_abs_error_counts"))
-                                              for c in "123") for floor in ("smooth", "carpet"))
-         + " counts (cases 1 / 2 / 3; smooth and carpet), inside every case's dead band: no case moves the motor "
-         "(**alike**)"),
+        *turn_test_rows(f),
         ("7.2c trapezoid, acceleration 1, velocity 7, 1.5 m", "velocity 7 the drive's top",
          f"peak {e('trapezoidal', 'cases.2.peak_velocity_m_s'):.3f} m/s against the profile's "
          f"{e('trapezoidal', 'cases.2.profile_peak_velocity_m_s'):.3f}; following error on the ramp "

@@ -4,6 +4,7 @@ the physics they must show. The assertions are about the mechanism, not the thes
 import contextlib
 import io
 import json
+import math
 
 import pytest
 
@@ -98,19 +99,66 @@ def test_trapezoid_tells_the_two_compensators_apart(report):
     assert abs(c2["acceleration_by_step_m_s2"][0] - profile) < abs(c3["acceleration_by_step_m_s2"][0] - profile)
 
 
-def test_turn_test_turns_the_wheels_half_a_turn_while_the_drive_holds(report):
-    """On both floors: the wheels turn 180 degrees; the chip's error stays inside every case's
-    dead band, so the motor never breaks the gearbox free: the drive shafts move only inside the
-    backlash's play."""
-    m = metrics(report, "turn-test")
-    assert set(m["cases"]) == {"smooth", "carpet"}
+@pytest.fixture(scope="module")
+def turn(report):
+    """The turn test's figures (a fixture of its own, so that its tests can be run on another run)."""
+    return metrics(report, "turn-test")
+
+
+def turn_runs(m):
+    """Every run of the turn test: (floor, "1" / "2" / "3" or "off", its figures)."""
     for floor, cases in m["cases"].items():
         for case, v in cases.items():
-            assert v["steering_turned_deg"] == pytest.approx(180.0, abs=0.5)
-            assert v["max_abs_error_counts"] < v["dead_band_counts"]
-            assert v["drive_shaft_turned_deg"] <= m["backlash_deg"] / 2 + 0.1  # the play and the belts' stretch
+            yield floor, case, v
+        yield floor, "off", m["loop_off"][floor]
+
+
+def test_turn_test_turns_the_wheels_while_the_drive_holds(turn):
+    """On every floor: the wheels turn (the whole 180 degrees on smooth and tile); the chip's error
+    stays inside every case's dead band, so the motor never breaks the gearbox free."""
+    m = turn
+    assert set(m["cases"]) == set(m["loop_off"]) == {"smooth", "tile", "carpet"}
+    for floor, case, v in turn_runs(m):
+        if floor != "carpet":
+            assert v["steering_turned_deg"] == pytest.approx(180.0, abs=0.5), (floor, case)
+        assert v["steering_turned_deg"] > 10.0, (floor, case)  # carpet: the stepper slowed by the patches
+        assert v["drive_motor_turned_deg"] < 0.1, (floor, case)  # the gearbox held
+        if case != "off":
+            assert v["max_abs_error_counts"] < v["dead_band_counts"], (floor, case)
     dead = {c: v["dead_band_counts"] for c, v in m["cases"]["smooth"].items()}
     assert dead["3"] > 2 * dead["2"]  # case 3's lower DC gain
+
+
+def test_turn_test_the_floor_gyrates_the_frame_with_the_drive_unpowered(turn):
+    """With the loop off the tyres' spin resistance at the floor turns the frame: by more than
+    half a degree on tile and carpet (0.005 degrees when the resistance sat in the steering
+    shafts), and more the more the floor grips in spin."""
+    off = {floor: v["frame_yaw_deg"] for floor, v in turn["loop_off"].items()}
+    assert off["carpet"] > 0.5 and off["tile"] > 0.5
+    assert off["smooth"] < off["tile"] < off["carpet"]
+    assert all(v["max_abs_motor_command"] == 0 for v in turn["loop_off"].values())  # unpowered
+
+
+def test_turn_test_the_loop_cannot_hold_a_frame_turning_about_its_centre(turn):
+    """The frame turns about its centre, where the odometry wheel is: the wheel is dragged fewer
+    counts than any dead band, so each case's frame yaws as the unpowered drive's does; the cases
+    differ in what their gains make of the same error (case 2's K = 82 commands most, case 1's
+    K = 1 least)."""
+    for floor, cases in turn["cases"].items():
+        off = turn["loop_off"][floor]
+        pivot_mm = 1000 * turn["steering_axis_radius_m"] * math.radians(off["frame_yaw_deg"])
+        if floor != "smooth":
+            assert off["frame_shift_mm"] < pivot_mm / 2, floor  # not about a wheel's contact
+        for case, v in cases.items():
+            assert v["odometry_counts"] < v["dead_band_counts"], (floor, case)
+            assert v["frame_yaw_deg"] == pytest.approx(off["frame_yaw_deg"], rel=0.05, abs=0.01), (floor, case)
+        command = {case: v["max_abs_motor_command"] for case, v in cases.items()}
+        assert command["2"] > command["3"] > command["1"] > 0, floor
+
+
+def test_turn_test_every_tyre_keeps_the_floor_through_every_turn(turn):
+    for floor, case, v in turn_runs(turn):
+        assert v["least_wheel_load_n"] > 0 and v["least_odometry_load_n"] > 0, (floor, case)
 
 
 def test_steering_gain_oscillates_above_a_threshold_the_robots_gain_is_below(report):

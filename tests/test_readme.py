@@ -79,3 +79,28 @@ def test_the_distribution_table_shows_full_s_figures_and_says_when_they_are_miss
                     "|  | visits_to_settle | 0.05 | 0.04 | 0.03 to 0.06 | 0.01 to 0.09 | none (constant over the hypercube) |",
                     "|  | without_correction.collision_visit | none | a collision in 3 of 15 runs, at visit 40 (median; "
                     "12 to 51) | - | - | - |"]
+
+
+def _turn_summary(motor_turned_deg: float, case_yaw_deg: float) -> dict:
+    """A summary's turn-test figures (the loop off and cases 1, 2, 3 on each floor)."""
+    figures = {"turn_deg": 180.0, "backlash_deg": 1.0}
+    for floor in readme.TURN_FLOORS:
+        run = {"frame_yaw_deg": 1.0, "odometry_counts": 5, "steering_turned_deg": 180.0 if floor != "carpet" else 24.0}
+        figures.update({f"loop_off.{floor}.{k}": v for k, v in run.items()})
+        for case in "123":
+            figures.update({f"cases.{floor}.{case}.{k}": v for k, v in dict(
+                run, frame_yaw_deg=case_yaw_deg, max_abs_error_counts=4, dead_band_counts=67.0,
+                drive_motor_turned_deg=motor_turned_deg).items()})
+    return {"experiments": {"turn-test": figures}}
+
+
+def test_the_turn_tests_rows_say_what_the_figures_say():
+    """The loop-off row and the cases' row; their verdicts follow the figures: the carpet's short
+    turn is named, a motor that turns beyond the play and a frame that yaws otherwise than
+    unpowered change the words."""
+    off, on = readme.turn_test_rows(readme.Figures(_turn_summary(0.01, 1.0)))
+    assert off[0] == "7.2b turn test, drive loop off" and "frame yaw 1.00 / 1.00 / 1.00 degrees" in off[2]
+    assert "on carpet the wheels turn only 24 of 180 degrees" in off[2] and "tile the wheels" not in off[2]
+    assert "no case moves the motor" in on[2] and "(**alike**)" in on[2]
+    moved = readme.turn_test_rows(readme.Figures(_turn_summary(5.0, 0.5)))[1][2]
+    assert "a case moves the motor" in moved and "**alike**" not in moved
