@@ -33,7 +33,6 @@ import mujoco
 import numpy as np
 
 from controllers.design import friction_dead_band_m
-from experiments.common import trace_chip
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
 from model.scene import PATCH_TYRES
@@ -218,13 +217,17 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
     yaw0, xy0, count0 = twin.truth.yaw, twin.truth.xy, twin.drive_chip.actual_position
     radius_mm = 1000 * p.odometry.rolling_radius_m
     force = np.zeros(6)
-    samples: dict[str, list[float]] = {name: [] for name in TRACES}
+    samples: dict[str, list[float]] = {name: [] for name in ("time_s", *TRACES)}
+    chip = twin.drive_chip
 
-    def watch(_t: float) -> None:
+    def watch(t: float) -> None:  # just after the chips' own sample at the same instant
         q = twin.data.qpos
+        samples["time_s"].append(t - t0)
+        samples["motor_command"].append(chip.motor_command)
+        samples["error_counts"].append(chip.command - chip.actual_position)
         samples["frame_yaw_deg"].append(math.degrees(math.remainder(twin.truth.yaw - yaw0, 2 * math.pi)))
         samples["frame_shift_mm"].append(1000 * float(np.hypot(*(twin.truth.xy - xy0))))
-        samples["odometry_counts"].append(twin.drive_chip.actual_position - count0)
+        samples["odometry_counts"].append(chip.actual_position - count0)
         samples["odometry_mm"].append(radius_mm * (q[address["odometry_wheel"]] - start["odometry_wheel"]))
         samples["drive_motor_deg"].append(math.degrees(q[address["drive_motor"]] - start["drive_motor"]))
         samples["drive_shaft_deg"].append(math.degrees(q[address["drive_shaft_1"]] - start["drive_shaft_1"]))
@@ -233,16 +236,11 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
         samples["least_wheel_load_n"].append(float(loads[:-1].min()))
         samples["odometry_load_n"].append(float(loads[-1]))
 
-    chip = trace_chip(twin, twin.drive_chip)
-    twin.scheduler.every(twin.chip_period_s, watch, "turn.watch", phase_s=twin.time_s)
     t0 = twin.time_s
+    twin.scheduler.every(twin.chip_period_s, watch, "turn.watch", phase_s=t0)
     twin.steering.move_to(twin.steer_chip.command + round(TURN_DEG * p.steering.counts_per_wheel_degree))
     twin.run_for(record_s)
-    a = chip.arrays()
     trace = {name: np.asarray(values, dtype=float) for name, values in samples.items()}
-    trace["time_s"] = a["time_s"]
-    trace["motor_command"] = a["motor_command"].astype(float)
-    trace["error_counts"] = (a["command"] - a["actual"]).astype(float)
     context.record_series(twin, "turn", t0 + trace["time_s"], {name: trace[name] for name in TRACES})
     peak = lambda name: float(np.abs(trace[name]).max())  # noqa: E731
     figures = TurnCase(
