@@ -124,3 +124,22 @@ def test_the_trajectory_table_holds_truth_and_odometry_at_every_pose(recorded):
                                               ("square.rrd", "square_trajectories.csv")])
 def test_the_tables_name_follows_the_recordings(tmp_path, recording, table):
     assert trajectories_path(tmp_path / recording) == tmp_path / table
+
+
+def test_an_experiments_own_series_reach_its_twins_recording(tmp_path):
+    """ExperimentContext.record_series: the experiment's traces under /signals/<group>/ on the
+    twin's sim_time, in the recording of that twin (and nothing, without an error, when the run
+    records none)."""
+    from experiments.context import ExperimentContext
+    from twin.runtime import TwinConfig
+
+    context = ExperimentContext(tmp_path, progress=False)
+    twin = context.make_twin(TwinConfig(arena="open"), "demo")
+    twin.run_for(0.05)
+    context.record_series(twin, "demo", [0.01, 0.02, 0.04], {"frame_yaw_deg": [0.5, -1.0, 2.0]})
+    context.close()
+    chunks = RrdReader(tmp_path / "recording.rrd").stream().to_chunks()
+    assert _last(chunks, "/signals/demo/frame_yaw_deg", "Scalars:scalars") == (pytest.approx(0.04), [2.0])
+    quiet = ExperimentContext(tmp_path / "none", rerun=False, progress=False)
+    quiet.record_series(quiet.make_twin(TwinConfig(arena="open")), "demo", [0.0], {"x": [1.0]})
+    assert not (tmp_path / "none").exists()
