@@ -29,14 +29,14 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from controllers.design import friction_dead_band_m
+from experiments.common import tyre_loads_n
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
 from model.scene import PATCH_TYRES
-from twin.runtime import Twin, TwinConfig
+from twin.runtime import TwinConfig
 
 TURN_DEG = 180.0  # §7.2b
 CASES = ("1", "2", "3")
@@ -108,7 +108,7 @@ def _floor_text(r: TurnTestResult, floor: str) -> str:
                      f"({off.odometry_mm:.2f} mm).")
     if turned < r.turn_deg - 1.0:
         parts.append(f"The stepper does not finish the turn in the record: the wheels reach only {turned:.0f} of "
-                     f"{r.turn_deg:.0f} degrees, held back by the tyres' spin resistance.")
+                     f"{r.turn_deg:.0f} degrees.")
     if abs(off.end_yaw_rate_deg_s) > 0.01:
         parts.append(f"At the record's end the frame still turns {off.end_yaw_rate_deg_s:+.2f} degrees a second"
                      + (", the stepper holding the turned wheels against their patches' twist."
@@ -184,21 +184,6 @@ def run(context: ExperimentContext, record_s: float) -> TurnTestResult:
                           context.params.wheel.triangle_radius_m)
 
 
-def tyre_loads_n(twin: Twin, tyres: list[int], force: np.ndarray) -> np.ndarray:
-    """The normal load (N) on each tyre geom of ``tyres`` from its contacts with the world's
-    geoms (the floor), MuJoCo's contact forces (ground truth); ``force`` is scratch space (6)."""
-    model, data = twin.model, twin.data
-    loads = np.zeros(len(tyres))
-    for i in range(data.ncon):
-        contact = data.contact[i]
-        for k, geom in enumerate(tyres):
-            other = contact.geom2 if contact.geom1 == geom else contact.geom1 if contact.geom2 == geom else -1
-            if other >= 0 and model.geom_bodyid[other] == 0:
-                mujoco.mj_contactForce(model, data, i, force)
-                loads[k] += force[0]  # the contact frame's first axis is its normal
-    return loads
-
-
 def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float):
     """One turn on ``floor`` with the drive holding in ``case``, or the loop off (LOOP_OFF):
     its figures and its traces."""
@@ -212,7 +197,7 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
     m, p = twin.model, twin.params
     address = {name: int(m.joint(name).qposadr[0]) for name in ("drive_shaft_1", "drive_motor", "odometry_wheel",
                                                                   "steer_1")}
-    tyres = [m.geom(geom).id for geom, _, _ in PATCH_TYRES]
+    tyres = [m.geom(geom).id for geom, _, _ in PATCH_TYRES]  # the drive wheels, then the odometry wheel
     start = {name: float(twin.data.qpos[a]) for name, a in address.items()}
     yaw0, xy0, count0 = twin.truth.yaw, twin.truth.xy, twin.drive_chip.actual_position
     radius_mm = 1000 * p.odometry.rolling_radius_m
