@@ -203,11 +203,12 @@ def home_qpos(model: mujoco.MjModel, description: RobotDescription, arena: Arena
 
 
 def load_scene(arena: str | Arena = "open", floor: str | FloorType = "tile",
-               params: RobotParams = DEFAULT_PARAMS) -> Scene:
-    """Build and compile a scene by arena and floor name (raises UnknownNameError on a bad name)."""
+               params: RobotParams = DEFAULT_PARAMS, description: RobotDescription | None = None) -> Scene:
+    """Build and compile a scene by arena and floor name (raises UnknownNameError on a bad name);
+    ``description``, the robot's, if not the one ``params`` describes (a study's variant)."""
     arena_obj = get_arena(arena) if isinstance(arena, str) else arena
     floor_obj = get_floor(floor) if isinstance(floor, str) else floor
-    spec, description = build_scene_spec(params, arena_obj, floor_obj)
+    spec, description = build_scene_spec(params, arena_obj, floor_obj, description)
     model = _compile(spec)
     spec.add_key(name="home", qpos=home_qpos(model, description, arena_obj).tolist())
     model = _compile(spec)
