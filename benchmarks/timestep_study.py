@@ -7,7 +7,10 @@ near zero (1 mm, 0.2 degrees, 0.01 s, 1 count, 0.5 percentage point). The coarse
 kept only if every figure stays; the contact and coupling time constants are set in steps
 (SimulationParams), so they scale with the step as MuJoCo requires (two steps each).
 
-    python benchmarks/timestep_study.py [--out DIR] [--quick]
+    python benchmarks/timestep_study.py [--quick] [--set GROUP.FIELD=VALUE]...
+
+``--set`` changes a parameter at both steps (a variant of the robot, as ``twin run --set``), to
+ask what the coarse step alone moves on that variant.
 
 Prints the table as Markdown (paste it into the model card with the run's date).
 """
@@ -22,7 +25,7 @@ from pathlib import Path
 
 from experiments.context import ExperimentContext
 from experiments.registry import get_experiment
-from model.params import DEFAULT_PARAMS
+from experiments.spec import SpecError, check_overrides
 from twin.runtime import TwinNumericalError
 
 TIMESTEPS_S = (0.001024, 0.002048)
@@ -50,9 +53,10 @@ def _scalars(prefix: str, value, out: dict) -> None:
             _scalars(f"{prefix}.{k}" if prefix else k, v, out)
 
 
-def run(name: str, timestep_s: float, quick: bool) -> tuple[dict, float, str | None]:
-    """The experiment's scalar figures and wall time at a timestep, or the numerical failure."""
-    params = DEFAULT_PARAMS.with_changes(simulation={"timestep_s": timestep_s})
+def run(name: str, timestep_s: float, quick: bool, sets: tuple[str, ...] = ()) -> tuple[dict, float, str | None]:
+    """The experiment's scalar figures and wall time at a timestep (with the parameter changes
+    ``sets``, PATH=VALUE), or the numerical failure."""
+    params = check_overrides(get_experiment(name), sets).params.with_changes(simulation={"timestep_s": timestep_s})
     with tempfile.TemporaryDirectory() as folder:
         context = ExperimentContext(Path(folder), seed=0, quick=quick, rerun=False, progress=False, params=params)
         start = time.perf_counter()
@@ -71,10 +75,20 @@ def run(name: str, timestep_s: float, quick: bool) -> tuple[dict, float, str | N
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="the experiments' quick variants")
+    parser.add_argument("--set", action="append", default=[], metavar="GROUP.FIELD=VALUE",
+                        help="a parameter changed at both steps (repeatable)")
     args = parser.parse_args()
+    sets = tuple(args.set)
+    try:
+        for name in EXPERIMENTS:
+            check_overrides(get_experiment(name), sets)
+    except SpecError as error:
+        parser.exit(2, f"timestep_study: error: {error}\n")
+    if sets:
+        print(f"parameters changed at both steps: {', '.join(sets)}\n")
     rows, verdicts = [], []
     for name in EXPERIMENTS:
-        (fine, fine_wall, fine_failed), (coarse, coarse_wall, coarse_failed) = (run(name, dt, args.quick)
+        (fine, fine_wall, fine_failed), (coarse, coarse_wall, coarse_failed) = (run(name, dt, args.quick, sets)
                                                                                 for dt in TIMESTEPS_S)
         rows.append(f"| **{name}** | wall {fine_wall:.1f} s | wall {coarse_wall:.1f} s | | |")
         for failed, step in ((fine_failed, TIMESTEPS_S[0]), (coarse_failed, TIMESTEPS_S[1])):
