@@ -18,6 +18,7 @@ Prints the table as Markdown (paste it into the model card with the run's date).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import tempfile
 import time
@@ -44,6 +45,9 @@ def _floor(key: str) -> float:
 
 
 def _scalars(prefix: str, value, out: dict) -> None:
+    """Every number in an experiment's typed result (a dataclass, registry.py), by dotted path."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
     if isinstance(value, bool) or value is None:
         return
     if isinstance(value, (int, float)):
@@ -106,8 +110,9 @@ def main() -> None:
     print("| figure | 1.024 ms | 2.048 ms | change | tolerance |")
     print("| --- | --- | --- | --- | --- |")
     print("\n".join(rows))
+    keep = bool(verdicts) and all(verdicts)  # no figure compared is no evidence for the coarse step
     print(f"\n{sum(verdicts)} of {len(verdicts)} figures within the tolerance; "
-          f"{'keep 2.048 ms' if all(verdicts) else 'keep 1.024 ms'}.")
+          f"{'keep 2.048 ms' if keep else 'keep 1.024 ms'}.")
 
 
 if __name__ == "__main__":
