@@ -9,7 +9,8 @@ degrees of freedom that carry most of its eigenvector, so the elements that dive
 apart (a belt's span, a coupling, a contact).
 
 The bare physics holds the motors' torques fixed, so it cannot show an instability that needs
-the inner loop's stepper law (a stiff torque in the rotor's angle, computed once a chip sample).
+the inner loop's stepper law (a stiff torque in the rotor's angle, computed once a step):
+``twin_modes.py`` linearises the twin's own step, with its motor laws and the tyres' patches.
 The second part runs the whole twin at rest at 2.048 ms as built and with one element changed at
 a time (the belts softer, the stepper's rotor heavier, its holding torque smaller): the changes
 that make it stable name the elements of the divergence. They are diagnoses, not a model.
