@@ -3,6 +3,7 @@ diverges (the model card's "The 2.048 ms step"), and the timestep study's parame
 
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,7 @@ from twin.runtime import Twin, TwinConfig
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 try:
+    from timestep_study import _scalars
     from twin_modes import STEER_TURN_COUNTS, VARIANTS, largest, twin_transition
 finally:
     sys.path.pop(0)
@@ -54,3 +56,22 @@ def test_the_timestep_study_refuses_an_unknown_parameter_in_one_line():
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown parameter path 'steering.belt'" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_the_timestep_study_reads_every_number_of_a_typed_result():
+    """The experiments return dataclasses (experiments/registry.py), nested in dicts."""
+
+    @dataclass
+    class Case:
+        rise_time_s: float
+        saturated: bool
+
+    @dataclass
+    class Result:
+        cases: dict
+        closure_error_m: float
+        note: str
+
+    flat: dict = {}
+    _scalars("", Result({"1": Case(0.3, True), "2": Case(0.4, False)}, 0.006, "text"), flat)
+    assert flat == {"cases.1.rise_time_s": 0.3, "cases.2.rise_time_s": 0.4, "closure_error_m": 0.006}
