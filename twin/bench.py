@@ -27,6 +27,7 @@ from pathlib import Path
 import mujoco
 
 from model.checks import finite_number, whole_number
+from model.params import DEFAULT_PARAMS, RobotParams
 from controllers.compiled import njit
 from twin.mujoco_c import mj_step
 from twin.recording import Recorder
@@ -43,8 +44,8 @@ def _replay(model_address, data_address, ctrl, torques) -> None:
         mj_step(model_address, data_address)
 
 
-def _scenario(sonar: bool = True) -> Twin:
-    twin = Twin(TwinConfig(arena="rectangle", drive_case="3", start_pose=(-0.5, 0.0, 0.0)))
+def _scenario(sonar: bool = True, params: RobotParams = DEFAULT_PARAMS) -> Twin:
+    twin = Twin(TwinConfig(arena="rectangle", drive_case="3", start_pose=(-0.5, 0.0, 0.0)), params)
     if sonar:
         twin.eeruf.start(None)
     twin.drive.trapezoidal_move(round(0.8 * twin.params.odometry.counts_per_m), 4, 5)
@@ -65,19 +66,21 @@ def check_arguments(seconds: float, rounds: int) -> None:
         raise ValueError(f"--rounds must be a whole number from 1 to {MAX_ROUNDS}, got {rounds!r}")
 
 
-def _round(seconds: float, recording_dir: Path, index: int) -> dict:
-    twin = _scenario()
+def bench_round(seconds: float, recording_dir: Path, index: int, params: RobotParams = DEFAULT_PARAMS) -> dict:
+    """One round (module docstring): the twin with and without the sonar, recorded, and bare
+    ``mj_step`` replaying its torques, each over ``seconds``; per-step costs and the ratios."""
+    twin = _scenario(params=params)
     twin_wall = _timed(lambda: twin.run_for(seconds))
     fired = twin.eeruf.fired
 
-    quiet = _scenario(sonar=False)
+    quiet = _scenario(sonar=False, params=params)
     quiet_wall = _timed(lambda: quiet.run_for(seconds))
 
-    recorded = _scenario()
+    recorded = _scenario(params=params)
     recorder = Recorder(recorded, recording_dir / f"bench-{index}.rrd", recording_id=f"bench-{index}")
     recorded_wall = _timed(lambda: (recorded.run_for(seconds), recorder.close()))
 
-    traced = _scenario()
+    traced = _scenario(params=params)
     _, torques, _ = traced.run_traced(seconds)
     model = traced.model
     data = traced.scene.make_data()
@@ -110,13 +113,14 @@ def _round(seconds: float, recording_dir: Path, index: int) -> dict:
 DEFAULT_SECONDS = 10.0
 
 
-def benchmark(seconds: float = DEFAULT_SECONDS, rounds: int = 3) -> dict:
-    """Medians over ``rounds`` rounds of ``seconds`` simulated seconds each (module docstring)."""
+def benchmark(seconds: float = DEFAULT_SECONDS, rounds: int = 3, params: RobotParams = DEFAULT_PARAMS) -> dict:
+    """Medians over ``rounds`` rounds of ``seconds`` simulated seconds each (module docstring),
+    of the twin with ``params`` (the model's by default; benchmarks compare variants with it)."""
     check_arguments(seconds, rounds)
     with tempfile.TemporaryDirectory(prefix="twin-bench-") as folder:
-        _round(min(seconds, 0.2), Path(folder), -1)  # compile (or load) the compiled code, warm the caches
-        results = [_round(seconds, Path(folder), k) for k in range(rounds)]
-    twin = _scenario(sonar=False)
+        bench_round(min(seconds, 0.2), Path(folder), -1, params)  # compile (or load) the compiled code, warm the caches
+        results = [bench_round(seconds, Path(folder), k, params) for k in range(rounds)]
+    twin = _scenario(sonar=False, params=params)
     summary: dict = {"simulated_s": seconds, "rounds": rounds, "timestep_s": twin.model.opt.timestep}
     for key in results[0]:
         values = [r[key] for r in results]
