@@ -3,6 +3,7 @@ and (optionally) a Rerun recorder attached to each twin it makes."""
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass, field
@@ -69,12 +70,16 @@ class ExperimentContext:
     twins: list = field(default_factory=list)  # every twin made, for where an interrupted run stopped
 
     def configure(self, config: TwinConfig) -> TwinConfig:
-        """The experiment's configuration with the run's overrides of it applied."""
+        """The experiment's configuration with the run's seed and overrides applied: the seed
+        where ``config`` leaves it None (TwinConfig's default; a seed the experiment gives is
+        kept), then the run's overrides of the configuration."""
+        if config.seed is None:
+            config = dataclasses.replace(config, seed=self.seed)
         return self.overrides.configure(config)
 
     def make_twin(self, config: TwinConfig, label: str = "twin") -> Twin:
-        """A twin with this run's parameters and configuration overrides; recorded to
-        ``recording.rrd`` (one per label) if asked."""
+        """A twin with this run's parameters, seed and configuration overrides (:meth:`configure`);
+        recorded to ``recording.rrd`` (one per label) if asked."""
         twin = Twin(self.configure(config), self.params)
         self.twins.append(twin)
         if self.rerun:

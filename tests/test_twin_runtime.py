@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from experiments.context import ExperimentContext
 from experiments.registry import SUITE
 from experiments.runner import ExperimentFailed, comparable_metrics, run_experiment
 from cli.main import main
@@ -94,6 +95,17 @@ def test_a_numerical_failure_stops_with_the_time_and_the_cause():
     twin.model.opt.timestep = 0.5  # far too long a step for this mechanism
     with pytest.raises(TwinNumericalError, match=r"MuJoCo warning mjWARN_\w+ at t = \d+\.\d+ s"):
         twin.run_for(20.0)
+
+
+def test_a_twin_made_through_the_context_carries_the_runs_seed_unless_the_experiment_gives_one(tmp_path):
+    context = ExperimentContext(tmp_path, seed=7, rerun=False, progress=False)
+    sonar_draw = lambda twin: twin.sonar.rng.bit_generator.state  # noqa: E731 (the seed's use: the sonar's jitter)
+    run_seeded = context.make_twin(TwinConfig(), "run")
+    assert run_seeded.config.seed == 7
+    assert sonar_draw(run_seeded) == sonar_draw(Twin(TwinConfig(seed=7))) != sonar_draw(Twin(TwinConfig()))
+    assert context.make_twin(TwinConfig(seed=2), "own").config.seed == 2
+    assert context.configure(TwinConfig(seed=0)).seed == 0  # an explicit 0 is the experiment's, not the default
+    assert Twin(TwinConfig()).config.seed == 0  # made directly: seed 0
 
 
 def test_a_failed_experiment_keeps_its_partial_outputs(tmp_path, monkeypatch):

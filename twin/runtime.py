@@ -72,7 +72,9 @@ class TwinConfig:
     arena: str = "open"
     floor: str = "tile"
     start_pose: tuple[float, float, float] | None = None  # x, y, yaw in the arena (default: the arena's)
-    seed: int = 0
+    # The sensors' noise seed. None (the default): the run's, which an experiment's context
+    # (experiments/context.py ExperimentContext.configure) puts in; a twin made directly takes 0.
+    seed: int | None = None
     drive_case: str = "2"  # §7.2: case 2 for Position Control
     align_steering: bool = False  # run the chip's 8.4 s Align (True) or start aligned at home
     eeruf: EERUFParams = field(default_factory=EERUFParams)
@@ -142,6 +144,8 @@ class GroundTruth:
 class Twin:
     def __init__(self, config: TwinConfig = TwinConfig(), params: RobotParams = DEFAULT_PARAMS,
                  scene: Scene | None = None):
+        if config.seed is None:
+            config = dataclasses.replace(config, seed=0)
         if not whole_number(config.seed) or config.seed < 0:
             raise ValueError(f"the seed must be a whole number, at least 0, got {config.seed!r}")
         self.config = config

@@ -57,7 +57,7 @@ def run_variant(context: ExperimentContext, variant: str, seconds: float,
                 listen: Callable[[Twin], None] | None = None) -> tuple[MappingResult, BehaviourMapper, Twin]:
     """The mapping run; ``listen(twin)`` may attach the experimenter's listeners first."""
     arena, start, delta, mode = VARIANTS[variant]
-    config = TwinConfig(arena=arena, floor="tile", seed=context.seed,
+    config = TwinConfig(arena=arena, floor="tile",
                         start_pose=None if start is None else (start[0], start[1], 0.0),
                         eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
     twin = context.make_twin(config, f"mapping_{variant}")

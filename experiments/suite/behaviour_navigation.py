@@ -141,7 +141,7 @@ def _in_order_run(context: ExperimentContext, variant: str, topomap: TopoMap, k:
     """The saved map loaded on a fresh twin at the start; the nodes in order of creation,
     ``visits`` in all (None: each once); what ended the run."""
     arena, start, _, mode = VARIANTS[variant]
-    config = TwinConfig(arena=arena, floor="tile", seed=context.seed,
+    config = TwinConfig(arena=arena, floor="tile",
                         start_pose=None if start is None else (start[0], start[1], 0.0),
                         eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
     twin = context.make_twin(config, f"navigation_{variant}_k{k:g}")

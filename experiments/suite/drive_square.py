@@ -78,7 +78,7 @@ def section(r: DriveSquareResult) -> list[str]:
            full={"side_m": SIDE_M}, quick={"side_m": QUICK_SIDE_M}, report=section)
 def run(context: ExperimentContext, side_m: float) -> DriveSquareResult:
     side = side_m
-    config = TwinConfig(arena="rectangle", floor="tile", seed=context.seed, drive_case="3",
+    config = TwinConfig(arena="rectangle", floor="tile", drive_case="3",
                         start_pose=(-0.5, -0.5, 0.0), eeruf=EERUFParams(period_s=0.2))
     twin = context.make_twin(config, "drive_square")
     counts_per_m = twin.params.odometry.counts_per_m

@@ -136,7 +136,7 @@ def moving_readings(context: ExperimentContext, period_s: float, compensate: boo
                     speed_reg: int = SPEED_REG) -> list[tuple[float, bool]]:
     """Every reading judged (its range, whether EERUF accepted it) while the robot drives towards
     the rectangle's wall at ``speed_reg`` counts per sample (0: standing)."""
-    config = TwinConfig(arena="rectangle", floor="tile", seed=context.seed, start_pose=(-0.6, 0.0, 0.0),
+    config = TwinConfig(arena="rectangle", floor="tile", start_pose=(-0.6, 0.0, 0.0),
                         eeruf=EERUFParams(period_s=period_s, compensate_velocity=compensate))
     twin = Twin(context.configure(config), context.params)  # not recorded: the rig and the moving runs
     rounds = []
@@ -158,7 +158,7 @@ def room(surface: str):
 
 def standing_rejection(context: ExperimentContext, surface: str, period_s: float) -> float | None:
     """The fraction of readings EERUF rejects, the robot standing in ``room(surface)``."""
-    config = context.configure(TwinConfig(arena="rectangle", floor="tile", seed=context.seed,
+    config = context.configure(TwinConfig(arena="rectangle", floor="tile",
                                           eeruf=EERUFParams(period_s=period_s)))
     twin = Twin(config, context.params, scene=load_scene(room(surface), floor_of(config), context.params))
     rounds = []

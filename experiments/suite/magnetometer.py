@@ -68,7 +68,7 @@ def section(r: MagnetometerResult) -> list[str]:
 def run(context: ExperimentContext) -> MagnetometerResult:
     # The head sweeps 315 degrees: the robot is placed turned 45 degrees to the field, so the 45
     # degrees the head cannot reach fall between the four extremes the calibration needs.
-    twin = context.make_twin(TwinConfig(arena="open", floor="tile", seed=context.seed,
+    twin = context.make_twin(TwinConfig(arena="open", floor="tile",
                                         start_pose=(0.0, 0.0, math.radians(PLACEMENT_YAW_DEG))), "magnetometer")
     head = twin.head_driver
     # home the head to its limit (the infrared pair at the end of its travel)

@@ -45,9 +45,10 @@ QUICK_VISITS = 3
 NAVIGATION_LIMIT_S = 2400.0  # CHOSEN: give up a navigation run after this (the visits made are reported)
 
 
-def _config(context: ExperimentContext, variant: str) -> TwinConfig:
+def _config(variant: str) -> TwinConfig:
+    """The variant's twin (the run's seed and overrides are added by ``context.make_twin``)."""
     arena, start, _, _, mode = VARIANTS[variant]
-    return TwinConfig(arena=arena, floor="tile", seed=context.seed,
+    return TwinConfig(arena=arena, floor="tile",
                       start_pose=None if start is None else (start[0], start[1], 0.0),
                       eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
 
@@ -75,7 +76,7 @@ class MeshSearchResult(SearchedMap):
 def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tuple[SearchedMap, MeshSearch, list, object]:
     """The mapping run: until no potential vertex remains or the limit."""
     _, _, spacing, clearance, _ = VARIANTS[variant]
-    twin = context.make_twin(_config(context, variant), f"mesh_search_{variant}")
+    twin = context.make_twin(_config(variant), f"mesh_search_{variant}")
     robot = SearchBehaviour(twin.robot, spacing, clearance, twin.config.arena)
     twin.robot.install(robot)
     twin.host.keep_rounds = False
@@ -107,7 +108,7 @@ def navigate(context: ExperimentContext, variant: str, topomap: TopoMap, k: floa
              visits: int) -> tuple[NavigationSummary, list]:
     """A navigation run on the map from the start, correcting with K_xy = K_theta = k; per-visit
     errors against the ground truth."""
-    twin = context.make_twin(_config(context, variant), f"mesh_navigation_{variant}_k{k:g}")
+    twin = context.make_twin(_config(variant), f"mesh_navigation_{variant}_k{k:g}")
     rows: list[dict] = []
     robot = NodeVisitor(twin.robot, copy.deepcopy(topomap), in_turn(sorted(topomap.nodes)), visits, lambda visit: (k, k),
                         on_visit=truth_scorer(twin, rows))

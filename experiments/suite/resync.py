@@ -144,7 +144,7 @@ def run(context: ExperimentContext, disturbance: str, visits: int, disturb_after
     if disturbance not in DISTURBANCES:
         raise ValueError(f"unknown disturbance {disturbance!r}; known: {', '.join(DISTURBANCES)}")
     dx, dy, dtheta = DISTURBANCES[disturbance]
-    config = TwinConfig(arena="rectangle", floor="tile", seed=context.seed, start_pose=(*START_XY, 0.0),
+    config = TwinConfig(arena="rectangle", floor="tile", start_pose=(*START_XY, 0.0),
                         eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode="long"))
     twin = context.make_twin(config, f"resync_{disturbance}")
     twin.host.keep_rounds = False

@@ -58,7 +58,7 @@ def oscillates(span_counts: int, sign_change_fraction: float) -> bool:
 
 
 def trial(context: ExperimentContext, floor: str, gain: int, record_s: float):
-    twin = context.make_twin(TwinConfig(arena="open", floor=floor, seed=context.seed), f"{floor}_k{gain}")
+    twin = context.make_twin(TwinConfig(arena="open", floor=floor), f"{floor}_k{gain}")
     twin.steering.set_filter(gain, 0, 0)
     twin.run_for(0.3)
     trace = trace_chip(twin, twin.steer_chip)

@@ -65,7 +65,7 @@ def step_figures(t, y, final=None) -> StepFigures:
 
 
 def step_on_twin(context: ExperimentContext, case: str, seconds: float, floor: str = "tile"):
-    twin = context.make_twin(TwinConfig(arena="open", floor=floor, seed=context.seed, drive_case=case), f"case{case}")
+    twin = context.make_twin(TwinConfig(arena="open", floor=floor, drive_case=case), f"case{case}")
     twin.run_for(0.2)
     counts_per_m = twin.params.odometry.counts_per_m
     start = twin.drive.read_position()

@@ -41,7 +41,7 @@ def moving_mean(x: np.ndarray, samples: int) -> np.ndarray:
 
 
 def run_case(context: ExperimentContext, case: str, distance_m: float, max_velocity: int):
-    twin = context.make_twin(TwinConfig(arena="open", floor="tile", seed=context.seed, drive_case=case), f"case{case}")
+    twin = context.make_twin(TwinConfig(arena="open", floor="tile", drive_case=case), f"case{case}")
     twin.run_for(0.2)
     e = twin.params.odometry.counts_per_m
     start = twin.drive.read_position()
