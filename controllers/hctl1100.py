@@ -373,10 +373,6 @@ class HCTL1100:
         """The STOP pin: in Integral Velocity mode the velocity is brought to zero."""
         self.stop_asserted = bool(asserted)
 
-    def index_pulse(self) -> None:
-        """The encoder's index: resets the commutator's ring counter at the present position."""
-        self.ring_origin = self.counter
-
     # ---------------------------------------------------------------------- status
 
     @property

@@ -210,6 +210,3 @@ class MotionController:
     def read_status(self) -> ChipStatus:
         raw = self.chip.read(Reg.STATUS)
         return ChipStatus(raw, bool(raw & 0x10), bool(raw & 0x20), not raw & 0x40, not raw & 0x80)
-
-    def read_motor_command(self) -> int:
-        return to_signed(self.chip.read(Reg.MOTOR_COMMAND) - 0x80, 8)

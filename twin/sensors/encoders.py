@@ -1,5 +1,6 @@
-"""Quadrature encoders and the two infrared index sensors, quantised as the hardware counts
-(§6.3, §6.4.3-4, sensors.md)."""
+"""Quadrature encoders, quantised as the hardware counts, and the infrared pair at the head's
+limit (§6.3, §6.4.3-4, sensors.md). The wheel-angle index (robot.md) is not modelled: nothing
+in the twin reads it (the steering starts aligned at home, or by the steering chip's Align)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,6 @@ import numpy as np
 from controllers.compiled import new_record, njit, record_property
 from model.params import RobotParams
 
-INDEX_HALF_WIDTH_RAD = math.radians(0.5)  # CHOSEN: the index slot's width seen by the IR pair
 HEAD_LIMIT_MARGIN_RAD = math.radians(0.5)  # CHOSEN: the limit plate interrupts the beam this far from the stop
 
 # The two encoders' record: counts per radian of each shaft and the shaft's joint in qpos.
@@ -51,7 +51,6 @@ class Encoders:
         adr = lambda name: int(model.joint(name).qposadr[0])  # noqa: E731
         self.record = new_record(ENCODERS_RECORD)
         self.record["odometry_address"], self.record["steering_address"] = adr("odometry_wheel"), adr("steer_motor")
-        self._steer_1 = adr("steer_1")
         self._head = adr("head")
         self.odometry_counts_per_rad = params.odometry.encoder_counts_per_rev / (2 * math.pi)
         self.steering_counts_per_rad = params.steering.encoder_counts_per_rev / (2 * math.pi)
@@ -64,11 +63,6 @@ class Encoders:
     def steering_counts(self, data: mujoco.MjData) -> int:
         """360 slots in quadrature on the stepper shaft: 1440 counts a revolution."""
         return int(steering_count(self.record, data.qpos))
-
-    def wheel_index(self, data: mujoco.MjData) -> bool:
-        """The IR pair over the index disk on wheel 1's steering shaft: the wheels point along x."""
-        angle = (data.qpos[self._steer_1] + math.pi) % (2 * math.pi) - math.pi
-        return abs(angle) < INDEX_HALF_WIDTH_RAD
 
     def head_at_limit(self, data: mujoco.MjData) -> bool:
         """The IR pair at the head's limit of rotation (its clockwise end)."""

@@ -54,14 +54,6 @@ def field_from_counts(counts: float, sensor: FluxgateSensor, coefficients: tuple
     return linearised_field_oe(counts, sensor.name, coefficients)
 
 
-def heading_from_counts(count_a: float, count_b: float,
-                        coefficients: dict[str, tuple[float, float, float]] = THESIS_COEFFICIENTS) -> float:
-    """The field's angle relative to the head, alpha = atan(-H_a / H_b), four-quadrant (§7.4)."""
-    ha = field_from_counts(count_a, SENSOR_A, coefficients["A"])
-    hb = field_from_counts(count_b, SENSOR_B, coefficients["B"])
-    return math.atan2(-ha, hb)
-
-
 @dataclass(frozen=True)
 class MagnetometerParams:
     window_s: float = 0.04  # §6.4.7
