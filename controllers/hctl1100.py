@@ -17,7 +17,7 @@ Behaviour the data sheet leaves open, and what this emulator does (each is teste
   K_a = 24 V / 200 counts implies it); the sign pin carries the sign.
 * Acceleration registers (R27H:R26H): 8.8 fixed point, counts per sample squared: the
   thesis's "acceleration 1" is the least significant bit, 1/256 count/sample^2 =
-  0.0886 m/s^2 on the drive (10575 counts/m, 2.048 ms): reaching velocity 7 takes 3.7 s
+  0.0881 m/s^2 on the drive (10575 counts/m, 2.048 ms): reaching velocity 7 takes 3.7 s
   and 0.59 m, so the thesis's 1.5 m run reaches it, as §7.2 says. (Were "1" the integer bit,
   the robot would have to accelerate at 23 m/s^2.)
 * Profile generator (trapezoidal, integral velocity): velocity and position are accumulated

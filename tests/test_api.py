@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from model.params import DEFAULT_PARAMS
-from twin.api import SynchroDrive
+from twin.api import STEER_SETTLED_COUNTS, SynchroDrive
 
 
 def test_drive_and_steer_in_metres_and_radians():
@@ -19,12 +19,17 @@ def test_drive_and_steer_in_metres_and_radians():
     t = robot.truth()
     assert math.hypot(t.xy_m[0] - start[0], t.xy_m[1] - start[1]) == pytest.approx(0.5, abs=0.01)
     assert robot.sensors().odometry_m[0] == pytest.approx(0.5, abs=0.005)
-    # the chip's steps: whole counts a sample for the speed, 1/256 count a sample squared
+    # the chip's steps: whole counts a sample for the speed, 1/256 count a sample squared for the
+    # acceleration (its register's least significant bit, 0.0881 m/s^2 on the drive)
     e, T = DEFAULT_PARAMS.odometry.counts_per_m, DEFAULT_PARAMS.controller.chip_period_s
     assert speed == pytest.approx(round(0.2 * e * T) / (e * T)) and abs(speed - 0.2) < 0.025
-    assert abs(acceleration - 0.35) < 0.35 / 256 / (e * T * T) * 256 * 0.5 + 1e-9
+    step = 1 / (256 * e * T * T)
+    assert step == pytest.approx(0.0881, abs=5e-5)
+    assert robot.twin.drive_chip.accel_reg == round(0.35 / step) == 4  # what the chip was given
+    assert acceleration == pytest.approx(4 * step) and abs(acceleration - 0.35) <= step / 2  # within half a step
     given = robot.steer(math.pi / 2)
-    assert given == pytest.approx(math.pi / 2) and robot.sensors().wheel_angle_rad == pytest.approx(math.pi / 2, abs=1e-3)
+    settled_rad = math.radians(STEER_SETTLED_COUNTS / DEFAULT_PARAMS.steering.counts_per_wheel_degree)  # steer's own "settled"
+    assert given == pytest.approx(math.pi / 2) and abs(robot.sensors().wheel_angle_rad - math.pi / 2) <= settled_rad + 1e-9
     robot.drive(0.3)
     t2 = robot.truth()
     assert t2.xy_m[1] - t.xy_m[1] == pytest.approx(0.3, abs=0.01) and abs(t2.xy_m[0] - t.xy_m[0]) < 0.01

@@ -107,18 +107,26 @@ def test_a_seed_repeats_its_episode_and_another_differs():
     assert not np.array_equal(a[0], c[0])  # another seed, another goal
 
 
-def test_observations_are_the_robots_own():
-    env = SynchroDriveEnv("explore", seed=0)
-    assert set(env.observation_spec()) == set(ROBOT_OBSERVATIONS)  # explore tells the robot nothing more
+@pytest.mark.parametrize("task", ["explore", "reach_goal"])
+def test_observations_are_the_robots_own(task):
+    env = SynchroDriveEnv(task, seed=0)
+    assert set(env.observation_spec()) == set(ROBOT_OBSERVATIONS) | set(env.task.observation_shapes())
     step = env.reset()
     for _ in range(8):
         step = env.step([0.2, 0.0, 0.5])
     o = step.observation
-    truth = env.twin.truth.xy
     assert o["odometry"][0] > 0.2  # it drove
-    assert not np.allclose(o["odometry"][:2], truth)  # odometry starts at zero, not at the arena's position
     assert abs(o["head_angle_rad"][0] - 0.5) < math.radians(0.75)  # the head went where it was sent
     assert o["sonar_valid"].sum() > 0 and 0.4 < np.hypot(*o["magnetometer_oe"]) < 0.6  # the sensors read
+    # The experimenter moves the robot 30 cm and turns it 40 degrees, unseen by its encoders,
+    # before its sensors read again: what the robot's computer has is unchanged, so is every
+    # observation; an observation drawn from the truth would move with it.
+    before = {name: value.copy() for name, value in env._observation().items()}
+    truth = (*env.twin.truth.xy, env.twin.truth.yaw)
+    env.twin.displace_robot(0.2, -0.22, math.radians(40))
+    assert np.hypot(env.twin.truth.xy[0] - truth[0], env.twin.truth.xy[1] - truth[1]) > 0.29
+    after = env._observation()
+    assert set(after) == set(before) and all(np.array_equal(after[name], before[name]) for name in before)
 
 
 def test_a_hand_written_controller_reaches_the_goal():
