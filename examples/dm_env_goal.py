@@ -1,5 +1,6 @@
 """A hand-written controller in the loop through dm_env: head for the goal (it is given in the
-odometric frame), slow down near it, back away from a bump. One episode of the reach-goal task.
+odometric frame) and slow down near it. It does not look at the sonar or the bumpers: a bump
+ends the episode with a penalty (envs/tasks.py). One episode of the reach-goal task.
 
     python examples/dm_env_goal.py [--seed 0]
 """
