@@ -25,7 +25,6 @@ counts and +/-2 degrees.
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
 from functools import partial
 from typing import Callable
@@ -35,10 +34,9 @@ import numpy as np
 
 from controllers.hctl1100 import Reg
 from experiments.context import ExperimentContext
-from experiments.suite.magnetometer import run as magnetometer_sweep
-from experiments.suite.sonar_accuracy import read as sonar_reading
-from experiments.suite.step_response import StepFigures, step_figures, step_on_twin
-from experiments.registry import SUITE
+from experiments.suite.magnetometer import calibrate_from_head_sweep
+from experiments.suite.sonar_accuracy import mean_range_to_wall
+from experiments.suite.step_response import StepFigures, measure_step
 from model import thesis
 from model.arenas import FLOOR_TYPES, FloorType
 from model.drive_motor import drive_motor_constants
@@ -138,8 +136,7 @@ def measure_case1_step(params: RobotParams) -> StepFigures:
     """The case-1 0.1 m step (§7.2a) on the twin, as long as the experiment records it: its
     figures, the rise to the first crossing of the final value (the thesis's own, RESULTS.md)."""
     context = ExperimentContext(out_dir=Path("."), rerun=False, progress=False, params=params)
-    t, y, _, _ = step_on_twin(context, "1", SUITE["step-response"].full["record_s"])
-    return step_figures(t, y)
+    return measure_step(context, "1")
 
 
 def run_tasks(tasks: dict, engine=None, progress: Callable[[int, int], None] | None = None) -> dict:
@@ -261,8 +258,7 @@ def fit_tile_spin(params: RobotParams, start: float | None = None) -> Fit:
 
 
 def _magnetometer_figures():
-    with tempfile.TemporaryDirectory() as tmp:
-        return magnetometer_sweep(ExperimentContext(out_dir=Path(tmp), rerun=False, progress=False))
+    return calibrate_from_head_sweep(ExperimentContext(out_dir=Path("."), rerun=False, progress=False))
 
 
 def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=None,
@@ -334,7 +330,7 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
     results.append(TargetResult(f"magnetometer angle error after calibration (§7.4: +/-{bound:g} degrees)", bound,
                                 sweep.max_abs_angle_error_deg, "deg", 0.0, False, upper_bound=True))
     worst = thesis.SONAR_SHORT_ERROR_AT_10_CM_M
-    short_error = sonar_reading(thesis.SONAR_MIN_RANGE_SHORT_M, "short", 0)
+    short_error = mean_range_to_wall(thesis.SONAR_MIN_RANGE_SHORT_M, "short", 0)
     results.append(TargetResult(f"sonar short-mode error at 10 cm (Fig 7.6: at most {100 * worst:.2f} cm)", worst,
                                 None if short_error is None else short_error - thesis.SONAR_MIN_RANGE_SHORT_M, "m",
                                 0.0, False, band=(worst, 0.0)))

@@ -66,6 +66,21 @@ def section(r: MagnetometerResult) -> list[str]:
 @SUITE.add("magnetometer", chapter=7, place="7.4", title="§7.4 Magnetometer calibration (Fig 7.9-7.11)",
            summary="§7.4 Fig 7.9-7.11: head sweep, counts, the robot's calibration, angle error", report=section)
 def run(context: ExperimentContext) -> MagnetometerResult:
+    result, plotted = _sweep_and_calibrate(context)
+    _plot(context.out_dir, *plotted)
+    return result
+
+
+def calibrate_from_head_sweep(context: ExperimentContext) -> MagnetometerResult:
+    """One head sweep on a twin made through ``context`` and the robot's own calibration of its
+    counts (§7.4): each sensor's T0, Tmax and Tmin, the coefficients solved from them, the
+    largest angle error after calibration. Calibration checks its targets with it
+    (calibration/targets.py); nothing is written."""
+    return _sweep_and_calibrate(context)[0]
+
+
+def _sweep_and_calibrate(context: ExperimentContext) -> tuple[MagnetometerResult, tuple]:
+    """The result and what its plot draws (head angles, both sensors' counts and fields, the error)."""
     # The head sweeps 315 degrees: the robot is placed turned 45 degrees to the field, so the 45
     # degrees the head cannot reach fall between the four extremes the calibration needs.
     twin = context.make_twin(TwinConfig(arena="open", floor="tile",
@@ -109,8 +124,8 @@ def run(context: ExperimentContext) -> MagnetometerResult:
     alpha = np.arctan2(-ha, hb)  # §7.4: alpha = atan(-H_a / H_b); the field is alpha + 90 degrees from the head's x
     error = np.degrees((alpha + math.pi / 2 - np.array(true_phi) + math.pi) % (2 * math.pi) - math.pi)
     error -= np.mean(error)  # the angle is relative (the calibration has no absolute reference)
-    _plot(context.out_dir, np.degrees(angles), counts_a, counts_b, ha, hb, error)
-    return MagnetometerResult(figures, coefficients, float(np.abs(error).max()), len(angles))
+    return (MagnetometerResult(figures, coefficients, float(np.abs(error).max()), len(angles)),
+            (np.degrees(angles), counts_a, counts_b, ha, hb, error))
 
 
 def _plot(out_dir, angles, counts_a, counts_b, ha, hb, error) -> None:

@@ -100,8 +100,11 @@ def section(r: SonarAccuracyResult) -> list[str]:
                    "![sonar accuracy](sonar-accuracy/sonar_accuracy.png)"]
 
 
-def read(distance: float, mode: str, seed: int, surface=CARDBOARD, width_m: float = 3.0) -> float | None:
-    scene = load_scene(target_wall_arena(float(distance), surface=surface, width_m=width_m), "tile")
+def mean_range_to_wall(distance_m: float, mode: str, seed: int, surface=CARDBOARD, width_m: float = 3.0) -> float | None:
+    """Sensor 1's range (m) to a wall ``distance_m`` away square on (``surface``, ``width_m``
+    wide), in ``mode`` ("short" or "long"): the mean of FIRINGS readings (None: none echoed). The
+    experiment's grid and calibration's check at 10 cm (calibration/targets.py) both read so."""
+    scene = load_scene(target_wall_arena(float(distance_m), surface=surface, width_m=width_m), "tile")
     data = scene.make_data()
     sonar = SonarArray(scene.model, seed=seed)
     values = []
@@ -127,7 +130,7 @@ def run(context: ExperimentContext, distances_m: tuple[float, ...], reach_m: tup
         if rec is not None:
             rec.log(f"/sonar_accuracy/{mode}/error_m", rr.SeriesPoints(names=f"{mode} mode error (m)"), static=True)
         for d in distances_m:
-            r = read(d, mode, context.seed)
+            r = mean_range_to_wall(d, mode, context.seed)
             error = None if r is None else r - float(d)
             errors.append((float(d), error))
             if rec is not None and error is not None:
@@ -146,7 +149,7 @@ def run(context: ExperimentContext, distances_m: tuple[float, ...], reach_m: tup
 def measure_reach(mode: str, surface, distances_m: tuple[float, ...], seed: int) -> ModeReach:
     errors = []
     for d in distances_m:
-        r = read(d, mode, seed, surface, REACH_WALL_WIDTH_M)
+        r = mean_range_to_wall(d, mode, seed, surface, REACH_WALL_WIDTH_M)
         errors.append((float(d), None if r is None else r - float(d)))
     within = [d for d, e in errors if e is not None and abs(e) <= REACH_ERROR_M]
     return ModeReach(errors, max(within) if within else None)

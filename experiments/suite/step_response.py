@@ -21,6 +21,7 @@ from twin.runtime import TwinConfig
 
 STEP_M = STEP_CASE_1["step_m"]  # §7.2a
 CASES = ("1", "2", "3")
+RECORD_S = 3.0  # CHOSEN: each step recorded this long in the full run
 
 
 @dataclass
@@ -64,7 +65,16 @@ def step_figures(t, y, final=None) -> StepFigures:
                        float(t[reached[0]]) if len(reached) else None)
 
 
-def step_on_twin(context: ExperimentContext, case: str, seconds: float, floor: str = "tile"):
+def measure_step(context: ExperimentContext, case: str, seconds: float = RECORD_S, floor: str = "tile") -> StepFigures:
+    """The figures of the 0.1 m step (§7.2a) in compensator ``case`` on ``floor``, recorded for
+    ``seconds``, on a twin made through ``context`` (its parameters, seed and overrides): what
+    calibration fits the case-1 target to (calibration/targets.py)."""
+    t, y, _, _ = _step_on_twin(context, case, seconds, floor)
+    return step_figures(t, y)
+
+
+def _step_on_twin(context: ExperimentContext, case: str, seconds: float, floor: str = "tile"):
+    """One case's step: the times, the odometry's position and the truth's (m from the start), the motor command."""
     twin = context.make_twin(TwinConfig(arena="open", floor=floor, drive_case=case), f"case{case}")
     twin.run_for(0.2)
     counts_per_m = twin.params.odometry.counts_per_m
@@ -137,11 +147,11 @@ def carpet_verdict(r: StepResponseResult) -> str:
 
 @SUITE.add("step-response", chapter=7, place="7.2a", title="§7.2a Step response of the drive (Fig 7.2)",
            summary="§7.2a Fig 7.2: a 0.1 m position step, cases 1, 2, 3, beside the linear model",
-           full={"record_s": 3.0}, quick={"record_s": 1.5}, report=section, variant={"floor": "tile"})
+           full={"record_s": RECORD_S}, quick={"record_s": 1.5}, report=section, variant={"floor": "tile"})
 def run(context: ExperimentContext, record_s: float, floor: str) -> StepResponseResult:
     cases, model, traces = {}, {}, {}
     for case in CASES:
-        t, y, truth, mc = step_on_twin(context, case, record_s, floor)
+        t, y, truth, mc = _step_on_twin(context, case, record_s, floor)
         traces[case] = (t, y, truth, mc)
         cases[case] = TwinStep(**vars(step_figures(t, y)), final_value_truth_m=float(truth[-1]),
                                saturated_s=float(np.sum(np.abs(mc) >= 100) * (t[1] - t[0])),
@@ -155,7 +165,7 @@ def run(context: ExperimentContext, record_s: float, floor: str) -> StepResponse
 
 SUITE.add("step-response-carpet", chapter=7, place="7.2a", title="§7.2a Step response of the drive on carpet",
           summary="§7.2a on the carpet: the same 0.1 m step, cases 1, 2, 3 (a prediction)",
-          full={"record_s": 3.0}, quick={"record_s": 1.5}, report=section, variant={"floor": "carpet"})(run)
+          full={"record_s": RECORD_S}, quick={"record_s": 1.5}, report=section, variant={"floor": "carpet"})(run)
 
 
 def control_step(case: str, t: np.ndarray):
