@@ -26,14 +26,15 @@ FAST = "step-response"  # quick: three 1.5 s steps, about two seconds a run
 
 
 def test_an_override_reaches_the_physics(tmp_path):
-    """Half the gearbox friction: the case-1 step's overshoot moves by points (it is the fitted
-    figure), the dead band halves and the loop comes to rest elsewhere."""
+    """Half the gearbox friction: the case-1 step's overshoot moves (0.7 points at the sysid fit,
+    whose friction the speed and T_M pin through K and R as much as the step does), the dead band
+    halves and the loop comes to rest elsewhere."""
     half = DEFAULT_PARAMS.drive.gearbox_friction_nm / 2
     committed = run_experiment(FAST, tmp_path / "a", quick=True, rerun=False, progress=False)
     lighter = run_experiment(FAST, tmp_path / "b", quick=True, rerun=False, progress=False,
                              overrides=[f"drive.gearbox_friction_nm={half}"])
     a, b = committed.cases["1"], lighter.cases["1"]
-    assert abs(a.overshoot_pct - b.overshoot_pct) > 2.0
+    assert abs(a.overshoot_pct - b.overshoot_pct) > 0.3
     assert b.friction_dead_band_m == pytest.approx(a.friction_dead_band_m / 2, rel=1e-9)
     assert abs(a.final_value_m - b.final_value_m) > 1e-3
     run = json.loads((tmp_path / "b" / "metrics.json").read_text())["run"]
@@ -139,7 +140,7 @@ def test_a_sweep_writes_the_table_the_summary_and_the_plots(four_runs):
     assert [t["run"] for t in table] == [r["run"] for r in rows]
     assert table[0]["cases.1.overshoot_pct"] == pytest.approx(float(rows[0]["cases.1.overshoot_pct"]), rel=1e-12)
     by_friction = {float(r["drive.gearbox_friction_nm"]): float(r["cases.1.overshoot_pct"]) for r in rows}
-    assert abs(by_friction[0.05] - by_friction[0.1]) > 2.0  # the physics, through the sweep
+    assert abs(by_friction[0.05] - by_friction[0.1]) > 0.3  # the physics, through the sweep (0.56 points)
     summary = (out / "summary.md").read_text()
     assert "## By drive.gearbox_friction_nm" in summary and "| cases.1.overshoot_pct | 0.05 | 2 |" in summary
     assert (out / "summary.png").stat().st_size > 10_000
