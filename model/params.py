@@ -445,9 +445,17 @@ class SimulationParams:
     # rubber's hysteresis; enough to stop the stuck patch ringing, below the step's bound).
     patch_spin_compliance_rad: float = 0.02
     patch_spin_damping_ratio: float = 0.5
-    # MuJoCo's ratio of frictional to normal constraint impedance (its default 1; higher makes
-    # friction stiffer, elliptic cones only) and its no-slip post-iterations (default 0).
-    contact_impratio: float = 1.0
+    # MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones only; higher makes
+    # friction stiffer) and its no-slip post-iterations (default 0). MuJoCo's soft friction
+    # yields a creep, a slip speed in proportion to the tangential force, however far below
+    # mu N: at its default 1 the tyres creep sideways under the reaction of the stepper's torque
+    # and of the patches' held twist, and the frame turns by that creep (after a 180-degree
+    # turn on the spot, 1.07 degrees on tile and 1.44 on carpet at 4.5 s, still turning while
+    # the twin stands: 1.19 and 1.72 at 9 s). A tyre on a hard floor does not creep below its
+    # sliding friction. CHOSEN: 100 (MuJoCo Menagerie's quadrupeds' value, "to limit slipping"):
+    # the frame turns 0.019 degrees on tile, 0.115 on carpet (0.003 and 0.09 at 1000, so the rest
+    # is no longer the creep); it costs about a quarter more solver work a step than 1.
+    contact_impratio: float = 100.0
     noslip_iterations: int = 0
 
     def validate(self) -> None:
