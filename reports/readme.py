@@ -156,6 +156,14 @@ def turn_test_rows(f: Figures) -> list[tuple[str, str, str]]:
     loop_off = (f"frame yaw {yaws} degrees ({floors}); the odometry wheel dragged {dragged} counts"
                 + "".join(f"; on {floor} the wheels turn only {turned:.0f} of {turn:.0f} degrees in the record"
                           for floor, turned in short))
+    if f.has("turn-test", "creeping.smooth.frame_yaw_deg"):
+        torque = " / ".join(f"{off(floor, 'peak_patch_torque_nm'):.2f}" for floor in TURN_FLOORS)
+        grip = " / ".join(f"{off(floor, 'lateral_grip_nm'):.1f}" for floor in TURN_FLOORS)
+        creep = " / ".join(f"{e('turn-test', f'creeping.{floor}.frame_yaw_deg'):.2f}" for floor in TURN_FLOORS)
+        pinned = max(off(floor, "frame_yaw_deg") for floor in TURN_FLOORS) >= 0.5
+        loop_off += (f"; the patches put at most {torque} N m on the frame against the tyres' grip of {grip} N m; "
+                     f"a creeping contact (MuJoCo's default impedance) would turn it {creep} degrees"
+                     + ("" if pinned else " (**differs**: the grip holds the frame)"))
     errors = " and ".join(" / ".join(str(case(floor, c, "max_abs_error_counts")) for c in "123") for floor in TURN_FLOORS)
     inside = all(case(floor, c, "max_abs_error_counts") < case(floor, c, "dead_band_counts")
                  for floor in TURN_FLOORS for c in "123")

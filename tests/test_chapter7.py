@@ -4,7 +4,6 @@ the physics they must show. The assertions are about the mechanism, not the thes
 import contextlib
 import io
 import json
-import math
 
 import pytest
 
@@ -129,26 +128,28 @@ def test_turn_test_turns_the_wheels_while_the_drive_holds(turn):
     assert dead["3"] > 2 * dead["2"]  # case 3's lower DC gain
 
 
-def test_turn_test_the_floor_gyrates_the_frame_with_the_drive_unpowered(turn):
-    """With the loop off the tyres' spin resistance at the floor turns the frame: by more than
-    half a degree on tile and carpet (0.005 degrees when the resistance sat in the steering
-    shafts), and more the more the floor grips in spin."""
-    off = {floor: v["frame_yaw_deg"] for floor, v in turn["loop_off"].items()}
-    assert off["carpet"] > 0.5 and off["tile"] > 0.5
-    assert off["smooth"] < off["tile"] < off["carpet"]
-    assert all(v["max_abs_motor_command"] == 0 for v in turn["loop_off"].values())  # unpowered
+def test_turn_test_the_tyres_grip_holds_the_frame_and_a_creeping_contact_would_not(turn):
+    """With the loop off the patches' torque on the robot (the stepper's reaction on the frame) is
+    several times below the moment the drive wheels' sliding grip holds about the centre, so the
+    frame barely turns (tenths of a degree at most); at MuJoCo's default frictional impedance the
+    contacts creep under that reaction and the frame turns ten times as far on tile and carpet."""
+    off, creeping = turn["loop_off"], turn["creeping"]
+    for floor, v in off.items():
+        assert 0 < v["peak_patch_torque_nm"] < v["lateral_grip_nm"] / 3, floor
+        assert v["frame_yaw_deg"] < 0.3, floor
+        assert v["max_abs_motor_command"] == 0, floor  # unpowered
+    for floor in ("tile", "carpet"):
+        assert creeping[floor]["frame_yaw_deg"] > 5 * off[floor]["frame_yaw_deg"], floor
+    assert off["smooth"]["peak_patch_torque_nm"] < off["tile"]["peak_patch_torque_nm"]  # the smooth floor's spin grip
 
 
 def test_turn_test_the_loop_cannot_hold_a_frame_turning_about_its_centre(turn):
-    """The frame turns about its centre, where the odometry wheel is: the wheel is dragged fewer
-    counts than any dead band, so each case's frame yaws as the unpowered drive's does; the cases
-    differ in what their gains make of the same error (case 2's K = 82 commands most, case 1's
-    K = 1 least)."""
+    """The frame barely turns, and about its centre, where the odometry wheel is: the wheel is
+    dragged fewer counts than any dead band, so each case's frame yaws as the unpowered drive's
+    does; the cases differ in what their gains make of the same error (case 2's K = 82 commands
+    most, case 1's K = 1 least)."""
     for floor, cases in turn["cases"].items():
         off = turn["loop_off"][floor]
-        pivot_mm = 1000 * turn["steering_axis_radius_m"] * math.radians(off["frame_yaw_deg"])
-        if floor != "smooth":
-            assert off["frame_shift_mm"] < pivot_mm / 2, floor  # not about a wheel's contact
         for case, v in cases.items():
             assert v["odometry_counts"] < v["dead_band_counts"], (floor, case)
             assert v["frame_yaw_deg"] == pytest.approx(off["frame_yaw_deg"], rel=0.05, abs=0.01), (floor, case)

@@ -17,8 +17,16 @@ excursion (its encoder's counts at the chip, and its rolled distance, ground tru
 motor's angle (the gearbox's output shaft), the chip's motor command and position error, the
 wheels' steering angle and the least normal load of the four tyres. The result keeps their
 figures (largest and final error, dead band, drive shaft and motor turned, frame yaw, the
-odometry's excursion, the least tyre load), so that the report can say in physics terms what
-the twin predicts about the three cases.
+odometry's excursion, the least tyre load), and the two moments that decide whether the frame
+can gyrate: the largest net torque the tyres' contact patches put on the robot (the stepper's
+reaction on the frame, in the end) and the moment the tyres' sliding grip can hold against it
+about the frame's centre (each drive wheel's mu N at the steering axes' circle, at the loads of
+the turn's start), so that the report can say in physics terms what the twin predicts.
+
+Beside them, per floor, the loop-off turn again with MuJoCo's default frictional impedance
+(``contact_impratio`` 1, the model's is 100, model/params.py): the soft friction then creeps
+under a sustained side load however far below mu N, and the frame turns by that creep; the
+comparison shows how much of a frame's turn is the contact solver's and not the floor's.
 """
 
 from __future__ import annotations
@@ -35,13 +43,15 @@ from controllers.design import friction_dead_band_m
 from experiments.common import tyre_loads_n
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
+from model.arenas import get_floor
 from model.scene import PATCH_TYRES
-from twin.runtime import TwinConfig
+from twin.runtime import Twin, TwinConfig
 
 TURN_DEG = 180.0  # §7.2b
 CASES = ("1", "2", "3")
 FLOORS = ("smooth", "tile", "carpet")  # §7.2b's smooth floor, the reference tile, its high-friction background
 LOOP_OFF = "off"  # the runs' label with the drive loop off
+CREEPING_IMPRATIO = 1.0  # MuJoCo's default frictional impedance: the comparison run's (module docstring)
 SETTLE_S = 0.2  # the twin at rest on its wheels before the turn
 TRACE_DECIMATION = 5  # every 5th chip sample (10 ms) in turn_traces.csv
 TRACES = ("frame_yaw_deg", "frame_shift_mm", "odometry_counts", "odometry_mm", "drive_motor_deg", "drive_shaft_deg",
@@ -68,12 +78,15 @@ class TurnCase:
     least_wheel_load_n: float  # the least normal load of any drive wheel during the record
     least_odometry_load_n: float  # the odometry wheel's least normal load (its spring's)
     dead_band_counts: float | None  # the case's dead band; None with the loop off
+    peak_patch_torque_nm: float  # the largest net torque of the four patches on the robot, about the vertical
+    lateral_grip_nm: float  # the drive wheels' sliding grip's moment about the centre (mu N R, the start's loads)
 
 
 @dataclass
 class TurnTestResult:
     cases: dict[str, dict[str, TurnCase]]  # floor -> case -> figures, the loop holding
     loop_off: dict[str, TurnCase]  # floor -> figures with the drive loop off (motor unpowered)
+    creeping: dict[str, TurnCase]  # floor -> the loop-off turn at MuJoCo's default impedance (impratio 1)
     turn_deg: float
     backlash_deg: float  # the drive train's play at the drive shafts (model/params.py)
     steering_axis_radius_m: float  # the steering axes' circle, near the wheels' contacts (model/params.py)
@@ -140,6 +153,28 @@ def _floor_text(r: TurnTestResult, floor: str) -> str:
     return " ".join(parts)
 
 
+def _grip_text(r: TurnTestResult, floors: list[str]) -> str:
+    """The moments that decide whether the frame can gyrate, per floor."""
+    pairs = ", ".join(f"{r.loop_off[f].peak_patch_torque_nm * 1000:.0f} against {r.loop_off[f].lateral_grip_nm:.2f} N m "
+                      f"({f})" for f in floors)
+    held = all(r.loop_off[f].peak_patch_torque_nm < r.loop_off[f].lateral_grip_nm for f in floors)
+    return ("The moments (loop off): the largest net torque the tyres' patches put on the robot, in mN m, against "
+            f"the moment the drive wheels' sliding grip holds about the centre: {pairs}. "
+            + ("On every floor the grip holds several times what the patches can put on the frame, so the frame "
+               "turns only as far as the contacts yield without sliding." if held else
+               "On a floor where the patches' torque passes the grip the frame must slide round."))
+
+
+def _creep_text(r: TurnTestResult, floors: list[str]) -> str:
+    """How much of the frame's turn the contact solver's creep makes (the comparison runs)."""
+    pairs = ", ".join(f"{r.creeping[f].frame_yaw_deg:.2f} against {r.loop_off[f].frame_yaw_deg:.3f} degrees ({f})"
+                      for f in floors)
+    return (f"With MuJoCo's default frictional impedance (impratio {CREEPING_IMPRATIO:g}, the loop off) the frame "
+            f"turns {pairs} at the model's: a soft friction creeps under the stepper's reaction however far below "
+            "mu N, and that creep, not the floor, would make the turn; the model's friction is stiff enough that "
+            "it no longer does (model/params.py, SimulationParams.contact_impratio).")
+
+
 def section(r: TurnTestResult) -> list[str]:
     rows = ["| floor | run | wheels turned | frame yaw (final) | odometry excursion, counts (truth) | "
             "drive motor turned | largest motor command | error max / final (counts) | dead band (counts) | "
@@ -149,6 +184,7 @@ def section(r: TurnTestResult) -> list[str]:
         for case, v in r.cases[floor].items():
             rows.append(_row(floor, f"case {case}", v))
         rows.append(_row(floor, "loop off", r.loop_off[floor]))
+        rows.append(_row(floor, f"loop off, impratio {CREEPING_IMPRATIO:g}", r.creeping[floor]))
     runs = [v for cases in r.cases.values() for v in cases.values()] + list(r.loop_off.values())
     least = min(min(v.least_wheel_load_n, v.least_odometry_load_n) for v in runs)
     loads = (f"Every tyre keeps the floor through every turn: the least normal load of a drive wheel in any run is "
@@ -156,7 +192,7 @@ def section(r: TurnTestResult) -> list[str]:
              f"{min(v.least_odometry_load_n for v in runs):.1f} N." if least > 0 else
              f"A tyre leaves the floor during a turn (its normal load falls to {least:.1f} N).")
     texts = [line for floor in floors for line in (_floor_text(r, floor), "")]
-    return rows + ["", *texts, loads, "",
+    return rows + ["", *texts, _grip_text(r, floors), "", _creep_text(r, floors), "", loads, "",
                    "![turn test](turn-test/turn_test.png)", "",
                    "The traces, every 10 ms: `turn-test/turn_traces.csv`; in each run's Rerun recording under "
                    "`/signals/turn/`."]
@@ -178,19 +214,26 @@ def run(context: ExperimentContext, record_s: float) -> TurnTestResult:
                 loop_off[floor] = figures
             else:
                 cases[floor][case] = figures
+    creeping = {floor: turn_once(context, floor, LOOP_OFF, record_s, creeping=True)[0] for floor in FLOORS}
     _write_traces(context.out_dir / "turn_traces.csv", traces)
     _plot(context.out_dir / "turn_test.png", traces)
-    return TurnTestResult(cases, loop_off, TURN_DEG, context.params.drive.backlash_deg,
+    return TurnTestResult(cases, loop_off, creeping, TURN_DEG, context.params.drive.backlash_deg,
                           context.params.wheel.triangle_radius_m)
 
 
-def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float):
+def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float, creeping: bool = False):
     """One turn on ``floor`` with the drive holding in ``case``, or the loop off (LOOP_OFF):
-    its figures and its traces."""
+    its figures and its traces. ``creeping``: at MuJoCo's default frictional impedance, a
+    comparison run (not recorded)."""
     loop_on = case != LOOP_OFF
     label = f"{floor}_case{case}" if loop_on else f"{floor}_loop_off"
-    config = TwinConfig(arena="open", floor=floor, seed=context.seed)  # the loop off: the chip's case is idle
-    twin = context.make_twin(dataclasses.replace(config, drive_case=case) if loop_on else config, label)
+    config = TwinConfig(arena="open", floor=floor)  # the loop off: the chip's case is idle
+    config = dataclasses.replace(config, drive_case=case) if loop_on else config
+    if creeping:
+        soft = context.params.with_changes(simulation={"contact_impratio": CREEPING_IMPRATIO})
+        twin = Twin(context.configure(config), soft)
+    else:
+        twin = context.make_twin(config, label)
     twin.run_for(SETTLE_S)
     if not loop_on:
         twin.drive.idle()  # the experimenter unpowers the drive: Init/Idle, motor command zero
@@ -204,6 +247,8 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
     force = np.zeros(6)
     samples: dict[str, list[float]] = {name: [] for name in ("time_s", *TRACES)}
     chip = twin.drive_chip
+    patch_torque = [0.0]
+    grip = get_floor(floor).friction[0] * float(tyre_loads_n(twin, tyres, force)[:-1].sum()) * p.wheel.triangle_radius_m  # the grip's lever: the steering axes' circle
 
     def watch(t: float) -> None:  # just after the chips' own sample at the same instant
         q = twin.data.qpos
@@ -218,6 +263,7 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
         samples["drive_shaft_deg"].append(math.degrees(q[address["drive_shaft_1"]] - start["drive_shaft_1"]))
         samples["steering_deg"].append(math.degrees(q[address["steer_1"]]))
         loads = tyre_loads_n(twin, tyres, force)
+        patch_torque[0] = max(patch_torque[0], abs(float(twin.tyre_patches.torque_nm.sum())))
         samples["least_wheel_load_n"].append(float(loads[:-1].min()))
         samples["odometry_load_n"].append(float(loads[-1]))
 
@@ -237,7 +283,8 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
         odometry_counts=int(peak("odometry_counts")), odometry_mm=peak("odometry_mm"),
         least_wheel_load_n=float(trace["least_wheel_load_n"].min()),
         least_odometry_load_n=float(trace["odometry_load_n"].min()),
-        dead_band_counts=float(friction_dead_band_m(case, p) * p.odometry.counts_per_m) if loop_on else None)
+        dead_band_counts=float(friction_dead_band_m(case, p) * p.odometry.counts_per_m) if loop_on else None,
+        peak_patch_torque_nm=patch_torque[0], lateral_grip_nm=grip)
     return figures, trace
 
 
