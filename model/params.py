@@ -414,6 +414,7 @@ class ControllerParams:
 
 
 SPIN_RESISTANCE_PLACES = ("shafts", "contact", "patch")
+PATCH_LOADS = ("contact", "static")
 
 
 @dataclass(frozen=True)
@@ -445,6 +446,12 @@ class SimulationParams:
     # rubber's hysteresis; enough to stop the stuck patch ringing, below the step's bound).
     patch_spin_compliance_rad: float = 0.02
     patch_spin_damping_ratio: float = 0.5
+    # The load each "patch" tyre's spin resistance follows: "contact" (the model), that tyre's
+    # normal force from its contact at every step; "static", its share of the weight at rest
+    # (model/scene.static_wheel_load_n; the odometry spring's preload for the odometry wheel)
+    # while it touches the floor, so that load transfer cannot move the torque (the drift
+    # budget's "no load following", experiments/suite/drift_budget.py).
+    patch_load: str = "contact"
     # MuJoCo's ratio of frictional to normal constraint impedance (its default 1; higher makes
     # friction stiffer, elliptic cones only) and its no-slip post-iterations (default 0).
     contact_impratio: float = 1.0
@@ -458,6 +465,7 @@ class SimulationParams:
                  "a number from 0 to 2")
         _require(self.spin_resistance in SPIN_RESISTANCE_PLACES, "SimulationParams.spin_resistance",
                  f"one of {', '.join(SPIN_RESISTANCE_PLACES)}")
+        _require(self.patch_load in PATCH_LOADS, "SimulationParams.patch_load", f"one of {', '.join(PATCH_LOADS)}")
         _require(isinstance(self.noslip_iterations, int) and 0 <= self.noslip_iterations <= 100,
                  "SimulationParams.noslip_iterations", "a whole number from 0 to 100")
         _require(self.coupling_timeconst_steps >= 2.0, "SimulationParams.coupling_timeconst_steps",

@@ -1,6 +1,6 @@
 """The tyres' contact-patch spin model (SimulationParams.spin_resistance = "patch", twin/tyre_patch.py):
 the bristle law sticks below breakaway with the stated compliance, slides at mu N above it and
-follows the load; its discretisation is stable on the lightest assembly; in the loop, a steering
+follows the load (or, asked, holds each tyre's load at rest); its discretisation is stable on the lightest assembly; in the loop, a steering
 move gyrates the frame on every floor with no tyre off the floor and no MuJoCo warning."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from model.arenas import FLOOR_TYPES
 from model.params import DEFAULT_PARAMS, ParameterError
 from model.scene import PATCH_TYRES, STEERING_SHAFTS, load_scene, tyre_normal_sensor
 from twin.runtime import Twin, TwinConfig
-from twin.tyre_patch import TYRE_COUNT, TyrePatches
+from twin.tyre_patch import TYRE_COUNT, TyrePatches, apply_patches
 
 PATCH = DEFAULT_PARAMS  # the model's spin resistance (test_the_patch_parameters_are_validated)
 SHAFTS = DEFAULT_PARAMS.with_changes(simulation={"spin_resistance": "shafts"})
@@ -179,3 +179,34 @@ def test_the_patch_parameters_are_validated():
         DEFAULT_PARAMS.with_changes(simulation={"patch_spin_damping_ratio": -0.1})
     with pytest.raises(ParameterError, match="patch_spin_damping_ratio"):
         DEFAULT_PARAMS.with_changes(simulation={"patch_spin_damping_ratio": "high"})
+    assert PATCH.simulation.patch_load == "contact"
+    with pytest.raises(ParameterError, match="SimulationParams.patch_load: one of contact, static"):
+        DEFAULT_PARAMS.with_changes(simulation={"patch_load": "dynamic"})
+
+
+@pytest.mark.parametrize("load", ["contact", "static"])
+def test_a_static_patch_load_holds_the_torque_when_the_contact_load_changes(load):
+    """The loop's step from one state with every contact sensor's load halved: with the load at
+    rest ("static") each tyre's torque is unchanged, the load the static one; with the contact's
+    it follows the sensor."""
+    twin = Twin(TwinConfig(arena="open", floor="tile"), PATCH.with_changes(simulation={"patch_load": load}))
+    patches = twin.tyre_patches
+    twin.run_for(0.2)
+    twin.steering.move_to(round(90 * PATCH.steering.counts_per_wheel_degree))
+    twin.run_for(0.3)  # the tyres turning under load
+    torques, loads = [], []
+    for scale in (1.0, 0.5):
+        record = np.array([patches.record])  # the same state each time
+        sensordata = twin.data.sensordata.copy()
+        sensordata[record["normal_address"][0] + 2] *= scale
+        xfrc = np.zeros_like(twin.data.xfrc_applied)
+        apply_patches(record[0], twin.data.qvel, twin.data.xmat, sensordata, xfrc)
+        torques.append(xfrc[record["body"][0], 5])
+        loads.append(record["normal_n"][0].copy())
+    assert np.all(np.abs(torques[0]) > 0.5 * FLOOR_TYPES["tile"].friction[1] * loads[0])  # twisted well into the law
+    if load == "static":
+        assert np.array_equal(torques[0], torques[1])
+        assert np.array_equal(loads[0], loads[1]) and np.array_equal(loads[0], patches.static_load_n)
+    else:
+        assert np.all(np.abs(torques[1]) < 0.9 * np.abs(torques[0]))
+        assert loads[1] == pytest.approx(loads[0] / 2, rel=1e-12)

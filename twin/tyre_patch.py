@@ -9,7 +9,10 @@ patch's twist ``theta`` about the vertical, with the tyre's spin rate ``omega``:
     torque       = -(k theta + c d theta / dt),  k = mu_spin N / theta_max,  c = 2 zeta sqrt(k J)
 
 ``N`` is that tyre's normal force from MuJoCo's contact at the previous step (a contact sensor,
-model/scene.py), ``mu_spin`` the floor's spin coefficient (m), ``theta_max`` the stated compliance
+model/scene.py); with ``SimulationParams.patch_load = "static"`` it is instead the tyre's load at
+rest (the drive wheels' :func:`model.scene.static_wheel_load_n`, the odometry spring's preload)
+whenever the tyre touches the floor, so that the torque cannot follow load transfer (the drift
+budget's comparison, experiments/suite/drift_budget.py); ``mu_spin`` the floor's spin coefficient (m), ``theta_max`` the stated compliance
 and ``zeta`` the damping ratio (SimulationParams, CHOSEN there), ``J`` the inertia of what the
 tyre's spin turns (the steering assembly's, or the odometry castor's, ``dof_M0``). Below
 breakaway the patch is a spring of stiffness ``k`` (it sticks, twisting at most ``theta_max``);
@@ -48,7 +51,7 @@ import numpy as np
 from controllers.compiled import new_record, njit, record_property
 from model.arenas import FloorType
 from model.params import RobotParams
-from model.scene import PATCH_TYRES, tyre_normal_sensor
+from model.scene import PATCH_TYRES, static_wheel_load_n, tyre_normal_sensor
 
 TYRE_COUNT = len(PATCH_TYRES)
 DAMPING_STEP_BOUND = 0.5  # the largest c h / J (module docstring)
@@ -56,9 +59,11 @@ STIFFNESS_STEP_BOUND = 1.0  # the largest k h^2 / J
 
 # The patches' record: the law's parameters, per tyre where the model is (wheel body, the dof its
 # spin turns and that dof's axis in the chassis' frame, the inertia, the contact sensor's
-# address), and the state (twist) with the last normal force and torque, for the reader.
+# address, the load at rest), and the state (twist) with the last normal force and torque, for the reader.
 TYRE_PATCH_RECORD = np.dtype([
     ("count", np.int64),  # tyres modelled (0: the spin resistance is elsewhere)
+    ("load_from_contact", np.int64),  # 1: the contact's normal force; 0: the load at rest (SimulationParams.patch_load)
+    ("static_load_n", np.float64, (TYRE_COUNT,)),
     ("compliance_rad", np.float64), ("damping_ratio", np.float64), ("timestep_s", np.float64),
     ("spin_coefficient_m", np.float64, (TYRE_COUNT,)), ("inertia_kg_m2", np.float64, (TYRE_COUNT,)),
     ("body", np.int64, (TYRE_COUNT,)), ("spin_dof", np.int64, (TYRE_COUNT,)),
@@ -90,9 +95,19 @@ def patch_law(twist: float, omega: float, normal_n: float, spin_coefficient_m: f
 
 
 @njit(cache=True)
+def patch_load_n(patches, tyre: int, contact_normal_n: float) -> float:
+    """The load (N) tyre ``tyre``'s patch is given for its contact's normal force ``contact_normal_n``:
+    that force, or (``load_from_contact`` 0) the tyre's load at rest while it touches the floor."""
+    if patches.load_from_contact == 0 and contact_normal_n > 0.0:
+        return patches.static_load_n[tyre]
+    return contact_normal_n
+
+
+@njit(cache=True)
 def apply_patches(patches, qvel, xmat, sensordata, xfrc_applied) -> None:
     """Advance every tyre's patch over the coming step and set its torque about the world's
-    vertical on its wheel body (``xfrc_applied``); the normal force is the contact sensor's."""
+    vertical on its wheel body (``xfrc_applied``); the load is the contact sensor's normal force
+    (or the load at rest, :func:`patch_load_n`)."""
     dt = patches.timestep_s
     root = patches.root_angular_address
     chassis = patches.chassis_body
@@ -101,7 +116,7 @@ def apply_patches(patches, qvel, xmat, sensordata, xfrc_applied) -> None:
         omega = 0.0  # the wheel body's angular velocity about the world's vertical
         for j in range(3):
             omega += xmat[chassis, 6 + j] * (qvel[root + j] + patches.spin_axis[i, j] * qvel[dof])
-        normal = -sensordata[patches.normal_address[i] + 2]  # the floor's push, world z
+        normal = patch_load_n(patches, i, -sensordata[patches.normal_address[i] + 2])  # the floor's push, world z
         twist, torque = patch_law(patches.twist_rad[i], omega, normal, patches.spin_coefficient_m[i],
                                   patches.compliance_rad, patches.damping_ratio, patches.inertia_kg_m2[i], dt)
         patches.twist_rad[i], patches.normal_n[i], patches.torque_nm[i] = twist, max(normal, 0.0), torque
@@ -124,6 +139,8 @@ class TyrePatches:
         sim = params.simulation
         r["compliance_rad"], r["damping_ratio"] = sim.patch_spin_compliance_rad, sim.patch_spin_damping_ratio
         r["timestep_s"] = model.opt.timestep
+        r["load_from_contact"] = int(sim.patch_load == "contact")
+        r["static_load_n"] = [static_wheel_load_n(params)] * (TYRE_COUNT - 1) + [params.odometry.spring_preload_n]
         if sim.spin_resistance != "patch":
             return
         chassis = model.body("chassis").id
@@ -147,13 +164,23 @@ class TyrePatches:
 
     @property
     def normal_n(self) -> np.ndarray:
-        """The normal force (N) each patch last used."""
+        """The load (N) each patch last used: its contact's normal force, or its load at rest
+        (``SimulationParams.patch_load``)."""
         return self.record["normal_n"].copy()
 
     @property
     def torque_nm(self) -> np.ndarray:
         """The torque (N m, about the vertical, on the wheel) each patch last applied."""
         return self.record["torque_nm"].copy()
+
+    @property
+    def static_load_n(self) -> np.ndarray:
+        """Each tyre's load at rest (N), the patch's load where ``SimulationParams.patch_load`` is "static"."""
+        return self.record["static_load_n"].copy()
+
+    def load_n(self, tyre: int, contact_normal_n: float) -> float:
+        """The load (N) the loop gives tyre ``tyre``'s patch for its contact's normal force (:func:`patch_load_n`)."""
+        return float(patch_load_n(self.record, tyre, float(contact_normal_n)))
 
     def stiffness_bound_margin(self, normal_n: np.ndarray) -> np.ndarray:
         """Per tyre, the step's stiffness bound over the patch's stiffness at loads ``normal_n``
