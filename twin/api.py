@@ -55,6 +55,12 @@ def steer_to(twin: Twin, wheel_deg: float, timeout_s: float = 4.0) -> bool:
     its position (within STEER_SETTLED_COUNTS) for STEER_SETTLED_S, judged at every chip sample.
     True when it settled within ``timeout_s``."""
     twin.steering.move_to(wheel_counts(twin, wheel_deg))
+    return wait_for_steering(twin, timeout_s)
+
+
+def wait_for_steering(twin: Twin, timeout_s: float) -> bool:
+    """Run until the steering chip has held its command (within STEER_SETTLED_COUNTS) for
+    STEER_SETTLED_S, judged at every chip sample; True when it settled within ``timeout_s``."""
     chip = twin.steer_chip
     since: list[float | None] = [None]
 
