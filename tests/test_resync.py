@@ -6,7 +6,9 @@ import math
 
 import pytest
 
+from experiments.context import ExperimentContext
 from experiments.runner import run_experiment
+from experiments.suite.drift_budget import drive_path
 
 
 @pytest.fixture(scope="module")
@@ -63,6 +65,18 @@ def test_the_robot_is_displaced_without_the_encoders_seeing_it():
     assert math.degrees(twin.truth.yaw) == pytest.approx(30.0, abs=0.5)
     assert abs(twin.drive_chip.actual_position - counts[0]) <= 2 and abs(twin.steer_chip.actual_position - counts[1]) <= 2
     assert (twin.host.odometry.x_m, twin.host.odometry.y_m) == pytest.approx((0.0, 0.0), abs=0.002)
+
+
+def test_the_drift_budget_switches_the_spin_resistances_causes_off():
+    """Once round the triangle on the tile: with the spin resistance on the shafts (no gyration)
+    the heading drifts a fraction of what it does on the patches (measured 0.26 against 1.47
+    degrees per metre); the patches at the load at rest (no load following) change it (2.545
+    against 2.506 degrees)."""
+    context = ExperimentContext(out_dir=None, rerun=False, progress=False)
+    runs = {cause: drive_path(context, "triangle", cause, 1) for cause in ("all causes", "no gyration", "no load following")}
+    assert all(d.visits == 4 for d in runs.values())
+    assert runs["all causes"].heading_error_deg_per_m > 3 * runs["no gyration"].heading_error_deg_per_m
+    assert abs(runs["no load following"].heading_error_deg - runs["all causes"].heading_error_deg) > 0.01
 
 
 def test_the_drift_budget_switches_the_causes_off(tmp_path):

@@ -1,14 +1,22 @@
-"""The drift budget (issue 15, point 5): the odometry's error per metre driven without
-correction on Chapter 8's paths, broken down by the three causes §7.2d names, each switched off
-in turn: the wheels' misalignment (0.24 and 0.48 degrees, §7.2), the belts' stretch under load,
-and the wheels' slip under their direction-dependent loads.
+"""The drift budget (issue 15, point 5; issue 24, item 4): the odometry's error per metre driven
+without correction on Chapter 8's paths, broken down by cause, each switched off in turn: the
+three §7.2d names, the wheels' misalignment (0.24 and 0.48 degrees, §7.2), the belts' stretch
+under load and the wheels' slip under their direction-dependent loads; and the two of the tyres'
+spin resistance at their contact patches (twin/tyre_patch.py), the frame's gyration while the
+wheels steer and the patches' torque following each tyre's load.
 
 The paths: §8.2's 50 cm triangle from its start, and a 1 m square of eight nodes in the
 rectangle (the scale of §8.4's 50 cm lattice), each visited in turn, round and round, with
 K_xy = K_theta = 0 (navigation/onboard/visiting.py; the nodes surveyed on the first round as
 §8.2's map was made). Switching a cause off is the experimenter's change to the physics, never
 the robot's: misalignment 0; belts twice as stiff (steering belts and the drive's
-transmission: stiffer ones destabilise the physics step, see STIFFER); a floor whose tyres grip with a friction of 10 (no slip) instead of tile's 0.6.
+transmission: stiffer ones destabilise the physics step, see STIFFER); a floor whose tyres grip
+with a friction of 10 (no slip) instead of tile's 0.6; the spin resistance on the steering shafts
+at the static wheel load (``SimulationParams.spin_resistance = "shafts"``, the earlier model:
+inside the robot, it cannot turn the frame, so no gyration); the patches kept but each given its
+tyre's load at rest instead of its contact's normal force (``SimulationParams.patch_load =
+"static"``: no load following). "none" switches every cause off (the shafts' model has no load
+following either).
 """
 
 from __future__ import annotations
@@ -28,7 +36,7 @@ from navigation.topomap import TopoMap
 from twin.runtime import Twin, TwinConfig, TwinNumericalError
 from twin.sensors.eeruf import EERUFParams
 
-CAUSES = ("all causes", "no misalignment", "stiff belts", "no slip", "none")
+CAUSES = ("all causes", "no misalignment", "stiff belts", "no slip", "no gyration", "no load following", "none")
 STIFFER = 2.0  # CHOSEN: "switched off" belts: twice as stiff, which the 1.024 ms step keeps stable on
 # every path (ten times diverged within 10 ms, four times after 50 s round the triangle): their
 # stretch halves, so the drop from "all causes" is half the belts' share. A run that still
@@ -82,6 +90,10 @@ def _conditions(params: RobotParams, cause: str) -> tuple[RobotParams, float | N
     if cause in ("stiff belts", "none"):
         params = params.with_changes(steering={"belt_axial_stiffness_n": s.belt_axial_stiffness_n * STIFFER},
                                      drive={"transmission_stiffness_nm_per_rad": d.transmission_stiffness_nm_per_rad * STIFFER})
+    if cause in ("no gyration", "none"):
+        params = params.with_changes(simulation={"spin_resistance": "shafts"})
+    if cause == "no load following":
+        params = params.with_changes(simulation={"patch_load": "static"})
     return params, NO_SLIP_FRICTION if cause in ("no slip", "none") else None
 
 
@@ -131,8 +143,29 @@ def section(r: DriftBudgetResult) -> list[str]:
                     f"{100 * d.position_error_per_m:.2f} cm/m | {d.heading_error_deg:.2f} deg | "
                     f"{d.heading_error_deg_per_m:.3f} deg/m |")
     return rows + ["", "Without correction the odometry's error grows with the distance driven; each row switches one "
-                   "of §7.2d's causes off (\"none\": all three off, what is left is the integration of the odometry "
-                   "itself). The drop from \"all causes\" is that cause's share of the budget."]
+                   "cause off: §7.2d's three (misalignment, belt stretch, slip) and the tyres' spin resistance's two "
+                   "(\"no gyration\": the spin resistance on the steering shafts, inside the robot; \"no load "
+                   "following\": the contact patches at each tyre's load at rest). \"none\" switches all off: what is "
+                   "left is the integration of the odometry itself. The drop from \"all causes\" is that cause's share "
+                   "of the budget."] + _shares(r)
+
+
+def _shares(r: DriftBudgetResult) -> list[str]:
+    """The heading drift per metre each cause makes (the drop from "all causes"), from the rows run."""
+    lines = []
+    for path in dict.fromkeys(d.path for d in r.runs.values()):
+        base = r.runs.get(f"{path}: all causes")
+        if base is None or base.heading_error_deg_per_m is None:
+            continue
+        shares = [f"{d.cause_off} {base.heading_error_deg_per_m - d.heading_error_deg_per_m:+.3f}"
+                  for d in r.runs.values() if d.path == path and d.cause_off not in ("all causes", "none")
+                  and d.heading_error_deg_per_m is not None]
+        if shares:
+            lines.append(f"On the {path} the heading drifts {base.heading_error_deg_per_m:.3f} degrees per metre with "
+                         f"every cause on; switching one off lowers it by (deg/m; that cause's share, negative where the drift "
+                         f"grows without it): "
+                         + ", ".join(shares) + ".")
+    return [""] + lines if lines else []
 
 
 @SUITE.add("drift-budget-triangle", chapter=8, place="8.5.1",
