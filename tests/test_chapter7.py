@@ -11,6 +11,7 @@ from controllers.design import friction_dead_band_m
 from experiments.context import ExperimentContext
 from experiments.suite.curvature import drive_once
 from model.params import DEFAULT_PARAMS
+from model.scene import static_wheel_load_n
 from experiments.runner import comparable_metrics
 from cli.main import main
 
@@ -35,8 +36,8 @@ def test_the_report_is_the_same_byte_for_byte_whatever_the_number_of_jobs(report
 def test_parallel_runs_report_one_line_each_and_the_speed_apart(report):
     lines = (report / "progress.txt").read_text().splitlines()
     done = [line for line in lines if ": done in " in line]
-    assert len(done) == 12  # ten experiments, drive-square, the calibration check
-    assert done[-1].startswith("[12/12] ") and any("calibration-check" in line for line in done)
+    assert len(done) == 13  # eleven experiments, drive-square, the calibration check
+    assert done[-1].startswith("[13/13] ") and any("calibration-check" in line for line in done)
     speed = json.loads((report / "speed.json").read_text())
     assert speed["overhead_ratio"] > 1.0 and speed["rounds"] == 3
     assert "speed.md" in (report / "report.md").read_text() and "overhead_ratio" not in (report / "report.md").read_text()
@@ -53,12 +54,13 @@ def test_report_has_every_chapter_7_section_with_its_plot(report):
     for plot in ("step-response/step_response.png", "turn-test/turn_test.png", "trapezoidal/trapezoidal.png",
                  "curvature/curvature.png", "sonar-accuracy/sonar_accuracy.png", "eeruf-crosstalk/eeruf_crosstalk.png",
                  "magnetometer/magnetometer.png", "steering-gain/steering_gain.png",
-                 "step-response-carpet/step_response.png", "curvature-carpet/curvature.png"):
+                 "step-response-carpet/step_response.png", "curvature-carpet/curvature.png",
+                 "steering-drift/steering_drift.png"):
         assert (report / plot).stat().st_size > 10_000, plot
         assert plot in text
     assert "that part of the target is " in text  # the report says plainly whether the twin departs
     for name in ("step-response", "turn-test", "trapezoidal", "curvature", "sonar-accuracy", "eeruf-crosstalk",
-                 "magnetometer", "steering-gain", "step-response-carpet", "curvature-carpet"):
+                 "magnetometer", "steering-gain", "step-response-carpet", "curvature-carpet", "steering-drift"):
         assert (report / name / "recording.rrd").stat().st_size > 1_000, name
 
 
@@ -130,13 +132,38 @@ def test_carpet_runs_are_predictions_of_the_same_tests(report):
     assert metrics(report, "curvature-carpet")["floor"] == "carpet"
 
 
-def test_curvature_vanishes_for_an_aligned_robot_and_follows_the_misalignment():
+def test_curvature_vanishes_for_aligned_wheels_and_misaligned_ones_slip_under_loads_that_move():
+    """The wheels' loads and slips beside the curvature (§7.2d): the offset wheels' loads move
+    with the direction (measured 13.9, 20.7, 10.1 N ahead; 14.0, 9.2, 21.5 N back); the wheel
+    misaligned most (wheel 3, +0.48 degrees) slips to the right of its heading and wheel 1 to
+    the left, by about the misalignment between them (measured -0.20 and +0.08 degrees), where
+    aligned wheels barely slip (under 0.04); with the patches at the load at rest the
+    curvature changes (measured +0.587 against +0.637 deg/m back)."""
     context = ExperimentContext(out_dir=None, rerun=False, progress=False)
     aligned = DEFAULT_PARAMS.with_changes(steering={"misalignment_deg": (0.0, 0.0, 0.0)})
     straight = drive_once(context, 0.0, 0.3, aligned)
     bent = drive_once(context, 0.0, 0.3, DEFAULT_PARAMS)
-    assert abs(straight) < 0.2
-    assert abs(bent) > 2 * abs(straight)
+    assert abs(straight.curvature_deg_per_m) < 0.2
+    assert abs(bent.curvature_deg_per_m) > 2 * abs(straight.curvature_deg_per_m)
+    back = drive_once(context, 180.0, 0.3, DEFAULT_PARAMS)
+    at_rest = static_wheel_load_n(DEFAULT_PARAMS)
+    for run in (bent, back):
+        assert sum(run.wheel_load_n) == pytest.approx(3 * at_rest, rel=0.03)
+        assert run.wheel_slip_deg[2] < -0.1 and run.wheel_slip_deg[0] > 0.0
+        assert 0.15 < run.wheel_slip_deg[0] - run.wheel_slip_deg[2] < 0.6
+    assert bent.wheel_load_n[1] > 1.5 * bent.wheel_load_n[2] and back.wheel_load_n[2] > 1.5 * back.wheel_load_n[1]
+    assert max(abs(v) for v in straight.wheel_slip_deg) < 0.05
+    static = drive_once(context, 180.0, 0.3, DEFAULT_PARAMS.with_changes(simulation={"patch_load": "static"}))
+    assert static.wheel_load_n == pytest.approx(back.wheel_load_n, abs=0.3)  # the floor's push is the same ...
+    assert abs(static.curvature_deg_per_m - back.curvature_deg_per_m) > 0.01  # ... the spin torque's load is not
+
+
+def test_on_the_carpet_the_wheels_settle_before_the_drive_so_the_curvature_is_the_drives():
+    """The patches slow an anticlockwise turn on the carpet to about 4 degrees per second: the
+    drive waits for it (measured -0.14 deg/m at 90 degrees; +68.5 when the drive began mid-turn)."""
+    run = drive_once(ExperimentContext(out_dir=None, rerun=False, progress=False), 90.0, 0.3, floor="carpet")
+    assert run.steering_settled
+    assert abs(run.curvature_deg_per_m) < 2.0
 
 
 def test_sonar_minimum_ranges_and_accuracy(report):
