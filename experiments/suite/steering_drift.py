@@ -5,16 +5,17 @@ On the open floor, standing, with the drive loop holding its position, the stepp
 wheels by each size in turn (30 to 180 degrees), anticlockwise and back; per move the chassis's
 true heading change (degrees, positive anticlockwise) from the command to the steering chip's
 settling (twin/api.py wait_for_steering). Every size in case 2 (Position Control's, §7.2); the
-other cases at one size (90 degrees), enough to show whether the case matters, where the carpet's
-slow anticlockwise moves (about 4 degrees per second) would make every size in every case cost
-several minutes of simulated time. The spin resistance acts at the tyres'
-contact patches (``SimulationParams.spin_resistance = "patch"``: a sticking tyre passes the
-stepper's reaction to the floor and turns the frame); the comparison runs the same moves with
-it on the steering shafts (``"shafts"``, inside the robot), where the frame cannot gyrate.
+other cases at one size (90 degrees), enough to show whether the case matters: the carpet's slow
+anticlockwise moves (about 4 degrees per second) would make every size in every case cost
+several minutes of simulated time. The spin resistance acts at the tyres' contact patches
+(``SimulationParams.spin_resistance = "patch"``: a sticking tyre passes the stepper's reaction
+to the floor and turns the frame); the comparison runs the same moves with it on the steering
+shafts (``"shafts"``, inside the robot), where the frame cannot gyrate.
 
 A path that steers by a size every so many metres drifts by the move's heading change over that
-distance: the section gives it for §8.2's triangle (120 degrees every 50 cm) beside the drift
-budget's measured per-metre figures with and without gyration (experiments/suite/drift_budget.py).
+distance: the section gives it for §8.2's triangle (120 degrees every 50 cm); the drift budget
+(experiments/suite/drift_budget.py) measures the drift per metre on the paths with the gyration
+switched off in turn.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ COMPARISON = "shafts"  # the spin resistance inside the robot (model/scene.py ap
 SIZE_CASE = "2"  # the case every size is run in: Position Control's (§7.2); the comparison's too
 CASE_SIZES_DEG = (90.0,)  # CHOSEN: the sizes the other cases are run at
 SLOWEST_STEER_DEG_S = 2.0  # CHOSEN: a move is given 2 s and its size at this rate to settle (the
-# patches slow the stepper to about 5 degrees per second on the carpet); one that has not is reported so
+# patches slow an anticlockwise turn to about 4 degrees per second on the carpet); one that has not is reported so
 TRIANGLE_TURN_DEG, TRIANGLE_SIDE_M = 120.0, 0.5  # §8.2's triangle (experiments/suite/resync.py)
 
 
@@ -68,15 +69,15 @@ class SteeringDriftResult:
     sizes_deg: list[float]
 
 
-def steering_series(context: ExperimentContext, floor: str, case: str, sizes_deg, params: RobotParams | None = None,
-                    label: str | None = None) -> SteeringSeries:
+def steering_series(context: ExperimentContext, floor: str, case: str, sizes_deg,
+                    params: RobotParams | None = None) -> SteeringSeries:
     """The moves on ``floor`` in drive ``case``: each size anticlockwise, then back. ``params``
     (default the run's) may move the spin resistance; such a run is not recorded."""
-    config = context.configure(TwinConfig(arena="open", floor=floor, seed=context.seed, drive_case=case))
+    config = TwinConfig(arena="open", floor=floor, seed=context.seed, drive_case=case)
     if params is None:
-        twin = context.make_twin(config, label or f"{floor}_case{case}")
+        twin = context.make_twin(config, f"{floor}_case{case}")
     else:
-        twin = Twin(config, params)
+        twin = Twin(context.configure(config), params)
         context.twins.append(twin)
     twin.run_for(0.2)
     per_degree = twin.params.steering.counts_per_wheel_degree
