@@ -79,11 +79,11 @@ def tyre_normal_n(model: mujoco.MjModel, data: mujoco.MjData, tyre_geom: int, fl
 
 def drive_once(context: ExperimentContext, direction_deg: float, distance_m: float, params=None,
                floor: str = "tile") -> CurvatureRun:
-    config = TwinConfig(arena="open", floor=floor, seed=context.seed, drive_case="3")
+    config = TwinConfig(arena="open", floor=floor, drive_case="3")
     if params is None:
         twin = context.make_twin(config, f"dir{direction_deg:g}")
     else:  # a variant of the robot (the tests' aligned wheels), not recorded
-        twin = Twin(config, params)
+        twin = Twin(context.configure(config), params)
     settled = steer_to(twin, direction_deg, STEER_TIMEOUT_S)
     e = twin.params.odometry.counts_per_m
     twin.drive.trapezoidal_move(twin.drive.read_command_position() + round(distance_m * e), ACCELERATION_REG,

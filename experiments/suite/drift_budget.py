@@ -100,7 +100,7 @@ def _conditions(params: RobotParams, cause: str) -> tuple[RobotParams, float | N
 def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -> Drift:
     start, make_map = PATHS[path]
     params, friction = _conditions(context.params, cause)
-    config = context.configure(TwinConfig(arena="rectangle", floor="tile", seed=context.seed,
+    config = context.configure(TwinConfig(arena="rectangle", floor="tile",
                                           start_pose=(*start, 0.0), eeruf=EERUFParams(period_s=MAPPING_PERIOD_S)))
     if friction is not None:  # the tyres grip so that they cannot slip
         config = dataclasses.replace(config, tyre_friction=friction)

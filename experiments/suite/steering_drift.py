@@ -73,7 +73,7 @@ def steering_series(context: ExperimentContext, floor: str, case: str, sizes_deg
                     params: RobotParams | None = None) -> SteeringSeries:
     """The moves on ``floor`` in drive ``case``: each size anticlockwise, then back. ``params``
     (default the run's) may move the spin resistance; such a run is not recorded."""
-    config = TwinConfig(arena="open", floor=floor, seed=context.seed, drive_case=case)
+    config = TwinConfig(arena="open", floor=floor, drive_case=case)
     if params is None:
         twin = context.make_twin(config, f"{floor}_case{case}")
     else:
