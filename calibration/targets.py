@@ -62,10 +62,14 @@ _DERIVED = drive_motor_constants(DEFAULT_PARAMS.with_changes(drive={"back_emf_v_
                                                                      "armature_resistance_ohm": None}))
 # The drive's unknowns, bounded (calibration/identify.py); first guesses: K and R derived from T_M
 # and K_MV without friction (model/drive_motor.py), a friction of a third of the motor's rated
-# torque (0.3 N m, §6.3) and a breakaway of twice it. Bounds: physical ranges, not the answer.
+# torque (0.3 N m, §6.3) and a breakaway of 1.5 times it. Bounds: physical ranges, not the answer.
+# The breakaway ratio, a gear train's static over its kinetic friction, 1 to 2: 1.1-1.6 for
+# lubricated steel gears, 2 for a dry, worn gearhead (CHOSEN). The targets do not see it (the
+# identifiability table), and under a bound of 4 the fit came to rest at 3.8, a breakaway of 94%
+# of the motor's stall torque, which a robot that starts on half its PWM could not have.
 DRIVE_UNKNOWNS = (
     Unknown("drive.gearbox_friction_nm", 0.1, (0.0, 0.3), "N m", "gearbox sliding friction F_c"),
-    Unknown("drive.gearbox_breakaway_ratio", 2.0, (1.0, 4.0), "", "gearbox breakaway ratio F_s / F_c"),
+    Unknown("drive.gearbox_breakaway_ratio", 1.5, (1.0, 2.0), "", "gearbox breakaway ratio F_s / F_c"),
     Unknown("drive.back_emf_v_s_per_rad", _DERIVED.back_emf_v_s_per_rad, (1.0, 4.0), "V s/rad",
             "drive back-EMF constant K"),
     Unknown("drive.armature_resistance_ohm", _DERIVED.armature_resistance_ohm, (5.0, 60.0), "ohm",
@@ -174,9 +178,20 @@ def drive_residuals(params: RobotParams, values: dict[str, float]) -> np.ndarray
     return np.array([(speed - TARGET_SPEED_M_S) / (SPEED_TOLERANCE * TARGET_SPEED_M_S),
                      (t_m - TARGET_T_M_S) / (T_M_TOLERANCE * TARGET_T_M_S),
                      (step.overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT) / (OVERSHOOT_TOLERANCE * TARGET_CASE1_OVERSHOOT_PCT),
-                     (step.rise_time_0_100_s - TARGET_CASE1_RISE_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_RISE_S),
-                     (step.peak_time_s - TARGET_CASE1_PEAK_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_PEAK_S),
+                     _time_residual(step.rise_time_0_100_s, TARGET_CASE1_RISE_S),
+                     _time_residual(step.peak_time_s, TARGET_CASE1_PEAK_S),
                      max(0.0, past)])
+
+
+MISSING_TIME_RESIDUAL = 10.0  # tolerances: a trial whose step never rises to its final value (or never peaks)
+
+
+def _time_residual(measured: float | None, target: float) -> float:
+    """A step time's error in tolerances; a trial's step that has no such time (it creeps up and
+    never crosses its final value) misses the target by more than any tolerance."""
+    if measured is None:
+        return MISSING_TIME_RESIDUAL
+    return (measured - target) / (STEP_TIME_TOLERANCE * target)
 
 
 def fit_drive(params: RobotParams, start: dict[str, float] | None = None) -> Fit:

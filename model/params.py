@@ -446,6 +446,10 @@ class SimulationParams:
     # rubber's hysteresis; enough to stop the stuck patch ringing, below the step's bound).
     patch_spin_compliance_rad: float = 0.02
     patch_spin_damping_ratio: float = 0.5
+    # The rolling distance over which a patch's twist decays as the tyre rolls (the tread that
+    # leaves the patch takes its twist with it: tyre models' relaxation length, about the patch's
+    # length). CHOSEN: 10 mm, twice the patch radius of the compliance's estimate above.
+    patch_relaxation_length_m: float = 0.01
     # The load each "patch" tyre's spin resistance follows: "contact" (the model), that tyre's
     # normal force from its contact at every step; "static", its share of the weight at rest
     # (model/scene.static_wheel_load_n; the odometry spring's preload for the odometry wheel)
@@ -467,7 +471,7 @@ class SimulationParams:
 
     def validate(self) -> None:
         _positive(self, "timestep_s", "coupling_timeconst_steps", "wheel_contact_solref_timeconst_steps",
-                  "contact_impratio", "patch_spin_compliance_rad")
+                  "contact_impratio", "patch_spin_compliance_rad", "patch_relaxation_length_m")
         ratio = self.patch_spin_damping_ratio
         _require(isinstance(ratio, (int, float)) and 0.0 <= ratio <= 2.0, "SimulationParams.patch_spin_damping_ratio",
                  "a number from 0 to 2")

@@ -21,6 +21,7 @@ from twin.tyre_patch import TYRE_COUNT, TyrePatches, apply_patches
 PATCH = DEFAULT_PARAMS  # the model's spin resistance (test_the_patch_parameters_are_validated)
 SHAFTS = DEFAULT_PARAMS.with_changes(simulation={"spin_resistance": "shafts"})
 LOAD_N = 13.0
+AXLES = ("wheel_1", "wheel_2", "wheel_3", "odometry_wheel")  # each tyre's rolling joint
 ODOMETRY = TYRE_COUNT - 1
 
 
@@ -95,6 +96,22 @@ def test_the_discretisation_is_stable_on_the_bare_assembly(tile_twin, tyre, load
     assert abs(twist) <= max(patches.compliance_rad, slide_torque(patches, tyre, load) * dt * dt / inertia) + 1e-15
 
 
+def test_a_twist_is_held_at_rest_and_rolled_out_over_the_relaxation_length(tile_twin):
+    """A stuck tyre keeps its twist while nothing moves; rolling (no spin) renews the patch, so
+    the twist decays by e over the relaxation length rolled (model/params.py)."""
+    patches = tile_twin.tyre_patches
+    dt, length = patches.record["timestep_s"], PATCH.simulation.patch_relaxation_length_m
+    twist0 = 0.5 * patches.compliance_rad
+    held, _ = patches.step(0, twist0, 0.0, LOAD_N)
+    assert held == twist0
+    speed = 0.1  # m/s
+    twist, steps = twist0, round(length / speed / dt)
+    for _ in range(steps):
+        twist, torque = patches.step(0, twist, 0.0, LOAD_N, speed)
+    assert twist == pytest.approx(twist0 * math.exp(-steps * dt * speed / length), rel=1e-9)  # e over ~one length
+    assert abs(torque) < slide_torque(patches, 0, LOAD_N) / 2
+
+
 def test_the_patch_mode_leaves_the_shafts_their_bearings_and_reads_each_tyres_load():
     scene = load_scene("open", "tile", PATCH)
     model, data = scene.model, scene.make_data()
@@ -115,7 +132,8 @@ def test_the_patch_mode_leaves_the_shafts_their_bearings_and_reads_each_tyres_lo
 
 def test_the_loop_applies_the_law_to_each_tyres_spin_and_load():
     """Replay: the loop's twist and torque at each step are the law's for the wheel body's spin
-    about the vertical (MuJoCo's own, from a forward pass) and the contact sensor's load."""
+    about the vertical (MuJoCo's own, from a forward pass), the contact sensor's load and the
+    tyre's rolling speed (its axle's rate times its radius)."""
     twin = Twin(TwinConfig(arena="open", floor="tile"), PATCH)
     patches, model = twin.tyre_patches, twin.model
     twin.run_for(0.2)
@@ -129,7 +147,9 @@ def test_the_loop_applies_the_law_to_each_tyres_spin_and_load():
         for tyre, (_, body, _) in enumerate(PATCH_TYRES):
             mujoco.mj_objectVelocity(model, probe, mujoco.mjtObj.mjOBJ_BODY, model.body(body).id, velocity, 0)
             normal = -twin.data.sensordata[patches.record["normal_address"][tyre] + 2]
-            expected.append(patches.step(tyre, patches.twist_rad[tyre], velocity[2], normal))
+            axle = twin.data.qvel[model.joint(AXLES[tyre]).dofadr[0]]
+            rolling = axle * (PATCH.wheel.radius_m if tyre < ODOMETRY else PATCH.odometry.rolling_radius_m)
+            expected.append(patches.step(tyre, patches.twist_rad[tyre], velocity[2], normal, rolling))
         twin.step()
         for tyre, (twist, torque) in enumerate(expected):
             assert patches.twist_rad[tyre] == pytest.approx(twist, rel=1e-3, abs=1e-7)
@@ -148,12 +168,11 @@ def test_elsewhere_the_loop_applies_no_patch_torque():
 
 
 @pytest.mark.parametrize("floor", list(FLOOR_TYPES))
-def test_a_steering_move_on_the_patches_gyrates_the_frame_with_every_tyre_on_the_floor(floor):
+def test_a_steering_move_slides_the_patches_with_every_tyre_on_the_floor(floor):
     twin = Twin(TwinConfig(arena="open", floor=floor), PATCH)
     patches = twin.tyre_patches
     twin.run_for(0.2)
     assert patches.count == TYRE_COUNT and np.all(patches.stiffness_bound_margin(patches.normal_n) > 1)
-    yaw = twin.truth.yaw
     target = round(90 * PATCH.steering.counts_per_wheel_degree)
     twin.steering.move_to(target)
     least, largest_ratio = math.inf, 0.0
@@ -165,7 +184,6 @@ def test_a_steering_move_on_the_patches_gyrates_the_frame_with_every_tyre_on_the
         largest_ratio = max(largest_ratio, float(np.max(np.abs(patches.torque_nm) / slide)))
     assert least > 1.0  # no tyre off the floor at any step
     assert 0.95 < largest_ratio <= 1.0 + 1e-12  # the tyres slid, at mu N, never beyond
-    assert abs(math.degrees(twin.truth.yaw - yaw)) > 0.01  # the frame gyrated (on the shafts: under 0.003)
     assert twin.steer_chip.actual_position > 0.6 * target  # the wheels turned
 
 

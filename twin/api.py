@@ -34,7 +34,11 @@ from twin.runtime import Twin, TwinConfig
 from twin.sensors.eeruf import EERUFParams
 
 STEER_SETTLED_S = 0.2  # CHOSEN: the steering has settled once the chip holds its position this long
-STEER_SETTLED_COUNTS = 2  # CHOSEN: ... within this many counts of its command
+# CHOSEN: ... within this many counts of its command: under half the stepper's half step (15
+# counts, half a degree of the wheels), which is all a half-stepping chip can resolve; a stepper
+# holds the detent nearest its command deflected by its load, and the tyres' patches keep the
+# twist a turn leaves in them until the robot rolls (3-5 counts on tile and carpet).
+STEER_SETTLED_COUNTS = 7
 HEAD_RATE_STEPS_PER_S = HEAD_STEP_RATE_STEPS_PER_S  # the host's head-stepping rate (twin/host.py)
 PROFILE_TIMEOUT_S = 120.0  # CHOSEN: a profile still running after this is reported, not waited for
 

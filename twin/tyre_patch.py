@@ -3,10 +3,18 @@
 every physics step.
 
 Per tyre (the three drive wheels and the odometry wheel) a bristle (LuGre-type) state, the
-patch's twist ``theta`` about the vertical, with the tyre's spin rate ``omega``::
+patch's twist ``theta`` about the vertical, with the tyre's spin rate ``omega`` and its rolling
+speed ``v`` (its axle's rate times its radius)::
 
-    d theta / dt = omega - |omega| theta / theta_max
+    d theta / dt = omega - (|omega| / theta_max + |v| / L) theta
     torque       = -(k theta + c d theta / dt),  k = mu_spin N / theta_max,  c = 2 zeta sqrt(k J)
+
+Rolling renews the patch: the tread that leaves it takes its twist with it, so a stored twist
+decays over the rolling distance ``L``, the patch's length (the relaxation length of tyre
+models; ``SimulationParams.patch_relaxation_length_m``, CHOSEN there). Without it a tyre
+twisted by a turn would keep its twist, and push back on the steering, for as long as it
+rolled. A steering turn with the drive held rolls each offset wheel round its contact circle,
+so even a pure turn renews the patch a little (``|v| / L`` against ``|omega| / theta_max``).
 
 ``N`` is that tyre's normal force from MuJoCo's contact at the previous step (a contact sensor,
 model/scene.py); with ``SimulationParams.patch_load = "static"`` it is instead the tyre's load at
@@ -16,7 +24,7 @@ budget's comparison, experiments/suite/drift_budget.py); ``mu_spin`` the floor's
 and ``zeta`` the damping ratio (SimulationParams, CHOSEN there), ``J`` the inertia of what the
 tyre's spin turns (the steering assembly's, or the odometry castor's, ``dof_M0``). Below
 breakaway the patch is a spring of stiffness ``k`` (it sticks, twisting at most ``theta_max``);
-sliding, ``theta`` settles at ``theta_max`` and the torque at ``mu_spin N``. The torque is
+sliding (not rolling), ``theta`` settles at ``theta_max`` and the torque at ``mu_spin N``. The torque is
 applied about the world's vertical to the wheel body (``xfrc_applied``); the floor takes the
 reaction, so a sticking tyre turns the frame.
 
@@ -28,8 +36,9 @@ drive wheels breaks it; a damper set from the ratio alone gives c h / J near 1 t
 bristle's relaxation rate |omega| / theta_max reaches 1 / h at a few rad/s, where an Euler
 update of theta overshoots past theta_max and the torque past mu N. So:
 
-- theta is advanced exactly over the step for omega held (an exponential towards
-  +/-theta_max): never beyond theta_max at any speed, so the torque never beyond mu N;
+- theta is advanced exactly over the step for omega and v held (an exponential towards
+  omega / (|omega| / theta_max + |v| / L), within +/-theta_max): never beyond theta_max at any
+  speed, so the torque never beyond mu N;
 - the stiffness is bounded by the step, k <= J / h^2 (k h^2 / J <= 1), by widening the
   compliance (theta_max' = mu N h^2 / J) where the load would make it stiffer, so that the
   breakaway torque stays mu N; with the stated compliance and the static loads the bound is
@@ -54,6 +63,7 @@ from model.params import RobotParams
 from model.scene import PATCH_TYRES, static_wheel_load_n, tyre_normal_sensor
 
 TYRE_COUNT = len(PATCH_TYRES)
+ROLLING_JOINTS = ("wheel_1", "wheel_2", "wheel_3", "odometry_wheel")  # each tyre's axle, PATCH_TYRES' order
 DAMPING_STEP_BOUND = 0.5  # the largest c h / J (module docstring)
 STIFFNESS_STEP_BOUND = 1.0  # the largest k h^2 / J
 
@@ -65,6 +75,8 @@ TYRE_PATCH_RECORD = np.dtype([
     ("load_from_contact", np.int64),  # 1: the contact's normal force; 0: the load at rest (SimulationParams.patch_load)
     ("static_load_n", np.float64, (TYRE_COUNT,)),
     ("compliance_rad", np.float64), ("damping_ratio", np.float64), ("timestep_s", np.float64),
+    ("relaxation_length_m", np.float64),  # the rolling distance over which a twist decays (SimulationParams)
+    ("roll_dof", np.int64, (TYRE_COUNT,)), ("roll_radius_m", np.float64, (TYRE_COUNT,)),  # the tyre's axle, radius
     ("spin_coefficient_m", np.float64, (TYRE_COUNT,)), ("inertia_kg_m2", np.float64, (TYRE_COUNT,)),
     ("body", np.int64, (TYRE_COUNT,)), ("spin_dof", np.int64, (TYRE_COUNT,)),
     ("spin_axis", np.float64, (TYRE_COUNT, 3)), ("normal_address", np.int64, (TYRE_COUNT,)),
@@ -76,9 +88,11 @@ TYRE_PATCH_RECORD = np.dtype([
 
 @njit(cache=True)
 def patch_law(twist: float, omega: float, normal_n: float, spin_coefficient_m: float, compliance_rad: float,
-              damping_ratio: float, inertia: float, dt: float) -> tuple[float, float]:
+              damping_ratio: float, inertia: float, dt: float, rolling_m_s: float = 0.0,
+              relaxation_length_m: float = 1.0) -> tuple[float, float]:
     """One step of one patch (module docstring): the twist after ``dt`` and the torque (N m,
-    about the vertical, on the tyre) for spin rate ``omega`` (rad/s) and load ``normal_n`` (N)."""
+    about the vertical, on the tyre) for spin rate ``omega`` (rad/s), load ``normal_n`` (N) and
+    rolling speed ``rolling_m_s`` (m/s) over a patch of relaxation length ``relaxation_length_m``."""
     if normal_n <= 0.0:
         return 0.0, 0.0  # off the floor: the tread relaxes
     slide_torque = spin_coefficient_m * normal_n
@@ -86,9 +100,10 @@ def patch_law(twist: float, omega: float, normal_n: float, spin_coefficient_m: f
     k = slide_torque / theta_max
     twist = min(max(twist, -theta_max), theta_max)  # a fallen load lets the patch slip back
     after = twist
-    if omega != 0.0:
-        target = theta_max if omega > 0.0 else -theta_max
-        after = target + (twist - target) * math.exp(-abs(omega) * dt / theta_max)
+    rate = abs(omega) / theta_max + abs(rolling_m_s) / relaxation_length_m  # d theta/dt = omega - rate theta
+    if rate > 0.0:
+        target = omega / rate
+        after = target + (twist - target) * math.exp(-rate * dt)
     c = min(2.0 * damping_ratio * math.sqrt(k * inertia), DAMPING_STEP_BOUND * inertia / dt)
     torque = -(k * after + c * (after - twist) / dt)
     return after, min(max(torque, -slide_torque), slide_torque)
@@ -117,8 +132,10 @@ def apply_patches(patches, qvel, xmat, sensordata, xfrc_applied) -> None:
         for j in range(3):
             omega += xmat[chassis, 6 + j] * (qvel[root + j] + patches.spin_axis[i, j] * qvel[dof])
         normal = patch_load_n(patches, i, -sensordata[patches.normal_address[i] + 2])  # the floor's push, world z
+        rolling = qvel[patches.roll_dof[i]] * patches.roll_radius_m[i]
         twist, torque = patch_law(patches.twist_rad[i], omega, normal, patches.spin_coefficient_m[i],
-                                  patches.compliance_rad, patches.damping_ratio, patches.inertia_kg_m2[i], dt)
+                                  patches.compliance_rad, patches.damping_ratio, patches.inertia_kg_m2[i], dt,
+                                  rolling, patches.relaxation_length_m)
         patches.twist_rad[i], patches.normal_n[i], patches.torque_nm[i] = twist, max(normal, 0.0), torque
         xfrc_applied[patches.body[i], 5] = torque
 
@@ -139,6 +156,7 @@ class TyrePatches:
         sim = params.simulation
         r["compliance_rad"], r["damping_ratio"] = sim.patch_spin_compliance_rad, sim.patch_spin_damping_ratio
         r["timestep_s"] = model.opt.timestep
+        r["relaxation_length_m"] = sim.patch_relaxation_length_m
         r["load_from_contact"] = int(sim.patch_load == "contact")
         r["static_load_n"] = [static_wheel_load_n(params)] * (TYRE_COUNT - 1) + [params.odometry.spring_preload_n]
         if sim.spin_resistance != "patch":
@@ -155,6 +173,8 @@ class TyrePatches:
             r["inertia_kg_m2"][i] = model.dof_M0[j.dofadr[0]]
             r["normal_address"][i] = int(model.sensor_adr[model.sensor(tyre_normal_sensor(geom)).id])
             r["spin_coefficient_m"][i] = floor.friction[1]
+            r["roll_dof"][i] = int(model.joint(ROLLING_JOINTS[i]).dofadr[0])
+        r["roll_radius_m"] = [params.wheel.radius_m] * (TYRE_COUNT - 1) + [params.odometry.rolling_radius_m]
         r["count"] = TYRE_COUNT
 
     @property
@@ -189,10 +209,11 @@ class TyrePatches:
         k = r["spin_coefficient_m"] * np.asarray(normal_n, dtype=float) / r["compliance_rad"]
         return STIFFNESS_STEP_BOUND * r["inertia_kg_m2"] / (dt * dt * k)
 
-    def step(self, tyre: int, twist: float, omega: float, normal_n: float) -> tuple[float, float]:
+    def step(self, tyre: int, twist: float, omega: float, normal_n: float,
+             rolling_m_s: float = 0.0) -> tuple[float, float]:
         """The law for one tyre (:func:`patch_law`, the loop's): the twist after one step and
-        the torque, for spin rate ``omega`` and load ``normal_n``."""
+        the torque, for spin rate ``omega``, load ``normal_n`` and rolling speed ``rolling_m_s``."""
         r = self.record
         return patch_law(float(twist), float(omega), float(normal_n), float(r["spin_coefficient_m"][tyre]),
                          float(r["compliance_rad"]), float(r["damping_ratio"]), float(r["inertia_kg_m2"][tyre]),
-                         float(r["timestep_s"]))
+                         float(r["timestep_s"]), float(rolling_m_s), float(r["relaxation_length_m"]))
