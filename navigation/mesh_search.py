@@ -9,7 +9,10 @@ only if both exceed the spacing plus the clearance. The loop: choose the POTENTI
 robot, navigate through the map (A*) to the nearer of its link's nodes, drive to the vertex.
 Arrival makes a node (with the ranges sensed there) and a triangle, whose two new links get
 their candidates; a collision marks the vertex OBJECT_IN_THE_WAY and the robot goes back to the
-node it left. No POTENTIAL vertex left: the search is complete.
+node it left: the loop's own way of finding an object the ranges did not show (a wall inside the
+long mode's 40 cm minimum range reads no echo, sensors.md), so a collision while mapping is no
+failure of the search. A collision is counted once per contact, however many rounds the bumper
+stays pressed while the wheels turn to back away. No POTENTIAL vertex left: the search is complete.
 
 Two parameters only (§8.4): the spacing (the map's density) and the clearance (a margin chosen
 from the positional error). The search sees only its ranges, odometry and collisions: the same
@@ -53,9 +56,20 @@ class Candidate:
 
 
 @dataclass
+class Collision:
+    """A collision (one contact): when, in which phase of the loop, and the vertex driven to
+    (None off a vertex leg)."""
+
+    time_s: float
+    phase: str
+    vertex: tuple[float, float] | None
+
+
+@dataclass
 class MeshSearchLog:
     vertices_made: int = 0
-    collisions: int = 0
+    collisions: int = 0  # contacts: a round with a collision after one without
+    bumps: list[Collision] = field(default_factory=list)
     history: list[tuple[float, int, int]] = field(default_factory=list)  # (time, nodes, potential vertices)
 
 
@@ -135,6 +149,7 @@ class MeshSearch:
         self.escape = 0
         self.escape_direction = 0.0
         self.settle = 0
+        self.pressed = False  # last round's collision: a held bumper is the same contact
         self.origins: dict[int, tuple[float, float]] = {}  # where each node's readings were taken
         self.field: list[float] | None = None  # the last magnetic field read (odometric frame), if any
 
@@ -204,8 +219,12 @@ class MeshSearch:
             self.route, self.phase = sorted(self.map.nodes), "survey"  # stand on each start node first
             self._add_candidates(next(iter(self.map.triangles)))
             self.previous = self.map.current = self.map.nearest(x, y)
-        if collided:
+        if collided and not self.pressed:
             self.log.collisions += 1
+            vertex = (self.target.x_m, self.target.y_m) if self.phase == "vertex" else None
+            self.log.bumps.append(Collision(time_s, self.phase, vertex))
+        self.pressed = collided
+        if collided:
             self.settle = 0
             if self.phase == "vertex":
                 self.target.status = OBJECT_IN_THE_WAY

@@ -128,3 +128,26 @@ def test_the_search_maps_round_an_object_until_no_potential_vertex_remains():
     assert not any(env.blocked(x, y) for x, y in xy)
     assert sim.collisions <= 3  # the clearance keeps collisions rare; each one marks a vertex
     assert ms.log.vertices_made == len(ms.map.nodes) - 3
+
+
+def test_a_collision_on_the_vertex_leg_marks_the_vertex_and_counts_once_per_contact():
+    """§8.4's loop: a collision on the way to a potential vertex marks it object in the way (the
+    loop's way of finding what the ranges did not show); a bumper held for several rounds while
+    the wheels turn to back away is one collision, a fresh press another."""
+    search = MeshSearch(0.5, 0.1)
+    x = y = t = 0.0
+    while search.phase != "vertex" and t < 600.0:  # stand on the start nodes, then leave for a vertex
+        d = search.step(t, x, y, box_ranges(x, y, 3.0))
+        x, y, t = x + 0.02 * d.power * math.cos(d.direction_rad), y + 0.02 * d.power * math.sin(d.direction_rad), t + 0.25
+    target = search.target
+    assert search.phase == "vertex" and target.status == POTENTIAL
+    for _ in range(3):
+        search.step(t, x, y, box_ranges(x, y, 3.0), collided=True)
+        t += 0.25
+    assert target.status == OBJECT_IN_THE_WAY and search.phase == "retreat"
+    assert search.log.collisions == 1 and len(search.log.bumps) == 1
+    bump = search.log.bumps[0]
+    assert bump.phase == "vertex" and bump.vertex == (target.x_m, target.y_m)
+    search.step(t, x, y, box_ranges(x, y, 3.0))
+    search.step(t + 0.25, x, y, box_ranges(x, y, 3.0), collided=True)
+    assert search.log.collisions == 2 and search.log.bumps[1].phase == "retreat" and search.log.bumps[1].vertex is None

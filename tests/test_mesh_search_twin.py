@@ -3,25 +3,62 @@ without and with correction (shortened)."""
 
 import csv
 import json
+import math
 
 import pytest
 
 from experiments.context import ExperimentContext
 from experiments.registry import get_experiment, result_to_json
+from model.arenas import RECT_X_M, RECT_Y_M
+from model.params import DEFAULT_PARAMS
+from navigation.mesh_search import OBJECT_IN_THE_WAY
 from navigation.topomap import TopoMap
+
+
+def surface_distance(arena, vertex) -> float:
+    """The true distance (m) from a vertex (odometric frame, from the arena's start) to the nearest
+    wall face or object of Ch 8's rooms (negative: beyond a wall)."""
+    x, y = arena.start_pose[0] + vertex[0], arena.start_pose[1] + vertex[1]
+    walls = min(RECT_X_M / 2 - abs(x), RECT_Y_M / 2 - abs(y))
+    return min([walls] + [math.hypot(x - c.centre[0], y - c.centre[1]) - c.radius_m for c in arena.cylinders])
+
+
+def assert_bumps_find_objects_in_the_way(context, m) -> None:
+    """§8.4's loop: "A collision sets the flag to Object in the Way and the robot re-attaches to the
+    previous node". Every collision while mapping is one contact, on the leg to a potential vertex
+    that truly lies within the robot's radius plus the clearance of a surface, and it marked that
+    vertex object in the way."""
+    twin = context.twins[0]  # the mapping run's
+    search = twin.host.behaviour.search
+    reach = DEFAULT_PARAMS.chassis.body_diameter_m / 2 + m.clearance_m
+    assert m.mapping_collisions == len(search.log.bumps)
+    for bump in search.log.bumps:
+        assert bump.phase == "vertex", bump  # not on the way between nodes, not a held bumper counted again
+        assert surface_distance(twin.scene.arena, bump.vertex) < reach, bump
+        statuses = {c.status for c in search.candidates.values() if (c.x_m, c.y_m) == bump.vertex}
+        assert statuses == {OBJECT_IN_THE_WAY}, bump
 
 
 @pytest.fixture(scope="module")
 def rect(tmp_path_factory):
     out = tmp_path_factory.mktemp("mesh_rect")
     context = ExperimentContext(out_dir=out, seed=0, quick=True, rerun=False, progress=False)
-    return out, get_experiment("mesh-search-rect").run(context)
+    return out, get_experiment("mesh-search-rect").run(context), context
 
 
-def test_the_search_of_the_rectangle_completes_without_collision(rect):
-    out, m = rect
+def test_the_search_of_the_rectangle_completes_and_finds_the_walls_it_bumps(rect):
+    """Seed 0 bumps once, at t = 60 s, driving from node 6 to the vertex (0.50, -1.44) m, 8.8 cm
+    beyond the south wall (/work/notes/s6/ch8_collisions.md): the nodes 5 and 6 beside it stand
+    34.5 cm from the wall, whose echoes come back inside the long mode's 40 cm minimum range
+    (sensors.md): no echo, so the free-space test reads the module's reach and keeps the vertex.
+    With the tyres' spin resistance on the shafts a diagonal sensor's echo at 36 cm, heard as the
+    receiver opened, showed the wall; with the patches the base's heading had drifted 1.8 degrees
+    and the robot 2.3 cm towards the wall, that reading fell to 31 cm and no echo came. The
+    estimate was 5.5 cm off at the bump, under the 10 cm clearance: the loop found the wall by the
+    collision, as §8.4's loop does, not by a positional error beyond the clearance."""
+    out, m, context = rect
     assert m.complete and m.potential_left == 0
-    assert m.mapping_collisions == 0  # the clearance keeps the robot off the walls
+    assert_bumps_find_objects_in_the_way(context, m)
     # a 2.46 x 2.71 m rectangle at 50 cm spacing: a lattice of some 4 x 5 nodes, every edge
     # vertex beyond the clearance marked as an object in the way
     assert 12 <= m.nodes <= 30 and m.object_in_the_way >= 8
@@ -34,7 +71,7 @@ def test_the_search_of_the_rectangle_completes_without_collision(rect):
 
 @pytest.mark.parametrize("key", ["without_correction", "with_correction"])
 def test_navigation_on_the_searched_map_reports_every_visit(rect, key):
-    out, m = rect
+    out, m, _ = rect
     n = getattr(m, key)
     assert set(vars(n)) == {"visits", "max_estimated_error_m", "max_estimated_angle_error_deg", "max_true_error_m",
                             "max_true_angle_error_deg", "collision_visit", "ended_by"}
@@ -71,11 +108,21 @@ def test_round_the_circle_the_search_passes_the_wide_passage_and_not_the_narrow_
     carried from elsewhere: so the search passes the 75 cm passage below the object and stops at
     the 63 cm side passages: the free-space test keeps a vertex about 22 cm (the transducers'
     17 cm and the 5 cm clearance) from a surface it faces, leaving about 31 cm for vertices below
-    the object but 19 cm at the sides, less than a 25 cm triangle's height (21.7 cm)."""
+    the object but 19 cm at the sides, less than a 25 cm triangle's height (21.7 cm).
+
+    Seed 0 bumps the object once, at t = 125 s, on the leg from node 5 to the vertex (-0.375,
+    0.361) m, which lies 21.9 cm from the object (/work/notes/s6/ch8_collisions.md): node 3's
+    free range towards it (bearing 120 degrees) is the polygon between sensor 3's 27.6 cm (the
+    object) and sensor 2's 2.03 m (past the object's edge), 36.5 cm against the 30 cm needed. The
+    estimate was 2.4 cm off, towards the object, leaving the bumper's 20.4 cm short of the vertex;
+    with the spin resistance on the shafts the error pointed away and the robot made a node there
+    with 2.2 cm to spare. A 2.4 cm error is under the 5 cm clearance: the collision is the loop
+    finding the vertex in the way, as §8.4's loop does."""
     context = ExperimentContext(out_dir=tmp_path, seed=0, quick=True, rerun=False, progress=False)
     m = get_experiment("mesh-search-circle").run(context)
     saved = TopoMap.load(tmp_path / "map_circle.json", arena="rectangle-circle")
     start_x = 0.88  # the arena's start, bottom right
-    assert m.complete and m.nodes >= 15 and m.mapping_collisions == 0
+    assert m.complete and m.nodes >= 15
+    assert_bumps_find_objects_in_the_way(context, m)
     assert min(n.x_m for n in saved.nodes.values()) + start_x < -0.5  # across the bottom, past the object
     assert max(n.y_m for n in saved.nodes.values()) < 0.5  # and not up either side

@@ -4,7 +4,8 @@ with K_xy = K_theta = 0.5.
 
 Mapping: the search (navigation/mesh_search.py, the same code as on the 2-D simulator) takes
 full control: each sensing round (250 ms) its demand sets the steering chip's position and the
-drive chip's integral velocity; a bumper is its collision. Navigation: a fresh twin at the same
+drive chip's integral velocity; a bumper is its collision, which marks the vertex driven to
+object in the way (§8.4's loop), counted once per contact (the search's log). Navigation: a fresh twin at the same
 start (the thesis put the robot back and reset its odometry), the saved map, A* between
 consecutive nodes in the order of creation, round and round (navigation/onboard/visiting.py); at
 each arrival the correction (navigation/correction.py) against the node's stored ranges and
@@ -63,7 +64,7 @@ class SearchedMap:
     sim_time_s: float
     spacing_m: float
     clearance_m: float
-    mapping_collisions: int
+    mapping_collisions: int  # contacts while mapping; each on a vertex leg marks that vertex object in the way
 
 
 @dataclass
@@ -91,7 +92,7 @@ def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tup
     search.map.save(context.out_dir / f"map_{variant}.json")
     metrics = SearchedMap(len(search.map.nodes), len(search.map.links), len(search.map.triangles), search.complete,
                           sum(c.status == OBJECT_IN_THE_WAY for c in search.candidates.values()),
-                          len(search.potential()), twin.time_s, spacing, clearance, robot.collisions)
+                          len(search.potential()), twin.time_s, spacing, clearance, search.log.collisions)
     start_xy = twin.scene.arena.start_pose[:2]
     plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.scene.arena, robot.snapshots, start_xy,
                     f"Exhaustive mesh search ({variant}): the map's growth (compare Figs 8.21-8.31)")
@@ -134,7 +135,8 @@ def section(r: MeshSearchResult, name: str) -> list[str]:
         "",
         *navigation_rows(r.without_correction, r.with_correction),
         "", "The thesis (§8.4): the search maps until no potential vertex remains; navigation is collision free while",
-        "the positional error stays under the clearance.", "",
+        "the positional error stays under the clearance. While mapping, a collision on the way to a potential vertex is",
+        "the loop's own way of finding it in the way: it marks the vertex object in the way.", "",
         f"![{name}]({name}/map_{variant}.png)", "", f"![{name} growth]({name}/growth_{variant}.png)", "",
         f"![{name} field]({name}/field_{variant}.png)", "", f"![{name} errors]({name}/errors.png)",
     ]
