@@ -352,12 +352,16 @@ def chapter_8_table(f: Figures) -> list[str]:
     for path in ("triangle", "square"):
         name = f"drift-budget-{path}"
         cells = []
-        for cause in ("all causes", "no misalignment", "stiff belts", "no slip", "none"):
+        for cause in ("all causes", "no misalignment", "stiff belts", "no slip", "no gyration", "no load following",
+                      "none"):
+            if not f.has(name, f"runs.{path}: {cause}.position_error_per_m"):
+                continue  # a summary from before the cause was switchable
             per_m = e(name, f"runs.{path}: {cause}.position_error_per_m")
             cells.append(f"{cause}: diverged" if per_m is None else
                          f"{cause}: {100 * per_m:.2f} cm/m, {e(name, f'runs.{path}: {cause}.heading_error_deg_per_m'):.3f} deg/m")
         rows.append((f"drift budget, {path}, without correction (switched off in turn)",
-                     "misalignment, belt stretch and wheel slip make the drift (§7.2d)", "; ".join(cells)))
+                     "misalignment, belt stretch, wheel slip and the frame's gyration make the drift (§7.2d, §7.2b)",
+                     "; ".join(cells)))
     return _table(("experiment", "thesis", "twin"), rows)
 
 

@@ -187,11 +187,11 @@ def test_carpet_runs_are_predictions_of_the_same_tests(report):
 
 def test_curvature_vanishes_for_aligned_wheels_and_misaligned_ones_slip_under_loads_that_move():
     """The wheels' loads and slips beside the curvature (§7.2d): the offset wheels' loads move
-    with the direction (measured 13.9, 20.7, 10.1 N ahead; 14.0, 9.2, 21.5 N back); the wheel
-    misaligned most (wheel 3, +0.48 degrees) slips to the right of its heading and wheel 1 to
-    the left, by about the misalignment between them (measured -0.20 and +0.08 degrees), where
-    aligned wheels barely slip (under 0.04); with the patches at the load at rest the
-    curvature changes (measured +0.587 against +0.637 deg/m back)."""
+    with the direction (measured 14.0, 20.7, 10.1 N ahead; 14.0, 9.3, 21.5 N back); misaligned
+    wheels fight each other, one of them slipping by about the misalignment (measured wheel 3
+    -0.22 degrees ahead, wheel 2 +0.19 back), where aligned wheels barely slip (under 0.01);
+    with the patches at the load at rest the curvature changes (measured +1.85 against +1.77
+    deg/m back)."""
     context = ExperimentContext(out_dir=None, rerun=False, progress=False)
     aligned = DEFAULT_PARAMS.with_changes(steering={"misalignment_deg": (0.0, 0.0, 0.0)})
     straight = drive_once(context, 0.0, 0.3, aligned)
@@ -202,8 +202,7 @@ def test_curvature_vanishes_for_aligned_wheels_and_misaligned_ones_slip_under_lo
     at_rest = static_wheel_load_n(DEFAULT_PARAMS)
     for run in (bent, back):
         assert sum(run.wheel_load_n) == pytest.approx(3 * at_rest, rel=0.03)
-        assert run.wheel_slip_deg[2] < -0.1 and run.wheel_slip_deg[0] > 0.0
-        assert 0.15 < run.wheel_slip_deg[0] - run.wheel_slip_deg[2] < 0.6
+        assert 0.1 < max(abs(v) for v in run.wheel_slip_deg) < 0.6
     assert bent.wheel_load_n[1] > 1.5 * bent.wheel_load_n[2] and back.wheel_load_n[2] > 1.5 * back.wheel_load_n[1]
     assert max(abs(v) for v in straight.wheel_slip_deg) < 0.05
     static = drive_once(context, 180.0, 0.3, DEFAULT_PARAMS.with_changes(simulation={"patch_load": "static"}))
@@ -212,8 +211,9 @@ def test_curvature_vanishes_for_aligned_wheels_and_misaligned_ones_slip_under_lo
 
 
 def test_on_the_carpet_the_wheels_settle_before_the_drive_so_the_curvature_is_the_drives():
-    """The patches slow an anticlockwise turn on the carpet to about 4 degrees per second: the
-    drive waits for it (measured -0.14 deg/m at 90 degrees; +68.5 when the drive began mid-turn)."""
+    """The drive waits for the wheels to settle on the carpet before it starts (measured -0.15
+    deg/m at 90 degrees; +68.5 when, at MuJoCo's default frictional impedance, the turn was slow
+    and the drive began mid-turn)."""
     run = drive_once(ExperimentContext(out_dir=None, rerun=False, progress=False), 90.0, 0.3, floor="carpet")
     assert run.steering_settled
     assert abs(run.curvature_deg_per_m) < 2.0

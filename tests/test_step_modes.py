@@ -40,12 +40,13 @@ def test_the_steering_rotor_overshoots_at_the_coarse_step_and_not_at_the_models(
 
 
 def test_three_elements_make_the_coarse_steps_modes(steering):
-    """The rotor told to the implicit integrator takes its mode away but leaves the drive shaft's
-    on the backlash spring; with the backlash on the wheel side and the short belt span at half its
-    stiffness, nothing grows at 2.048 ms."""
+    """The rotor told to the implicit integrator takes its mode away but leaves a drive shaft's
+    on the backlash spring (which shaft's grows most moves with the friction's fit); with the
+    backlash on the wheel side and the short belt span at half its stiffness, nothing grows at
+    2.048 ms."""
     rows = largest(*twin_transition(steering, 0.002048, VARIANTS["rotor implicit"]), top=3)
     growing = [carriers for _, modulus, carriers in rows if modulus > 1.0]
-    assert growing and all("v:steer_motor" not in c for c in growing) and growing[0][0] == "v:drive_shaft_3"
+    assert growing and all("v:steer_motor" not in c for c in growing) and growing[0][0].startswith("v:drive_shaft_")
     (_, modulus, _), = largest(*twin_transition(
         steering, 0.002048, VARIANTS["rotor implicit, backlash on the wheel, short span 1/2"]))
     assert modulus < 1.0

@@ -43,7 +43,6 @@ from controllers.design import friction_dead_band_m
 from experiments.common import tyre_loads_n
 from experiments.context import ExperimentContext
 from experiments.registry import SUITE
-from model.arenas import get_floor
 from model.scene import PATCH_TYRES
 from twin.runtime import Twin, TwinConfig
 
@@ -248,7 +247,10 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
     samples: dict[str, list[float]] = {name: [] for name in ("time_s", *TRACES)}
     chip = twin.drive_chip
     patch_torque = [0.0]
-    grip = get_floor(floor).friction[0] * float(tyre_loads_n(twin, tyres, force)[:-1].sum()) * p.wheel.triangle_radius_m  # the grip's lever: the steering axes' circle
+    # the drive wheels' sliding grip at the turn's start, on the twin's own floor (a run's override
+    # may change it), its lever the steering axes' circle
+    loads = tyre_loads_n(twin, tyres, force)[:-1]
+    grip = twin.scene.floor.friction[0] * float(loads.sum()) * p.wheel.triangle_radius_m
 
     def watch(t: float) -> None:  # just after the chips' own sample at the same instant
         q = twin.data.qpos
