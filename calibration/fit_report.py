@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from calibration.identify import Fit, sub_intervals
+from calibration.identify import Fit, clipped_interval, sub_intervals
+from experiments.provenance import provenance
 from calibration.targets import CHOSEN_DRIVE, DRIVE_RESIDUALS, DRIVE_UNKNOWNS, SPIN_UNKNOWN
 
 BEGIN = "<!-- twin calibrate: the fit, generated (calibration/fit_report.py) -->"
@@ -31,6 +32,7 @@ class Identifiability:
     value: float
     half_width: float
     probe: tuple[float, float] | None  # (step, targets moved in tolerances)
+    bounds: tuple[float, float] = (-np.inf, np.inf)  # the unknown's physical bounds (targets.py)
 
     @property
     def alone(self) -> float:
@@ -38,6 +40,17 @@ class Identifiability:
         if self.probe is None:
             return float("nan")
         return self.probe[0] / self.probe[1] if self.probe[1] > 0 else float("inf")
+
+    @property
+    def interval(self) -> tuple[float, float, bool] | None:
+        """The 95% interval cut to the bounds, (low, high, cut), or None where it is infinite."""
+        return clipped_interval(self.value, self.half_width, self.bounds) if np.isfinite(self.half_width) else None
+
+    @property
+    def alone_interval(self) -> tuple[float, float, bool] | None:
+        """The interval were it the only unknown (the others held at the fit), cut to the bounds."""
+        alone = self.alone
+        return clipped_interval(self.value, alone, self.bounds) if np.isfinite(alone) else None
 
     @property
     def determined(self) -> bool:
@@ -50,21 +63,34 @@ def identifiability(fits: dict[str, Fit]) -> list[Identifiability]:
     column), the tile's spin from its own fit."""
     drive = fits["drive"]
     _, half = sub_intervals(drive, DETERMINED_DRIVE, EQUALITY_ROWS)
-    labels = {u.key: (u.label, u.unit) for u in DRIVE_UNKNOWNS} | {k: (label, unit) for k, unit, label in CHOSEN_DRIVE}
-    rows = [Identifiability(k, *labels[k], drive.values[k], float(h), None) for k, h in zip(DETERMINED_DRIVE, half)]
+    labels = {u.key: (u.label, u.unit) for u in DRIVE_UNKNOWNS} | {k: (label, unit) for k, unit, label, _ in CHOSEN_DRIVE}
+    bounds = {u.key: u.bounds for u in (*DRIVE_UNKNOWNS, SPIN_UNKNOWN)} | {k: b for k, _, _, b in CHOSEN_DRIVE}
+    rows = [Identifiability(k, *labels[k], drive.values[k], float(h), None, bounds[k])
+            for k, h in zip(DETERMINED_DRIVE, half)]
     for key, (value, step, moved) in drive.extra["probes"].items():
         column = {key: moved / step}
         _, h = sub_intervals(drive, (*DETERMINED_DRIVE, key), EQUALITY_ROWS, column)
         rows.append(Identifiability(key, *labels[key], value, float(h[-1]),
-                                    (step, float(np.linalg.norm(moved[list(EQUALITY_ROWS)])))))
+                                    (step, float(np.linalg.norm(moved[list(EQUALITY_ROWS)]))), bounds[key]))
     spin = fits["spin"]
     rows.append(Identifiability(SPIN_UNKNOWN.key, SPIN_UNKNOWN.label, SPIN_UNKNOWN.unit,
-                                spin.values[SPIN_UNKNOWN.key], float(spin.half_widths[0]), None))
+                                spin.values[SPIN_UNKNOWN.key], float(spin.half_widths[0]), None, SPIN_UNKNOWN.bounds))
     return rows
 
 
 def _g(x: float) -> str:
     return "inf" if not np.isfinite(x) else f"{x:.4g}"
+
+
+def interval_text(r: Identifiability) -> str:
+    """An unknown's 95% interval as both tables show it: cut to its bounds, and named not
+    determined where the targets do not determine it (RESULTS.md)."""
+    bounds = f"{_g(r.bounds[0])} .. {_g(r.bounds[1])}"
+    if r.interval is None:
+        return f"not determined: anywhere in its bounds {bounds}"
+    low, high, cut = r.interval
+    text = f"+/- {_g(r.half_width)} ({_g(low)} .. {_g(high)}{f', cut to its bounds {bounds}' if cut else ''})"
+    return text if r.determined else "not determined: " + text
 
 
 def fit_section(fits: dict[str, Fit], committed: dict[str, float], elapsed_s: float, command: str) -> str:
@@ -75,19 +101,19 @@ def fit_section(fits: dict[str, Fit], committed: dict[str, float], elapsed_s: fl
            "wall on the machine that ran it). The unknowns are bounded `mujoco.sysid` parameters fitted by "
            "`mujoco.sysid.optimize` (MuJoCo's least squares), each target's error in units of its tolerance, the "
            "twin with its chips as the rollout (calibration/identify.py). 95% intervals: how far an unknown moves, "
-           "the determined ones refitted, before the targets (linearised at the fit) move by their tolerances.", "",
+           "the determined ones refitted, before the targets (linearised at the fit) move by their tolerances; "
+           "cut to the unknown's bounds where they cross them, and named not determined where the half-width is "
+           f"{DETERMINED_FRACTION:.0%} of the value or more (the identifiability table).", "",
            "| unknown | first guess | bounds | fitted | 95% interval | committed (model/fitted.json) | inside |",
            "| --- | --- | --- | --- | --- | --- | --- |"]
     by_key = {r.key: r for r in rows}
     for u in (*DRIVE_UNKNOWNS, SPIN_UNKNOWN):
         fit = spin if u is SPIN_UNKNOWN else drive
         r = by_key[u.key]
-        lo, hi = r.value - r.half_width, r.value + r.half_width
-        inside = lo <= committed[u.key] <= hi
-        interval = f"+/- {_g(r.half_width)} ({_g(lo)} .. {_g(hi)})" if np.isfinite(r.half_width) else \
-            f"none: not determined (bounds {u.bounds[0]:g} .. {u.bounds[1]:g})"
+        inside = r.interval is None or r.interval[0] <= committed[u.key] <= r.interval[1]
         out.append(f"| {u.label} ({u.unit or '-'}) | {u.first_guess:.4g} | {u.bounds[0]:g} .. {u.bounds[1]:g} | "
-                   f"{fit.values[u.key]:.4g} | {interval} | {committed[u.key]:.4g} | {'yes' if inside else 'NO'} |")
+                   f"{fit.values[u.key]:.4g} | {interval_text(r)} | {committed[u.key]:.4g} | "
+                   f"{'yes' if inside else 'NO'} |")
     out += ["", "The drive's least squares from each start (DRIVE_STARTS; the fit is the lowest sum of squares, "
             "in tolerances squared):", "", "| start (F_c, ratio, K, R) | found | sum of squares |", "| --- | --- | --- |"]
     for start, values, cost in drive.extra.get("starts", []):
@@ -106,22 +132,35 @@ def fit_section(fits: dict[str, Fit], committed: dict[str, float], elapsed_s: fl
         out.append(f"| {k.split('.')[1]} | " + " | ".join(f"{c:+.2f}" for c in row) + " |")
     out += ["", "Identifiability (issue 29, item 2): determined when the 95% half-width, the determined unknowns "
             f"refitted with it, is under {DETERMINED_FRACTION:.0%} of the value.", "",
-            "| unknown | value | 95% half-width | probe: targets moved (tolerances) | half-width alone, the others "
-            "held | determined by the targets |", "| --- | --- | --- | --- | --- | --- |"]
+            "| unknown | value | 95% interval (within its bounds) | probe: targets moved (tolerances) | half-width "
+            "alone, the others held | determined by the targets |", "| --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         probe = "-" if r.probe is None else f"{_g(r.probe[1])} for {r.probe[0]:+.3g} {r.unit}"
         alone = "-" if r.probe is None else _g(r.alone)
-        out.append(f"| {r.label} | {r.value:.4g} {r.unit} | {_g(r.half_width)} | {probe} | {alone} | "
+        out.append(f"| {r.label} | {r.value:.4g} {r.unit} | {interval_text(r)} | {probe} | {alone} | "
                    f"{'yes' if r.determined else 'NO'} |")
     return "\n".join(out + ["", END])
 
 
+def _finite(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
 def fit_record(fits: dict[str, Fit]) -> dict:
-    """The fit as data (written beside the markdown, RESULTS.json): each unknown's value, 95%
-    half-width (None: not determined) and verdict, the determined drive unknowns' covariance."""
+    """The fit as data (written beside the markdown, RESULTS.json): each unknown's value, bounds
+    (None: unbounded), 95% half-width and interval cut to the bounds (None: infinite), the
+    half-width alone (the others held; None without a probe) and verdict; the determined drive
+    unknowns' covariance (calibration/bands.py draws from it)."""
     cov, _ = sub_intervals(fits["drive"], DETERMINED_DRIVE, EQUALITY_ROWS)
-    return {"unknowns": {r.key: {"value": r.value, "half_width_95": r.half_width if np.isfinite(r.half_width) else None,
-                                 "determined": r.determined} for r in identifiability(fits)},
+    unknowns = {}
+    for r in identifiability(fits):
+        unknowns[r.key] = {"value": r.value, "bounds": [_finite(b) for b in r.bounds],
+                           "half_width_95": _finite(r.half_width),
+                           "interval_95": None if r.interval is None else list(r.interval[:2]),
+                           "half_width_alone_95": None if r.probe is None else _finite(r.alone),
+                           "interval_alone_95": None if r.alone_interval is None else list(r.alone_interval[:2]),
+                           "determined": r.determined}
+    return {"provenance": provenance(), "unknowns": unknowns,
             "covariance": {"keys": list(DETERMINED_DRIVE), "matrix": cov.tolist()},
             "twin_runs": sum(f.evaluations for f in fits.values())}
 

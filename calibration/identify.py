@@ -93,6 +93,14 @@ class Fit:
         return self.values[key] - self.half_widths[k], self.values[key] + self.half_widths[k]
 
 
+def clipped_interval(value: float, half_width: float, bounds: tuple[float, float]) -> tuple[float, float, bool]:
+    """The 95% interval ``value +/- half_width`` cut to the unknown's ``bounds`` (a value outside
+    its bounds is no possible value): (low, high, whether either end was cut)."""
+    low, high = value - half_width, value + half_width
+    clipped_low, clipped_high = max(low, bounds[0]), min(high, bounds[1])
+    return clipped_low, clipped_high, bool(clipped_low != low or clipped_high != high)
+
+
 def with_values(params: RobotParams, values: dict[str, float]) -> RobotParams:
     """``params`` with the ``drive.*`` unknowns set (the floors' are the scene's, not here)."""
     drive = {key.split(".", 1)[1]: float(v) for key, v in values.items() if key.startswith("drive.")}

@@ -25,6 +25,7 @@ counts and +/-2 degrees.
 
 from __future__ import annotations
 
+import math
 import tempfile
 from dataclasses import dataclass
 from functools import partial
@@ -84,8 +85,9 @@ DRIVE_RESIDUALS = ("drive speed at 12 V", "T_M", "case-1 overshoot", "case-1 ris
 SPIN_UNKNOWN = Unknown("floor.tile.spin_m", 0.0095, (0.001, 0.05), "m",  # first guess: the tyre issue's
                        "tile spin (scrub) coefficient")
 # Held at their CHOSEN values (model/params.py); their identifiability is measured, not assumed.
-CHOSEN_DRIVE = (("drive.gearbox_stribeck_speed_rad_s", "rad/s", "gearbox Stribeck speed w_s"),
-                ("drive.backlash_deg", "degree", "drive backlash"))
+# Each with its unit, what it is and its physical bounds (an interval is shown cut to them).
+CHOSEN_DRIVE = (("drive.gearbox_stribeck_speed_rad_s", "rad/s", "gearbox Stribeck speed w_s", (0.0, math.inf)),
+                ("drive.backlash_deg", "degree", "drive backlash", (0.0, math.inf)))
 STEER_TURN_DEG = 90.0
 
 
@@ -189,7 +191,7 @@ def fit_drive(params: RobotParams, start: dict[str, float] | None = None) -> Fit
     fit = least_squares(DRIVE_UNKNOWNS, partial(drive_residuals, params), DRIVE_RESIDUALS, start)
     fit.extra["probes"] = probes = {}
     fitted = with_values(params, fit.values)
-    for key in ("drive.gearbox_breakaway_ratio", *(key for key, _, _ in CHOSEN_DRIVE)):
+    for key in ("drive.gearbox_breakaway_ratio", *(chosen[0] for chosen in CHOSEN_DRIVE)):
         value = getattr(fitted.drive, key.split(".", 1)[1])
         step = PROBE_RELATIVE_STEP * value
         probes[key] = (value, step, drive_residuals(with_values(fitted, {key: value + step}), {}) - fit.residuals)

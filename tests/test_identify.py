@@ -49,3 +49,55 @@ def test_the_plant_refit_from_two_starts_agrees_within_its_intervals():
         assert np.isfinite(a.half_widths[k]) and a.half_widths[k] < 0.1 * a.values[key]
         assert abs(a.values[key] - b.values[key]) <= min(a.half_widths[k], b.half_widths[k]), key
     assert np.abs(a.residuals).max() < 1.0  # every plant target within its tolerance
+
+
+def _synthetic_fits():
+    """A drive fit whose F_c, K and R the targets hold (one residual each), its breakaway ratio
+    and backlash seen only weakly (their intervals cross a bound), its Stribeck speed unseen."""
+    from calibration.identify import Fit
+    from calibration.targets import DRIVE_RESIDUALS, SPIN_UNKNOWN
+
+    values = {"drive.gearbox_friction_nm": 0.25, "drive.gearbox_breakaway_ratio": 1.05,
+              "drive.back_emf_v_s_per_rad": 1.9, "drive.armature_resistance_ohm": 18.0}
+    jac = np.zeros((6, 4))
+    jac[0, 0], jac[3, 1], jac[1, 2], jac[2, 3] = 100.0, 0.5, 50.0, 2.0
+    cov, half = tolerance_intervals(jac)
+    drive = Fit(tuple(DRIVE_UNKNOWNS), values, np.zeros(6), DRIVE_RESIDUALS, jac, cov, half, 10)
+
+    def probe(value, step, row, slope):
+        moved = np.zeros(6)
+        moved[row] = slope * step
+        return value, step, moved
+
+    drive.extra["probes"] = {"drive.gearbox_breakaway_ratio": probe(1.05, 0.525, 3, 0.5),
+                             "drive.gearbox_stribeck_speed_rad_s": probe(0.1, 0.05, 3, 0.0),
+                             "drive.backlash_deg": probe(1.0, 0.5, 4, 0.8)}
+    spin = Fit((SPIN_UNKNOWN,), {SPIN_UNKNOWN.key: 0.0102}, np.zeros(1), ("steering torque on tile",),
+               np.array([[1000.0]]), np.array([[1e-6]]), np.array([0.001]), 3)
+    return {"drive": drive, "spin": spin}
+
+
+def test_an_interval_crossing_its_bounds_is_shown_cut_to_them_and_alike_in_both_tables():
+    """The breakaway ratio (bounds 1 .. 4) at 1.05 +/- 2: not determined, 1 .. 3.05 in the
+    fitted-values table and the identifiability table alike; the backlash cut at 0; the
+    Stribeck speed unseen; F_c inside its bounds uncut; RESULTS.json's record the same."""
+    from calibration.fit_report import fit_record, fit_section
+
+    fits = _synthetic_fits()
+    committed = {**fits["drive"].values, **fits["spin"].values}
+    section = fit_section(fits, committed, 1.0, "twin calibrate --results")
+    ratio = [line for line in section.splitlines() if line.startswith("| gearbox breakaway ratio")]
+    assert len(ratio) == 2
+    expected = "not determined: +/- 2 (1 .. 3.05, cut to its bounds 1 .. 4)"
+    assert all(expected in line for line in ratio), ratio
+    assert "-0.95" not in section
+    backlash = next(line for line in section.splitlines() if line.startswith("| drive backlash"))
+    assert "not determined: +/- 1.25 (0 .. 2.25, cut to its bounds 0 .. inf)" in backlash
+    assert "not determined: anywhere in its bounds 0 .. inf" in section  # the Stribeck speed
+    friction = [line for line in section.splitlines() if line.startswith("| gearbox sliding friction")]
+    assert all("+/- 0.01 (0.24 .. 0.26) |" in line for line in friction), friction
+    record = fit_record(fits)["unknowns"]
+    assert record["drive.gearbox_breakaway_ratio"]["interval_95"] == pytest.approx([1.0, 3.05])
+    assert record["drive.gearbox_breakaway_ratio"]["determined"] is False
+    assert record["drive.backlash_deg"]["interval_alone_95"] == pytest.approx([0.0, 2.25])
+    assert record["drive.gearbox_stribeck_speed_rad_s"]["interval_95"] is None

@@ -69,8 +69,7 @@ def run(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - started
     if not args.quiet:
         print(f"  {elapsed:.0f} s", file=sys.stderr)
-    intervals = {r.key: [r.value - r.half_width, r.value + r.half_width] if r.determined else None
-                 for r in identifiability(fits)} if fits else {}
+    intervals = {r.key: list(r.interval[:2]) if r.determined else None for r in identifiability(fits)} if fits else {}
     if results_file is not None:
         update_results(results_file, fit_section(fits, FITTED, elapsed, "twin calibrate --results"))
         record = results_file.with_suffix(".json")
