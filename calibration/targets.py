@@ -16,7 +16,7 @@ into RESULTS.md with `--results`):
   regions met every target (F_c near 0.14 and 0.25 N m); the spec names all three times as the
   target, and they tell the regions apart;
 * the office tile's spin (scrub) coefficient, to the 57 mNm the steering stepper needs on tile
-  (§6.3), measured as the stepper's torque through the steady part of a turn.
+  (§6.3), measured as the stepper's mean torque through the steady part of a turn and back.
 
 Checked, not fitted (their figures are the model's predictions): t_p - t_r (the difference of
 two fitted times), the sonar's accuracy and minimum ranges (sensors.md), the magnetometer's
@@ -41,7 +41,7 @@ from experiments.suite.sonar_accuracy import read as sonar_reading
 from experiments.suite.step_response import StepFigures, step_figures, step_on_twin
 from experiments.registry import SUITE
 from model import thesis
-from model.arenas import FLOOR_TYPES, FloorType
+from model.arenas import FLOOR_TYPES, FloorType, with_tile_spin
 from model.drive_motor import drive_motor_constants
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import load_scene
@@ -229,17 +229,23 @@ def fit_plant(params: RobotParams) -> tuple[RobotParams, tuple[float, float]]:
 
 
 def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
-    """The stepper's torque (N m) through the steady middle half of a 90-degree turn."""
+    """The stepper's torque (N m) the steering needs: the mean of its magnitude through the steady
+    middle half of a 90-degree turn and of the turn back, pooled. The mean, not the median: the
+    stepper's torque steps between its drive's levels, and a median snaps to one of them, so it
+    is not monotone in the floor's spin coefficient (RESULTS.md); both directions, because the
+    frame's reaction makes one turn a few mN m harder than the other."""
     twin = _twin_on(floor, params)
     twin.run_for(0.2)
-    twin.steering.move_to(twin.steer_chip.command + round(STEER_TURN_DEG * params.steering.counts_per_wheel_degree))
-    _, ctrl, _ = twin.run_traced(0.8)
-    torques = np.abs(ctrl[:, twin._a_steer])
-    moving = np.nonzero(torques > 0.005)[0]
-    if len(moving) < 20:
-        return 0.0
-    middle = torques[moving[len(moving) // 4]: moving[3 * len(moving) // 4]]
-    return float(np.median(middle))
+    middles = []
+    for turn in (STEER_TURN_DEG, -STEER_TURN_DEG):
+        twin.steering.move_to(twin.steer_chip.command + round(turn * params.steering.counts_per_wheel_degree))
+        _, ctrl, _ = twin.run_traced(0.8)
+        torques = np.abs(ctrl[:, twin._a_steer])
+        moving = np.nonzero(torques > 0.005)[0]
+        if len(moving) < 20:
+            return 0.0
+        middles.append(torques[moving[len(moving) // 4]: moving[3 * len(moving) // 4]])
+    return float(np.mean(np.concatenate(middles)))
 
 
 def _twin_on(floor: FloorType, params: RobotParams) -> Twin:
@@ -247,8 +253,7 @@ def _twin_on(floor: FloorType, params: RobotParams) -> Twin:
 
 
 def tile_with_spin(spin: float) -> FloorType:
-    tile = FLOOR_TYPES["tile"]
-    return FloorType(tile.name, (tile.friction[0], spin, tile.friction[2]), tile.roughness_m, tile.rgba, tile.description)
+    return with_tile_spin(FLOOR_TYPES["tile"], spin)
 
 
 def fit_tile_spin(params: RobotParams, start: float | None = None) -> Fit:

@@ -18,7 +18,7 @@ from calibration.identify import SysidMissing, require_sysid
 from calibration.logs import LogError, fit_logs, read_logs
 from calibration.targets import check_all, format_results
 from experiments.engine import LocalEngine
-from model.fitted import FITTED, FITTED_FILE_VARIABLE, PACKAGE_FITTED_FILE, default_write_path, source_checkout, \
+from model.fitted import FITTED, FITTED_FILE, FITTED_FILE_VARIABLE, PACKAGE_FITTED_FILE, default_write_path, source_checkout, \
     write_fitted
 from model.params import DEFAULT_PARAMS
 
@@ -71,7 +71,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {elapsed:.0f} s", file=sys.stderr)
     intervals = {r.key: list(r.interval[:2]) if r.determined else None for r in identifiability(fits)} if fits else {}
     if results_file is not None:
-        update_results(results_file, fit_section(fits, FITTED, elapsed, "twin calibrate --results"))
+        # the committed column: what the parameter set reads after this command (the fit, where --write replaces it)
+        committed = fitted if target is not None and target.resolve() == FITTED_FILE.resolve() else FITTED
+        update_results(results_file, fit_section(fits, committed, elapsed, "twin calibrate --results"))
         record = results_file.with_suffix(".json")
         record.write_text(json.dumps(fit_record(fits), indent=2) + "\n")
         print(f"the fit's intervals written to {results_file} and {record}", file=sys.stderr)
