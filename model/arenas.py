@@ -78,7 +78,14 @@ CARPET_SLIDING_FRICTION = 0.8
 # tile's fit fixes that radius (about 23 mm with the scrub of the tread); carpet is CHOSEN at the
 # same radius with its own sliding coefficient (the pile grips the tread as the tile does, and
 # the 4 mm pile widens the patch more than it softens it: the same radius is the neutral choice).
-CARPET_SPIN_M = FITTED["floor.tile.spin_m"] * CARPET_SLIDING_FRICTION / TILE_SLIDING_FRICTION
+
+
+def carpet_spin_m(tile_spin_m: float) -> float:
+    """The carpet's spin coefficient from the tile's: the tile's patch radius at the carpet's sliding friction."""
+    return tile_spin_m * CARPET_SLIDING_FRICTION / TILE_SLIDING_FRICTION
+
+
+CARPET_SPIN_M = carpet_spin_m(FITTED["floor.tile.spin_m"])
 # CHOSEN: "much less on smooth floors" (§6.3): a quarter of the tile's torque at the stepper
 # (about 14 mNm), a glazed or varnished surface whose dust film lets the tread slip in twist
 # well below its sliding coefficient's share (0.35 / 0.6 would give 0.58 of tile's).
@@ -93,6 +100,17 @@ FLOOR_TYPES: dict[str, FloorType] = {
     "carpet": FloorType("carpet", (CARPET_SLIDING_FRICTION, CARPET_SPIN_M, 0.0004), 0.004, (0.35, 0.3, 0.45, 1.0),
                         "short-pile carpet: high grip and rolling resistance"),
 }
+
+
+def with_tile_spin(floor: FloorType, tile_spin_m: float) -> FloorType:
+    """``floor`` as it is when the tile's spin coefficient is ``tile_spin_m`` instead of the fitted
+    one (a sample of the fit's interval, calibration/bands.py): the tile takes it, the carpet
+    follows it (:func:`carpet_spin_m`), the smooth floor's CHOSEN value stays."""
+    spin = {"tile": tile_spin_m, "carpet": carpet_spin_m(tile_spin_m)}.get(floor.name)
+    if spin is None:
+        return floor
+    return FloorType(floor.name, (floor.friction[0], spin, floor.friction[2]), floor.roughness_m, floor.rgba,
+                     floor.description)
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ from controllers.hctl1100 import HCTL1100
 from controllers.host_api import MotionController
 from controllers.motors import DCMotor, HBridge
 from controllers.stepper import StepperMotor
-from model.arenas import FloorType, get_arena, get_floor
+from model.arenas import FloorType, get_arena, get_floor, with_tile_spin
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
 from controllers.compiled import new_record, record_array
@@ -82,16 +82,23 @@ class TwinConfig:
     # unknown of the drift (issue 15), swept by `twin reproduce --full`; the floor's spin and
     # rolling resistance stay its own.
     tyre_friction: float | None = None
+    # The tile's spin coefficient (m; None: the fitted one, model/fitted.json), the carpet's
+    # following it (model/arenas.with_tile_spin): a sample of the fit's interval (twin bands).
+    tile_spin_m: float | None = None
 
     def __post_init__(self) -> None:
-        if self.tyre_friction is not None and not (isinstance(self.tyre_friction, (int, float))
-                                                   and math.isfinite(self.tyre_friction) and self.tyre_friction > 0):
-            raise ValueError(f"tyre_friction must be a positive number (or None), got {self.tyre_friction!r}")
+        for name in ("tyre_friction", "tile_spin_m"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number (or None), got {value!r}")
 
 
 def floor_of(config: TwinConfig) -> FloorType:
-    """The floor the configuration asks for, with its tyre friction if one is given."""
+    """The floor the configuration asks for, with its tyre friction and the tile's spin
+    coefficient if they are given."""
     floor = get_floor(config.floor)
+    if config.tile_spin_m is not None:
+        floor = with_tile_spin(floor, float(config.tile_spin_m))
     if config.tyre_friction is None:
         return floor
     return dataclasses.replace(floor, friction=(float(config.tyre_friction), *floor.friction[1:]))
