@@ -4,7 +4,8 @@
     twin model export --out DIR
     twin render --out frame.png [--arena NAME] [--floor NAME] [--view robot|arena]
     twin design [--json] [--root-locus FILE.png]
-    twin calibrate [--json] [--check-only | --write [FILE]]
+    twin calibrate [--json] [--check-only | --write [FILE]] [--results [FILE]] [--from-logs DIR]
+    twin bands [--samples N] [--experiments A,B] [--jobs N] [--out FILE] [--runs DIR] [--quick]
     twin list
     twin run EXPERIMENT [--out DIR] [--seed N] [--no-rerun] [--quick] [--force] [--set PATH=VALUE]...
     twin sweep EXPERIMENT [--seeds 0:8] [--set PATH=V1,V2]... [--sample PATH=LOW:HIGH --samples N]

@@ -228,10 +228,10 @@ def finished(spec: RunSpec, folder: Path) -> dict[str, Any] | None:
 
 
 class SweepProgress:
-    """Runs done and failed, and the time left, on one line of stderr."""
+    """Runs done and failed, and the time left, on one line of stderr (``label`` opens it)."""
 
-    def __init__(self, total: int, skipped: int, enabled: bool = True):
-        self.total, self.skipped, self.enabled = total, skipped, enabled
+    def __init__(self, total: int, skipped: int, enabled: bool = True, label: str = "sweep"):
+        self.total, self.skipped, self.enabled, self.label = total, skipped, enabled, label
         self.done = self.failed = 0
         self._start = time.perf_counter()
         self._tty = sys.stderr.isatty()
@@ -243,7 +243,7 @@ class SweepProgress:
             return
         elapsed = time.perf_counter() - self._start
         left = (self.total - self.skipped - self.done) * elapsed / max(self.done, 1)
-        line = (f"sweep: {self.skipped + self.done}/{self.total} runs ({self.skipped} already done), "
+        line = (f"{self.label}: {self.skipped + self.done}/{self.total} runs ({self.skipped} already done), "
                 f"{self.failed} failed, ETA {int(left // 60)}m{int(left % 60):02d}s")
         if self._tty:
             print("\r" + line, end="" if self.skipped + self.done < self.total else "\n", file=sys.stderr, flush=True)

@@ -18,5 +18,6 @@ COMMANDS = {
     "view": "open a recording in the Rerun viewer (the web viewer without a display)",
     "bench": "bare mj_step against the full twin",
     "calibrate": "refit the model's unknowns and compare every calibration target",
+    "bands": "the Chapter 7 predictions over the fit's confidence region (results/bands.json)",
     "reproduce": "the main job: reproduce the thesis into a report",
 }
