@@ -45,17 +45,23 @@ from model import thesis
 from model.fitted import FITTED
 
 BANDS_VERSION = 1
-# The Chapter 7 experiments whose figures depend on the fitted unknowns (the drive's through the
-# plant and the gearbox's friction, the tile's spin through the tyres' contact patches on tile and
-# carpet). Not here: the case-1 step's targets are figures of step-response, which is here for
-# its other figures and cases 2 and 3; the curvature (its wheels' misalignment sets it, the drive
-# follows a slow profile: measured insensitive, RESULTS.md) and the sonar and magnetometer tests
-# (no fitted unknown enters them).
-BAND_EXPERIMENTS = ("step-response", "step-response-carpet", "trapezoidal", "turn-test", "steering-gain")
-# CHOSEN: 64 samples (63 draws and the committed set). Each sample's five runs cost about 11 s
-# of CPU on this machine (measured), so 64 take about 6 minutes on 2 quiet cores; the 5th and
-# 95th percentiles of 64 draws sit between the 3rd and 4th of the extreme order statistics.
-DEFAULT_SAMPLES = 64
+# The Chapter 7 experiments whose figures depend on the fitted unknowns: the drive's through the
+# plant and the gearbox's friction (the steps, the trapezoid, the turn test's hold; the curvature's
+# slow profile, which a breakaway ratio of 2.5 or a backlash of 2.4 degrees changes, measured), the
+# tile's spin through the tyres' contact patches on tile and carpet (the steering gain on carpet,
+# the turn test). step-response is here for its non-target figures and cases 2 and 3. Not here:
+# the sonar and magnetometer tests (no fitted unknown enters them). The carpet's curvature may
+# be asked for (--experiments); the README shows the tile's.
+BAND_EXPERIMENTS = ("step-response", "step-response-carpet", "trapezoidal", "turn-test", "steering-gain", "curvature")
+ALLOWED_EXPERIMENTS = (*BAND_EXPERIMENTS, "curvature-carpet")
+# CHOSEN: 48 samples (47 draws and the committed set): the five cheaper experiments cost about
+# 11 s of CPU per sample on this machine (measured), the curvature about 30 s a run (16
+# directions of 1 m at 4.6 cm/s), so it runs for the first CURVATURE_SAMPLES sets only (the draws
+# are nested: sample k does not depend on N). Together about 1000 s of CPU: 8-9 minutes on 2
+# quiet cores. The 5th and 95th percentiles of 48 lie between the 3rd and 4th values from each end.
+DEFAULT_SAMPLES = 48
+CURVATURE_SAMPLES = 16
+CAPPED = ("curvature", "curvature-carpet")  # the experiments that run for the first --curvature-samples sets
 PERCENTILES = (5.0, 95.0)
 STRIBECK_RANGE_RAD_S = (0.05, 0.2)  # CHOSEN: half to twice the CHOSEN 0.1 rad/s (model/params.py)
 UNIFORM_ALONE = ("drive.gearbox_breakaway_ratio", "drive.backlash_deg")  # over their intervals alone
@@ -158,23 +164,32 @@ def check_experiments(names: list[str]) -> list[str]:
         raise BandsError("--experiments names none: give one or more of " + ", ".join(BAND_EXPERIMENTS))
     for name in names:
         get_experiment(name)  # an unknown name: its own one-line error
-        if name not in BAND_EXPERIMENTS:
+        if name not in ALLOWED_EXPERIMENTS:
             raise BandsError(f"{name} is not one of the experiments that depend on the fit: "
-                             f"{', '.join(BAND_EXPERIMENTS)}")
+                             f"{', '.join(ALLOWED_EXPERIMENTS)}")
     if len(set(names)) != len(names):
         raise BandsError(f"--experiments names one twice: {','.join(names)}")
     return names
 
 
-def plan_bands(region: Region, samples: int, experiments: list[str], sample_seed: int = 0,
-               quick: bool = False) -> tuple[list[dict[str, float]], list[tuple[int, RunSpec]]]:
-    """The samples and, for each sample and experiment, its run spec (checked before anything runs)."""
+def check_samples(samples: int, option: str = "--samples") -> int:
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 2:
-        raise BandsError(f"--samples is how many parameter sets, the committed one included: at least 2, got {samples}")
+        raise BandsError(f"{option} is how many parameter sets, the committed one included: at least 2, got {samples}")
+    return samples
+
+
+def plan_bands(region: Region, samples: int, experiments: list[str], sample_seed: int = 0, quick: bool = False,
+               curvature_samples: int = CURVATURE_SAMPLES) -> tuple[list[dict[str, float]], list[tuple[int, RunSpec]]]:
+    """The samples and, for each sample and experiment, its run spec (checked before anything
+    runs); the CAPPED experiments for the first ``curvature_samples`` samples only."""
+    check_samples(samples)
+    check_samples(curvature_samples, "--curvature-samples")
     drawn = [draw(region, k, sample_seed) for k in range(samples)]
     specs = []
     for k, sample in enumerate(drawn):
         for name in experiments:
+            if name in CAPPED and k >= curvature_samples:
+                continue
             checked = check_overrides(get_experiment(name), overrides(sample))
             specs.append((k, RunSpec(name, 0, quick, checked.given)))
     return drawn, specs
@@ -220,11 +235,12 @@ def meets_case_1_target(figures: dict[str, Any]) -> bool:
 
 def run_bands(region: Region, runs_dir: Path, engine, samples: int = DEFAULT_SAMPLES,
               experiments: list[str] | None = None, sample_seed: int = 0, quick: bool = False,
-              progress: bool = True, command: str = "twin bands") -> dict[str, Any]:
+              progress: bool = True, curvature_samples: int = CURVATURE_SAMPLES,
+              command: str = "twin bands") -> dict[str, Any]:
     """Run every sample's experiments on ``engine`` into ``runs_dir/runs/`` (those complete
     already are read back) and return the bands document (bands.json)."""
     experiments = check_experiments(list(experiments or BAND_EXPERIMENTS))
-    drawn, specs = plan_bands(region, samples, experiments, sample_seed, quick)
+    drawn, specs = plan_bands(region, samples, experiments, sample_seed, quick, curvature_samples)
     runs_dir = check_sweep_folder(Path(runs_dir))
     started = time.perf_counter()
     with FolderLock(runs_dir):
@@ -255,7 +271,8 @@ def run_bands(region: Region, runs_dir: Path, engine, samples: int = DEFAULT_SAM
                          f"{'; '.join(errors.get(key, '') for key in failed)}")
     document: dict[str, Any] = {
         "bands_version": BANDS_VERSION, "written_utc": now_utc(), "provenance": provenance(),
-        "run": {"command": command, "samples": samples, "sample_seed": sample_seed, "seed": 0, "quick": quick,
+        "run": {"command": command, "samples": samples, "curvature_samples": min(samples, curvature_samples),
+                "sample_seed": sample_seed, "seed": 0, "quick": quick,
                 "experiments": experiments, "runs": len(specs), "ran": len(tasks), "failed": len(errors),
                 "jobs": engine.jobs, "wall_s": round(time.perf_counter() - started, 1),
                 "runs_wall_s": round(sum(seconds.values()), 1), "percentiles": list(PERCENTILES)},

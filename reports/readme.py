@@ -2,7 +2,8 @@
 
 Every number in these tables comes from the summary (the committed copy is
 ``results/summary.json``), the Chapter 8 distributions from `twin reproduce --full`'s
-``results/distributions.json``; the thesis's column comes from model/thesis.py; the words are here.
+``results/distributions.json``, the Chapter 7 bands from `twin bands`'s ``results/bands.json``; the
+thesis's column comes from model/thesis.py; the words are here.
 In the README each table stands between ``<!-- table: NAME -->`` and ``<!-- end table -->``.
 
     python -m reports.readme            # rewrite the README's tables from results/*.json
@@ -19,11 +20,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 from pathlib import Path
 from typing import Callable
 
+from calibration.bands import read_bands
 from experiments.registry import SUITE
 from experiments.visits import STALL_S
 from model import thesis
@@ -33,16 +36,23 @@ from reports.distributions import collision_text, moved_most_text, seed_0_visit_
 README = Path("README.md")  # relative to the checkout it is run in
 SUMMARY = Path("results") / "summary.json"
 DISTRIBUTIONS = Path("results") / "distributions.json"  # `twin reproduce --full`'s, where it has run
+BANDS = Path("results") / "bands.json"  # `twin bands`'s, where it has run
 BLOCK = re.compile(r"(<!-- table: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- end table -->)", re.S)
 
 
 class Figures:
     """Reads a summary: ``e(name, path)`` an experiment's figure, ``target(name)`` a calibration row;
-    ``full``: `twin reproduce --full`'s distributions.json, or None."""
+    ``full``: `twin reproduce --full`'s distributions.json, or None; ``bands``: `twin bands`'s
+    bands.json, or None (``band(name, path)`` one figure's)."""
 
-    def __init__(self, summary: dict, full: dict | None = None):
+    def __init__(self, summary: dict, full: dict | None = None, bands: dict | None = None):
         self.summary = summary
         self.full = full
+        self.bands = bands
+
+    def band(self, experiment: str, path: str) -> dict | None:
+        """One figure's band from bands.json, or None where the file has no such figure."""
+        return ((self.bands or {}).get("bands", {}).get(experiment) or {}).get(path)
 
     def e(self, experiment: str, path: str):
         try:
@@ -126,6 +136,46 @@ def calibration_table(f: Figures) -> list[str]:
     return _table(("target", "thesis", "twin", ""), rows)
 
 
+BAND_MISSING, BAND_STALE = "missing", "stale"
+
+
+def _band_cell(f: Figures, parts: list[tuple[str, str, tuple[str, ...], Callable[[float], str]]]) -> str:
+    """A band cell: each (label, experiment, figures, format) as 'label LOW to HIGH / ...' over the
+    fit's confidence region (5th to 95th percentile); "missing" without bands.json or a figure,
+    "stale" where the bands' seed 0 is not the summary's (they were made at other code)."""
+    if f.bands is None:
+        return BAND_MISSING
+    cells = []
+    for label, experiment, paths, show in parts:
+        ranges = []
+        for path in paths:
+            b = f.band(experiment, path)
+            if b is None:
+                return BAND_MISSING
+            seed_0 = f.e(experiment, path)
+            if b["seed_0"] is None or seed_0 is None or not math.isclose(b["seed_0"], seed_0, rel_tol=1e-9,
+                                                                         abs_tol=1e-12):
+                return BAND_STALE
+            low, high = show(b["p5"]), show(b["p95"])
+            ranges.append(low if low == high else f"{low} to {high}")
+        cells.append(f"{label} " + " / ".join(ranges))
+    return "; ".join(cells)
+
+
+def bands_line(f: Figures) -> list[str]:
+    """Where the Chapter 7 table's bands come from (nothing without bands.json: its cells say so)."""
+    if f.bands is None:
+        return []
+    p, run = f.bands["provenance"], f.bands["run"]
+    commit = (p.get("git_commit") or "no git")[:10] + (" (with local changes)" if p.get("git_dirty") else "")
+    met = f.bands.get("case_1_target_met")
+    return [f"Bands: the 5th to 95th percentile of each prediction over {run['samples']} parameter sets drawn from the "
+            f"fit's confidence region (calibration/RESULTS.json; the committed set among them), from `twin bands` at "
+            f"commit {commit}, {f.bands['written_utc'][:10]}, {run['runs']} runs in {run['wall_s']:.0f} s with "
+            f"{run['jobs']} at a time (`results/bands.json`)"
+            + (f"; {met['samples']} of the {met['of']} sets meet the case-1 target." if met else "."), ""]
+
+
 def chapter_7_table(f: Figures) -> list[str]:
     e = f.e
     c1 = "step-response"
@@ -193,7 +243,34 @@ def chapter_7_table(f: Figures) -> list[str]:
          f"T0, Tmax, Tmin of A and B (§7.4); +/-{thesis.MAGNETOMETER_ANGLE_ERROR_DEG:g} degrees",
          f"within {100 * max(counts):.1f}% each; {e('magnetometer', 'max_abs_angle_error_deg'):.2f} degrees"),
     ]
-    return _table(("test", "thesis", "twin"), rows)
+    trap, turn = "trapezoidal", "turn-test"
+    pct = lambda x: f"{x:.1f}%"  # noqa: E731
+    seconds = lambda x: f"{x:.2f} s"  # noqa: E731
+    counts = lambda x: f"{x:.0f}"  # noqa: E731
+    mm = lambda x: f"{1000 * x:.1f} mm"  # noqa: E731
+    bands = {
+        "7.2a case-1 step (target)": [("at rest", c1, ("cases.1.final_value_m",), lambda x: f"{1000 * x:.2f} mm"),
+                                       ("dead band +/-", c1, ("cases.1.friction_dead_band_m",), mm)],
+        "7.2a cases 2, 3": [("rise 10-90%", c1, ("cases.2.rise_time_s", "cases.3.rise_time_s"), seconds),
+                            ("overshoot", c1, ("cases.2.overshoot_pct", "cases.3.overshoot_pct"), pct)],
+        "7.2 steering gain, smooth and carpet": [("oscillates from K =", "steering-gain",
+                                                  ("onset_gain.smooth", "onset_gain.carpet"), counts)],
+        "7.2a on carpet": [("case-1 overshoot", "step-response-carpet", ("cases.1.overshoot_pct",), pct),
+                           ("at rest", "step-response-carpet", ("cases.1.final_value_m",), mm)],
+        "7.2b turn test, smooth / carpet floor": [
+            (f"{floor}: at most", turn, tuple(f"cases.{floor}.{c}.max_abs_error_counts" for c in "123"), counts)
+            for floor in ("smooth", "carpet")],
+        "7.2c trapezoid, acceleration 1, velocity 7, 1.5 m": [
+            ("peak", trap, ("cases.2.peak_velocity_m_s",), lambda x: f"{x:.3f} m/s"),
+            ("ramp error", trap, ("cases.2.ramp_following_error_m", "cases.3.ramp_following_error_m"),
+             lambda x: f"{1000 * x:.0f} mm"),
+            ("start delay", trap, ("cases.2.start_delay_s", "cases.3.start_delay_s"), seconds)],
+        "7.2d curvature": [("largest", "curvature", ("max_abs_curvature_deg_per_m",),
+                            lambda x: f"{x:.1f} degrees per metre")],
+    }
+    rows = [(*row, _band_cell(f, bands[row[0]]) if row[0] in bands else "-") for row in rows]
+    return bands_line(f) + _table(("test", "thesis", "twin (seed 0)", "band over the fit's confidence region (`twin bands`)"),
+                                  rows)
 
 
 def chapters_4_5_table(f: Figures) -> list[str]:
@@ -380,17 +457,18 @@ TABLES: dict[str, Callable[[Figures], list[str]]] = {
 }
 
 
-def render(readme: str, summary: dict, full: dict | None = None) -> str:
-    """The README with every table block rendered from ``summary`` (and `--full`'s ``full``)."""
-    figures = Figures(summary, full)
+def render(readme: str, summary: dict, full: dict | None = None, bands: dict | None = None) -> str:
+    """The README with every table block rendered from ``summary`` (and `--full`'s ``full``,
+    `twin bands`'s ``bands``)."""
+    figures = Figures(summary, full, bands)
     unknown = [m["name"] for m in BLOCK.finditer(readme) if m["name"] not in TABLES]
     if unknown:
         raise KeyError(f"the README names tables no renderer knows: {unknown}; known: {', '.join(TABLES)}")
     return BLOCK.sub(lambda m: m.group(1) + "\n".join(TABLES[m["name"]](figures)) + "\n" + m.group(4), readme)
 
 
-def differing_tables(readme: str, summary: dict, full: dict | None = None) -> list[str]:
-    rendered = {m["name"]: m["body"] for m in BLOCK.finditer(render(readme, summary, full))}
+def differing_tables(readme: str, summary: dict, full: dict | None = None, bands: dict | None = None) -> list[str]:
+    rendered = {m["name"]: m["body"] for m in BLOCK.finditer(render(readme, summary, full, bands))}
     return [m["name"] for m in BLOCK.finditer(readme) if m["body"] != rendered[m["name"]]]
 
 
@@ -400,13 +478,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--summary", type=Path, default=SUMMARY)
     parser.add_argument("--distributions", type=Path, default=DISTRIBUTIONS,
                         help="`twin reproduce --full`'s distributions.json (its table says so where it is missing)")
+    parser.add_argument("--bands", type=Path, default=BANDS,
+                        help="`twin bands`'s bands.json (the Chapter 7 table's band cells say so where it is missing)")
     parser.add_argument("--readme", type=Path, default=README)
     args = parser.parse_args(argv)
     try:
         summary = json.loads(args.summary.read_text())
         full = json.loads(args.distributions.read_text()) if args.distributions.exists() else None
+        bands = read_bands(args.bands)
     except (OSError, ValueError) as error:
-        print(f"reports.readme: error: cannot read {args.summary} or {args.distributions}: {error} (run it from "
+        print(f"reports.readme: error: cannot read {args.summary}, {args.distributions} or {args.bands}: {error} "
+              "(run it from "
               "the project's checkout, or name the files)", file=sys.stderr)
         return 2
     try:
@@ -416,13 +498,13 @@ def main(argv: list[str] | None = None) -> int:
               "checkout or name the file with --readme", file=sys.stderr)
         return 2
     if args.check:
-        differing = differing_tables(readme, summary, full)
+        differing = differing_tables(readme, summary, full, bands)
         if differing:
             print(f"reports.readme: the README's tables {differing} differ from {args.summary}; "
                   "run `python -m reports.readme`", file=sys.stderr)
             return 1
         return 0
-    args.readme.write_text(render(readme, summary, full))
+    args.readme.write_text(render(readme, summary, full, bands))
     return 0
 
 

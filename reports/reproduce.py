@@ -2,7 +2,8 @@
 
 Today that is the model (its summary beside the thesis's figures, renders of the robot and of
 each arena), the drive loop's linear design model beside the thesis's predictions, the Ch 4 and
-Ch 5 simulations (2-D simulator), the Chapter 7 hardware tests, the Chapter 8 mapping and
+Ch 5 simulations (2-D simulator), the Chapter 7 hardware tests (with the bands of
+the predictions that depend on the fit, `twin bands`'s results/bands.json), the Chapter 8 mapping and
 navigation runs, the `drive-square` demo run on the whole twin; and the twin's speed, apart.
 
 The experiments (and the calibration check) are independent runs, so they run ``jobs`` at a
@@ -19,6 +20,7 @@ import sys
 import time
 from pathlib import Path
 
+from calibration.bands import read_bands
 from calibration.targets import check_all
 from controllers.design import design_report, format_design, root_locus_figure
 from experiments.engine import default_jobs
@@ -26,9 +28,10 @@ from experiments.output import FolderLock, check_not_committed, check_writable
 from experiments.runner import Results
 from model import thesis
 from model.arenas import ARENAS
+from model.fitted import source_checkout
 from model.scene import load_scene
 from model.summary import format_summary, scene_summary
-from reports.chapters import calibration_check_section, chapter_section, experiments_of
+from reports.chapters import bands_section, calibration_check_section, chapter_section, experiments_of
 from reports.distributions import distribution_figures, distributions_section, run_distributions, runs_record
 from reports.summary import build_distributions, build_summary, write_summary
 from twin.bench import as_rows, benchmark
@@ -61,6 +64,13 @@ def run_experiments(results: Results, chapters: tuple[int, ...], jobs: int) -> t
         return calibration_check() if 7 in chapters else None
     extra = {"calibration-check": calibration_check} if 7 in chapters else {}
     return results.run_all(names, jobs, extra).get("calibration-check")
+
+
+def committed_bands() -> dict | None:
+    """`twin bands`'s results/bands.json of the source checkout, or None (none written, or an
+    installed package: the report says so)."""
+    root = source_checkout()
+    return None if root is None else read_bands(root / "results" / "bands.json")
 
 
 def calibration_check() -> tuple[list, dict]:
@@ -148,8 +158,9 @@ def _reproduce(out_dir: Path, progress: bool, chapters: tuple[int, ...], quick: 
     for chapter in (4, 5, 7, 8):
         if chapter in chapters:
             section = chapter_section(results, chapter)
-            if chapter == 7:  # the calibration check opens the hardware tests
+            if chapter == 7:  # the calibration check opens the hardware tests, the bands close them
                 section[2:2] = calibration_check_section(*calibration)
+                section += bands_section(committed_bands(), results)
             lines += section
     distributions, distributions_s = None, 0.0
     if full and 8 in chapters:

@@ -7,7 +7,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from calibration.bands import BAND_EXPERIMENTS, DEFAULT_SAMPLES, BandsError, load_region, run_bands, write_bands
+from calibration.bands import (BAND_EXPERIMENTS, CURVATURE_SAMPLES, DEFAULT_SAMPLES, BandsError, check_experiments,
+                               check_samples, load_region, run_bands, write_bands)
 from cli.common import EXIT_USAGE, check_out
 from experiments.engine import BACKENDS, EngineError, check_jobs, make_engine
 from model.arenas import UnknownNameError
@@ -20,6 +21,9 @@ FIT_RECORD = Path("calibration") / "RESULTS.json"  # `twin calibrate --results` 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
                         help=f"parameter sets, the committed one included (default {DEFAULT_SAMPLES})")
+    parser.add_argument("--curvature-samples", type=int, default=CURVATURE_SAMPLES, metavar="M",
+                        help=f"the curvature's runs (30 s of CPU each) for the first M sets only (default "
+                             f"{CURVATURE_SAMPLES})")
     parser.add_argument("--sample-seed", type=int, default=0, metavar="N", help="the draws' seed (default 0)")
     parser.add_argument("--experiments", default=",".join(BAND_EXPERIMENTS), metavar="A,B",
                         help=f"which of them, with commas (default all: {','.join(BAND_EXPERIMENTS)})")
@@ -52,7 +56,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out: {out} must be a file in an existing folder")
     fit = args.fit if args.fit is not None else _in_checkout(FIT_RECORD, "--fit")
     region = load_region(fit)
-    experiments = [name.strip() for name in args.experiments.split(",") if name.strip()]
+    experiments = check_experiments([name.strip() for name in args.experiments.split(",") if name.strip()])
+    check_samples(args.samples)
+    check_samples(args.curvature_samples, "--curvature-samples")
     try:
         engine = make_engine(args.backend, args.jobs, args.address)
     except EngineError as error:
@@ -63,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"bands: {args.samples} parameter sets from {fit} x {len(experiments)} experiment(s) on the "
                   f"{engine.name} engine, {engine.jobs} at a time, runs in {args.runs}", file=sys.stderr)
         document = run_bands(region, Path(check_out(args.runs)), engine, args.samples, experiments, args.sample_seed,
-                             args.quick, not args.quiet)
+                             args.quick, not args.quiet, args.curvature_samples)
     finally:
         engine.close()
     write_bands(out, document)
