@@ -165,3 +165,25 @@ def test_the_readme_s_chapter_7_table_shows_each_dependent_prediction_s_band_bes
             for line in readme.chapter_7_table(readme.Figures(summary, bands=stale))[4:]}
     assert rows["7.2c trapezoid, acceleration 1, velocity 7, 1.5 m"] == "stale"
     assert rows["7.2a cases 2, 3"] != "stale"
+
+
+def test_the_report_s_bands_section_lists_what_varies_beside_this_report_s_seed_0():
+    from reports.chapters import bands_section
+
+    class Run:  # a report's runs: the figures each experiment gave at seed 0
+        def __init__(self, figures):
+            self.figures = figures
+
+        def metrics(self, name):
+            return self.figures[name]
+
+    document = _bands_for({"experiments": {name: {} for name in bands.ALLOWED_EXPERIMENTS}})
+    document["bands"] = {"trapezoidal": {"lag": {"seed_0": 0.14, "p5": 0.12, "p95": 0.16, "min": 0.1, "max": 0.2, "n": 8},
+                                         "distance_m": {"seed_0": 1.5, "p5": 1.5, "p95": 1.5, "min": 1.5, "max": 1.5,
+                                                        "n": 8}}}
+    lines = bands_section(document, Run({"trapezoidal": {"lag": 0.14, "distance_m": 1.5}}))
+    assert "| trapezoidal | lag | 0.14 | 0.12 to 0.16 | 0.1 to 0.2 |" in lines
+    assert not any("distance_m" in line for line in lines)  # the same in every set
+    assert "| trapezoidal | lag | stale | 0.12 to 0.16 | 0.1 to 0.2 |" in bands_section(
+        document, Run({"trapezoidal": {"lag": 0.15, "distance_m": 1.5}}))
+    assert "No results/bands.json: `twin bands` writes it." in bands_section(None, Run({}))

@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from calibration.bands import read_bands
 from reports import readme
 
 
@@ -19,18 +20,23 @@ def full():
     return json.loads(readme.DISTRIBUTIONS.read_text()) if readme.DISTRIBUTIONS.exists() else None
 
 
-def test_the_readmes_tables_are_what_the_summary_renders(summary, full):
+@pytest.fixture(scope="module")
+def bands():
+    return read_bands(readme.BANDS)
+
+
+def test_the_readmes_tables_are_what_the_summary_renders(summary, full, bands):
     text = readme.README.read_text()
     names = [m["name"] for m in readme.BLOCK.finditer(text)]
     assert set(names) == set(readme.TABLES), "every renderer has its table in the README and no other"
-    assert readme.differing_tables(text, summary, full) == []
+    assert readme.differing_tables(text, summary, full, bands) == []
 
 
-def test_the_check_sees_a_changed_figure(summary, full):
+def test_the_check_sees_a_changed_figure(summary, full, bands):
     """A different run (one figure changed) renders a different table: the check would fail."""
     changed = copy.deepcopy(summary)
     changed["experiments"]["step-response"]["cases.1.overshoot_pct"] += 1.0
-    assert readme.differing_tables(readme.README.read_text(), changed, full) == ["chapter-7"]
+    assert readme.differing_tables(readme.README.read_text(), changed, full, bands) == ["chapter-7"]
 
 
 def test_the_summary_is_from_a_full_run_of_every_chapter(summary):
