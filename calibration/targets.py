@@ -168,19 +168,26 @@ def stops_short(step: StepFigures) -> bool:
     return 0.0 < step.final_value_m < thesis.STEP_CASE_1["step_m"]
 
 
+def _or_record_end(time_s: float | None) -> float:
+    """A step's time figure, or the record's end where the step has none (no peak, never at its
+    final value: a far probe or trial can give such a step; it is as late as the record can say)."""
+    return SUITE["step-response"].full["record_s"] if time_s is None else time_s
+
+
 def drive_residuals(params: RobotParams, values: dict[str, float]) -> np.ndarray:
     """The drive's targets at ``values`` (the plant, then the case-1 step on the twin with its
     chips), each error in units of its tolerance; the final value's as FINAL_MARGIN_COUNTS says."""
     trial = with_values(params, values)
     speed, t_m = measure_plant(trial)
     step = measure_case1_step(trial)
+    rise, peak = _or_record_end(step.rise_time_0_100_s), _or_record_end(step.peak_time_s)
     counts_per_m = trial.odometry.counts_per_m
     past = step.final_value_m * counts_per_m - (thesis.STEP_CASE_1["step_m"] * counts_per_m - FINAL_MARGIN_COUNTS)
     return np.array([(speed - TARGET_SPEED_M_S) / (SPEED_TOLERANCE * TARGET_SPEED_M_S),
                      (t_m - TARGET_T_M_S) / (T_M_TOLERANCE * TARGET_T_M_S),
                      (step.overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT) / (OVERSHOOT_TOLERANCE * TARGET_CASE1_OVERSHOOT_PCT),
-                     (step.rise_time_0_100_s - TARGET_CASE1_RISE_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_RISE_S),
-                     (step.peak_time_s - TARGET_CASE1_PEAK_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_PEAK_S),
+                     (rise - TARGET_CASE1_RISE_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_RISE_S),
+                     (peak - TARGET_CASE1_PEAK_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_PEAK_S),
                      max(0.0, past)])
 
 

@@ -101,3 +101,17 @@ def test_an_interval_crossing_its_bounds_is_shown_cut_to_them_and_alike_in_both_
     assert record["drive.gearbox_breakaway_ratio"]["determined"] is False
     assert record["drive.backlash_deg"]["interval_alone_95"] == pytest.approx([0.0, 2.25])
     assert record["drive.gearbox_stribeck_speed_rad_s"]["interval_95"] is None
+
+
+def test_a_step_without_a_peak_gives_finite_residuals_as_late_as_the_record(monkeypatch):
+    """A far probe (a breakaway ratio of 3.5 in the low-friction basin) can give a step that
+    never peaks: its time residuals are the record's end, not a crash of the whole fit."""
+    import calibration.targets as targets
+    from experiments.suite.step_response import StepFigures
+
+    monkeypatch.setattr(targets, "measure_plant", lambda params: (0.3, 0.15))
+    monkeypatch.setattr(targets, "measure_case1_step", lambda params: StepFigures(0.4, 0.0, None, None, 0.09, None))
+    r = targets.drive_residuals(DEFAULT_PARAMS, {})
+    record_s = targets.SUITE["step-response"].full["record_s"]
+    assert np.all(np.isfinite(r))
+    assert r[4] == pytest.approx((record_s - 0.64) / (0.1 * 0.64)) and r[3] == pytest.approx((record_s - 0.48) / 0.048)
