@@ -39,7 +39,7 @@ class Identifiability:
         """The 95% half-width were it the only unknown (the others held): step / targets moved."""
         if self.probe is None:
             return float("nan")
-        return self.probe[0] / self.probe[1] if self.probe[1] > 0 else float("inf")
+        return abs(self.probe[0]) / self.probe[1] if self.probe[1] > 0 else float("inf")
 
     @property
     def interval(self) -> tuple[float, float, bool] | None:

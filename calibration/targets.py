@@ -77,7 +77,8 @@ DRIVE_UNKNOWNS = (
 # Where a loop with static friction comes to rest jumps with every parameter, so the drive's
 # least squares has several basins (calibration/RESULTS.md: the targets are met near F_c 0.14 and
 # 0.25 N m): the fit runs from these starts (each a local least squares, on the engine when one
-# is given) and keeps the lowest sum of squares.
+# is given) and keeps the lowest sum of squares. Where each start ends is sensitive to the rest
+# of the model (the step's figures are quantised by counts and stick positions): RESULTS.md.
 DRIVE_STARTS = ({}, {"drive.gearbox_friction_nm": 0.05, "drive.gearbox_breakaway_ratio": 1.5},
                 {"drive.gearbox_friction_nm": 0.2, "drive.gearbox_breakaway_ratio": 1.2})
 DRIVE_RESIDUALS = ("drive speed at 12 V", "T_M", "case-1 overshoot", "case-1 rise 0-100%", "case-1 first peak",
@@ -198,9 +199,12 @@ def fit_drive(params: RobotParams, start: dict[str, float] | None = None) -> Fit
     fit = least_squares(DRIVE_UNKNOWNS, partial(drive_residuals, params), DRIVE_RESIDUALS, start)
     fit.extra["probes"] = probes = {}
     fitted = with_values(params, fit.values)
+    bounds = {DRIVE_UNKNOWNS[1].key: DRIVE_UNKNOWNS[1].bounds} | {chosen[0]: chosen[3] for chosen in CHOSEN_DRIVE}
     for key in ("drive.gearbox_breakaway_ratio", *(chosen[0] for chosen in CHOSEN_DRIVE)):
         value = getattr(fitted.drive, key.split(".", 1)[1])
         step = PROBE_RELATIVE_STEP * value
+        if value + step > bounds[key][1]:  # a probe stays inside the bounds: downwards from near the top
+            step = -step
         probes[key] = (value, step, drive_residuals(with_values(fitted, {key: value + step}), {}) - fit.residuals)
     fit.evaluations += len(probes)
     return fit
