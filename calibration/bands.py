@@ -54,13 +54,15 @@ BANDS_VERSION = 1
 # be asked for (--experiments); the README shows the tile's.
 BAND_EXPERIMENTS = ("step-response", "step-response-carpet", "trapezoidal", "turn-test", "steering-gain", "curvature")
 ALLOWED_EXPERIMENTS = (*BAND_EXPERIMENTS, "curvature-carpet")
-# CHOSEN: 48 samples (47 draws and the committed set): the five cheaper experiments cost about
-# 11 s of CPU per sample on this machine (measured), the curvature about 30 s a run (16
-# directions of 1 m at 4.6 cm/s), so it runs for the first CURVATURE_SAMPLES sets only (the draws
-# are nested: sample k does not depend on N). Together about 1000 s of CPU: 8-9 minutes on 2
-# quiet cores. The 5th and 95th percentiles of 48 lie between the 3rd and 4th values from each end.
+# CHOSEN: 48 samples (47 draws and the committed set), the curvature for the first 12 of them.
+# Measured (`/usr/bin/time`, under load): 3 sets of the five cheaper experiments and 2 curvature
+# runs took 91 s of CPU, about 7-11 s a set for the five and 30-35 s a curvature run (16
+# directions of 1 m at 4.6 cm/s); the draws are nested (sample k does not depend on N), so the
+# curvature runs for the first CURVATURE_SAMPLES sets only. Together 800-960 s of CPU: 7-8
+# minutes on 2 quiet cores. The 5th and 95th percentiles of 48 lie between the 3rd and 4th
+# values from each end; the curvature's 12 give little more than its extremes.
 DEFAULT_SAMPLES = 48
-CURVATURE_SAMPLES = 16
+CURVATURE_SAMPLES = 12
 CAPPED = ("curvature", "curvature-carpet")  # the experiments that run for the first --curvature-samples sets
 PERCENTILES = (5.0, 95.0)
 STRIBECK_RANGE_RAD_S = (0.05, 0.2)  # CHOSEN: half to twice the CHOSEN 0.1 rad/s (model/params.py)

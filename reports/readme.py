@@ -265,7 +265,7 @@ def chapter_7_table(f: Figures) -> list[str]:
             ("ramp error", trap, ("cases.2.ramp_following_error_m", "cases.3.ramp_following_error_m"),
              lambda x: f"{1000 * x:.0f} mm"),
             ("start delay", trap, ("cases.2.start_delay_s", "cases.3.start_delay_s"), seconds)],
-        "7.2d curvature": [("largest", "curvature", ("max_abs_curvature_deg_per_m",),
+        "7.2d curvature": [("largest magnitude", "curvature", ("max_abs_curvature_deg_per_m",),
                             lambda x: f"{x:.1f} degrees per metre")],
     }
     rows = [(*row, _band_cell(f, bands[row[0]]) if row[0] in bands else "-") for row in rows]

@@ -187,3 +187,18 @@ def test_the_report_s_bands_section_lists_what_varies_beside_this_report_s_seed_
     assert "| trapezoidal | lag | stale | 0.12 to 0.16 | 0.1 to 0.2 |" in bands_section(
         document, Run({"trapezoidal": {"lag": 0.15, "distance_m": 1.5}}))
     assert "No results/bands.json: `twin bands` writes it." in bands_section(None, Run({}))
+
+
+def test_the_tile_spin_override_reaches_the_tile_and_the_carpet_and_leaves_the_smooth_floor():
+    """A sample's tile spin is a configuration override: the twin's floor (its tyre patches' spin
+    coefficient) takes it on tile, the carpet follows at its sliding friction's ratio, smooth keeps its own."""
+    from model.arenas import FLOOR_TYPES, carpet_spin_m
+    from twin.runtime import Twin, TwinConfig, floor_of
+
+    assert floor_of(TwinConfig(floor="tile", tile_spin_m=0.012)).friction[1] == 0.012
+    assert floor_of(TwinConfig(floor="carpet", tile_spin_m=0.012)).friction[1] == pytest.approx(carpet_spin_m(0.012))
+    assert carpet_spin_m(FITTED["floor.tile.spin_m"]) == pytest.approx(FLOOR_TYPES["carpet"].friction[1])
+    assert floor_of(TwinConfig(floor="smooth", tile_spin_m=0.012)) == FLOOR_TYPES["smooth"]
+    assert Twin(TwinConfig(floor="carpet", tile_spin_m=0.012)).scene.floor.friction[1] == pytest.approx(0.016)
+    with pytest.raises(ValueError, match="tile_spin_m must be a positive number"):
+        TwinConfig(tile_spin_m=-1.0)
