@@ -11,6 +11,7 @@ from calibration.bands import (BAND_EXPERIMENTS, CURVATURE_SAMPLES, DEFAULT_SAMP
                                check_samples, load_region, run_bands, write_bands)
 from cli.common import EXIT_USAGE, check_out
 from experiments.engine import BACKENDS, EngineError, check_jobs, make_engine
+from experiments.sweep import check_sweep_folder
 from model.arenas import UnknownNameError
 from model.fitted import source_checkout
 
@@ -58,7 +59,10 @@ def run(args: argparse.Namespace) -> int:
     region = load_region(fit)
     experiments = check_experiments([name.strip() for name in args.experiments.split(",") if name.strip()])
     check_samples(args.samples)
+    if args.sample_seed < 0:
+        raise ValueError(f"--sample-seed is a whole number, at least 0, got {args.sample_seed}")
     check_samples(args.curvature_samples, "--curvature-samples")
+    runs = check_sweep_folder(Path(check_out(args.runs)))
     try:
         engine = make_engine(args.backend, args.jobs, args.address)
     except EngineError as error:
@@ -68,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"bands: {args.samples} parameter sets from {fit} x {len(experiments)} experiment(s) on the "
                   f"{engine.name} engine, {engine.jobs} at a time, runs in {args.runs}", file=sys.stderr)
-        document = run_bands(region, Path(check_out(args.runs)), engine, args.samples, experiments, args.sample_seed,
+        document = run_bands(region, runs, engine, args.samples, experiments, args.sample_seed,
                              args.quick, not args.quiet, args.curvature_samples)
     finally:
         engine.close()
