@@ -16,7 +16,7 @@ into RESULTS.md with `--results`):
   regions met every target (F_c near 0.14 and 0.25 N m); the spec names all three times as the
   target, and they tell the regions apart;
 * the office tile's spin (scrub) coefficient, to the 57 mNm the steering stepper needs on tile
-  (§6.3), measured as the stepper's torque through the steady part of a turn.
+  (§6.3), measured as the stepper's mean torque through the steady part of a turn and back.
 
 Checked, not fitted (their figures are the model's predictions): t_p - t_r (the difference of
 two fitted times), the sonar's accuracy and minimum ranges (sensors.md), the magnetometer's
@@ -25,6 +25,8 @@ counts and +/-2 degrees.
 
 from __future__ import annotations
 
+import math
+import tempfile
 from dataclasses import dataclass
 from functools import partial
 from typing import Callable
@@ -38,7 +40,7 @@ from experiments.suite.magnetometer import calibrate_from_head_sweep
 from experiments.suite.sonar_accuracy import mean_range_to_wall
 from experiments.suite.step_response import StepFigures, measure_step
 from model import thesis
-from model.arenas import FLOOR_TYPES, FloorType
+from model.arenas import FLOOR_TYPES, FloorType, with_tile_spin
 from model.drive_motor import drive_motor_constants
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import load_scene
@@ -78,7 +80,8 @@ DRIVE_UNKNOWNS = (
 # Where a loop with static friction comes to rest jumps with every parameter, so the drive's
 # least squares has several basins (calibration/RESULTS.md: the targets are met near F_c 0.14 and
 # 0.25 N m): the fit runs from these starts (each a local least squares, on the engine when one
-# is given) and keeps the lowest sum of squares.
+# is given) and keeps the lowest sum of squares. Where each start ends is sensitive to the rest
+# of the model (the step's figures are quantised by counts and stick positions): RESULTS.md.
 DRIVE_STARTS = ({}, {"drive.gearbox_friction_nm": 0.05, "drive.gearbox_breakaway_ratio": 1.5},
                 {"drive.gearbox_friction_nm": 0.2, "drive.gearbox_breakaway_ratio": 1.2})
 DRIVE_RESIDUALS = ("drive speed at 12 V", "T_M", "case-1 overshoot", "case-1 rise 0-100%", "case-1 first peak",
@@ -86,8 +89,9 @@ DRIVE_RESIDUALS = ("drive speed at 12 V", "T_M", "case-1 overshoot", "case-1 ris
 SPIN_UNKNOWN = Unknown("floor.tile.spin_m", 0.0095, (0.001, 0.05), "m",  # first guess: the tyre issue's
                        "tile spin (scrub) coefficient")
 # Held at their CHOSEN values (model/params.py); their identifiability is measured, not assumed.
-CHOSEN_DRIVE = (("drive.gearbox_stribeck_speed_rad_s", "rad/s", "gearbox Stribeck speed w_s"),
-                ("drive.backlash_deg", "degree", "drive backlash"))
+# Each with its unit, what it is and its physical bounds (an interval is shown cut to them).
+CHOSEN_DRIVE = (("drive.gearbox_stribeck_speed_rad_s", "rad/s", "gearbox Stribeck speed w_s", (0.0, math.inf)),
+                ("drive.backlash_deg", "degree", "drive backlash", (0.0, math.inf)))
 STEER_TURN_DEG = 90.0
 
 
@@ -167,31 +171,28 @@ def stops_short(step: StepFigures) -> bool:
     return 0.0 < step.final_value_m < thesis.STEP_CASE_1["step_m"]
 
 
+def _or_record_end(time_s: float | None) -> float:
+    """A step's time figure, or the record's end where the step has none (no peak, never at its
+    final value: a far probe or trial can give such a step; it is as late as the record can say)."""
+    return SUITE["step-response"].full["record_s"] if time_s is None else time_s
+
+
 def drive_residuals(params: RobotParams, values: dict[str, float]) -> np.ndarray:
     """The drive's targets at ``values`` (the plant, then the case-1 step on the twin with its
     chips), each error in units of its tolerance; the final value's as FINAL_MARGIN_COUNTS says."""
     trial = with_values(params, values)
     speed, t_m = measure_plant(trial)
     step = measure_case1_step(trial)
+    rise, peak = _or_record_end(step.rise_time_0_100_s), _or_record_end(step.peak_time_s)
     counts_per_m = trial.odometry.counts_per_m
     past = step.final_value_m * counts_per_m - (thesis.STEP_CASE_1["step_m"] * counts_per_m - FINAL_MARGIN_COUNTS)
     return np.array([(speed - TARGET_SPEED_M_S) / (SPEED_TOLERANCE * TARGET_SPEED_M_S),
                      (t_m - TARGET_T_M_S) / (T_M_TOLERANCE * TARGET_T_M_S),
                      (step.overshoot_pct - TARGET_CASE1_OVERSHOOT_PCT) / (OVERSHOOT_TOLERANCE * TARGET_CASE1_OVERSHOOT_PCT),
-                     _time_residual(step.rise_time_0_100_s, TARGET_CASE1_RISE_S),
-                     _time_residual(step.peak_time_s, TARGET_CASE1_PEAK_S),
+                     (rise - TARGET_CASE1_RISE_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_RISE_S),
+                     (peak - TARGET_CASE1_PEAK_S) / (STEP_TIME_TOLERANCE * TARGET_CASE1_PEAK_S),
                      max(0.0, past)])
 
-
-MISSING_TIME_RESIDUAL = 10.0  # tolerances: a trial whose step never rises to its final value (or never peaks)
-
-
-def _time_residual(measured: float | None, target: float) -> float:
-    """A step time's error in tolerances; a trial's step that has no such time (it creeps up and
-    never crosses its final value) misses the target by more than any tolerance."""
-    if measured is None:
-        return MISSING_TIME_RESIDUAL
-    return (measured - target) / (STEP_TIME_TOLERANCE * target)
 
 
 def fit_drive(params: RobotParams, start: dict[str, float] | None = None) -> Fit:
@@ -201,9 +202,13 @@ def fit_drive(params: RobotParams, start: dict[str, float] | None = None) -> Fit
     fit = least_squares(DRIVE_UNKNOWNS, partial(drive_residuals, params), DRIVE_RESIDUALS, start)
     fit.extra["probes"] = probes = {}
     fitted = with_values(params, fit.values)
-    for key in ("drive.gearbox_breakaway_ratio", *(key for key, _, _ in CHOSEN_DRIVE)):
+    bounds = {DRIVE_UNKNOWNS[1].key: DRIVE_UNKNOWNS[1].bounds} | {chosen[0]: chosen[3] for chosen in CHOSEN_DRIVE}
+    for key in ("drive.gearbox_breakaway_ratio", *(chosen[0] for chosen in CHOSEN_DRIVE)):
         value = getattr(fitted.drive, key.split(".", 1)[1])
-        step = PROBE_RELATIVE_STEP * value
+        low, high = bounds[key]
+        step = PROBE_RELATIVE_STEP * value  # a probe stays inside the bounds: towards the wider side, at most to it
+        if value + step > high:
+            step = max(high - value, low - value, key=abs)
         probes[key] = (value, step, drive_residuals(with_values(fitted, {key: value + step}), {}) - fit.residuals)
     fit.evaluations += len(probes)
     return fit
@@ -239,17 +244,23 @@ def fit_plant(params: RobotParams) -> tuple[RobotParams, tuple[float, float]]:
 
 
 def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
-    """The stepper's torque (N m) through the steady middle half of a 90-degree turn."""
+    """The stepper's torque (N m) the steering needs: the mean of its magnitude through the steady
+    middle half of a 90-degree turn and of the turn back, pooled. The mean, not the median: the
+    stepper's torque steps between its drive's levels, and a median snaps to one of them, so it
+    is not monotone in the floor's spin coefficient (RESULTS.md); both directions, because the
+    frame's reaction makes one turn a few mN m harder than the other."""
     twin = _twin_on(floor, params)
     twin.run_for(0.2)
-    twin.steering.move_to(twin.steer_chip.command + round(STEER_TURN_DEG * params.steering.counts_per_wheel_degree))
-    _, ctrl, _ = twin.run_traced(0.8)
-    torques = np.abs(ctrl[:, twin._a_steer])
-    moving = np.nonzero(torques > 0.005)[0]
-    if len(moving) < 20:
-        return 0.0
-    middle = torques[moving[len(moving) // 4]: moving[3 * len(moving) // 4]]
-    return float(np.median(middle))
+    middles = []
+    for turn in (STEER_TURN_DEG, -STEER_TURN_DEG):
+        twin.steering.move_to(twin.steer_chip.command + round(turn * params.steering.counts_per_wheel_degree))
+        _, ctrl, _ = twin.run_traced(0.8)
+        torques = np.abs(ctrl[:, twin._a_steer])
+        moving = np.nonzero(torques > 0.005)[0]
+        if len(moving) < 20:
+            return 0.0
+        middles.append(torques[moving[len(moving) // 4]: moving[3 * len(moving) // 4]])
+    return float(np.mean(np.concatenate(middles)))
 
 
 def _twin_on(floor: FloorType, params: RobotParams) -> Twin:
@@ -257,8 +268,7 @@ def _twin_on(floor: FloorType, params: RobotParams) -> Twin:
 
 
 def tile_with_spin(spin: float) -> FloorType:
-    tile = FLOOR_TYPES["tile"]
-    return FloorType(tile.name, (tile.friction[0], spin, tile.friction[2]), tile.roughness_m, tile.rgba, tile.description)
+    return with_tile_spin(FLOOR_TYPES["tile"], spin)
 
 
 def fit_tile_spin(params: RobotParams, start: float | None = None) -> Fit:

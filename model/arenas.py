@@ -96,6 +96,17 @@ FLOOR_TYPES: dict[str, FloorType] = {
 }
 
 
+def with_tile_spin(floor: FloorType, tile_spin_m: float) -> FloorType:
+    """``floor`` as it is when the tile's spin coefficient is ``tile_spin_m`` instead of the fitted
+    one (a sample of the fit's interval, calibration/bands.py): the tile takes it; the other
+    floors' CHOSEN values do not depend on the tile's."""
+    if floor.name != "tile":
+        return floor
+    spin = tile_spin_m
+    return FloorType(floor.name, (floor.friction[0], spin, floor.friction[2]), floor.roughness_m, floor.rgba,
+                     floor.description)
+
+
 @dataclass(frozen=True)
 class Wall:
     name: str
