@@ -145,15 +145,8 @@ TURN_FLOORS = ("smooth", "tile", "carpet")  # experiments/suite/turn_test.py's
 
 def turn_test_rows(f: Figures) -> list[tuple[str, str, str]]:
     """§7.2b's rows: the drive loop off (what the floor does to the frame) and cases 1, 2, 3, each
-    verdict chosen by the figures. A summary written before the turn test ran with the loop off
-    (results/summary.json until the main job rewrites it) gets its one row, as it was rendered."""
+    verdict chosen by the figures."""
     e = f.e
-    if not f.has("turn-test", "loop_off.smooth.frame_yaw_deg"):
-        return [("7.2b turn test, smooth / carpet floor", "the loop holds if fast enough; on carpet the frame gyrates",
-                 "at most " + " and ".join(" / ".join(str(e("turn-test", f"cases.{floor}.{c}.max_abs_error_counts"))
-                                                      for c in "123") for floor in ("smooth", "carpet"))
-                 + " counts (cases 1 / 2 / 3; smooth and carpet), inside every case's dead band: no case moves the "
-                 "motor (**alike**)")]
     off = lambda floor, name: e("turn-test", f"loop_off.{floor}.{name}")  # noqa: E731
     case = lambda floor, c, name: e("turn-test", f"cases.{floor}.{c}.{name}")  # noqa: E731
     floors = " / ".join(TURN_FLOORS)
@@ -166,14 +159,13 @@ def turn_test_rows(f: Figures) -> list[tuple[str, str, str]]:
     loop_off = (f"frame yaw {yaws} degrees ({floors}); the odometry wheel dragged {dragged} counts"
                 + "".join(f"; on {floor} the wheels turn only {turned:.0f} of {turn:.0f} degrees in the record"
                           for floor, turned in short))
-    if f.has("turn-test", "creeping.smooth.frame_yaw_deg"):
-        torque = " / ".join(f"{off(floor, 'peak_patch_torque_nm'):.2f}" for floor in TURN_FLOORS)
-        grip = " / ".join(f"{off(floor, 'lateral_grip_nm'):.1f}" for floor in TURN_FLOORS)
-        creep = " / ".join(f"{e('turn-test', f'creeping.{floor}.frame_yaw_deg'):.2f}" for floor in TURN_FLOORS)
-        pinned = max(off(floor, "frame_yaw_deg") for floor in TURN_FLOORS) >= 0.5
-        loop_off += (f"; the patches put at most {torque} N m on the frame against the tyres' grip of {grip} N m; "
-                     f"a creeping contact (MuJoCo's default impedance) would turn it {creep} degrees"
-                     + ("" if pinned else " (**differs**: the grip holds the frame)"))
+    torque = " / ".join(f"{off(floor, 'peak_patch_torque_nm'):.2f}" for floor in TURN_FLOORS)
+    grip = " / ".join(f"{off(floor, 'lateral_grip_nm'):.1f}" for floor in TURN_FLOORS)
+    creep = " / ".join(f"{e('turn-test', f'creeping.{floor}.frame_yaw_deg'):.2f}" for floor in TURN_FLOORS)
+    pinned = max(off(floor, "frame_yaw_deg") for floor in TURN_FLOORS) >= 0.5
+    loop_off += (f"; the patches put at most {torque} N m on the frame against the tyres' grip of {grip} N m; "
+                 f"a creeping contact (MuJoCo's default impedance) would turn it {creep} degrees"
+                 + ("" if pinned else " (**differs**: the grip holds the frame)"))
     errors = " and ".join(" / ".join(str(case(floor, c, "max_abs_error_counts")) for c in "123") for floor in TURN_FLOORS)
     inside = all(case(floor, c, "max_abs_error_counts") < case(floor, c, "dead_band_counts")
                  for floor in TURN_FLOORS for c in "123")
@@ -434,8 +426,6 @@ def chapter_8_table(f: Figures) -> list[str]:
         cells = []
         for cause in ("all causes", "no misalignment", "stiff belts", "no slip", "no gyration", "no load following",
                       "none"):
-            if not f.has(name, f"runs.{path}: {cause}.position_error_per_m"):
-                continue  # a summary from before the cause was switchable
             per_m = e(name, f"runs.{path}: {cause}.position_error_per_m")
             cells.append(f"{cause}: diverged" if per_m is None else
                          f"{cause}: {100 * per_m:.2f} cm/m, {e(name, f'runs.{path}: {cause}.heading_error_deg_per_m'):.3f} deg/m")

@@ -87,12 +87,16 @@ def test_the_distribution_table_shows_full_s_figures_and_says_when_they_are_miss
                     "12 to 51) | - | - | - |"]
 
 
-def _turn_summary(motor_turned_deg: float, case_yaw_deg: float) -> dict:
-    """A summary's turn-test figures (the loop off and cases 1, 2, 3 on each floor)."""
+def _turn_summary(motor_turned_deg: float, case_yaw_deg: float, off_yaw_deg: float = 1.0) -> dict:
+    """A summary's turn-test figures (the loop off, at the model's and at a creeping contact's
+    impedance, and cases 1, 2, 3 on each floor)."""
     figures = {"turn_deg": 180.0, "backlash_deg": 1.0}
     for floor in readme.TURN_FLOORS:
-        run = {"frame_yaw_deg": 1.0, "odometry_counts": 5, "steering_turned_deg": 180.0 if floor != "carpet" else 24.0}
-        figures.update({f"loop_off.{floor}.{k}": v for k, v in run.items()})
+        run = {"frame_yaw_deg": off_yaw_deg, "odometry_counts": 5,
+               "steering_turned_deg": 180.0 if floor != "carpet" else 24.0}
+        figures.update({f"loop_off.{floor}.{k}": v for k, v in dict(run, peak_patch_torque_nm=0.5,
+                                                                      lateral_grip_nm=3.5).items()})
+        figures[f"creeping.{floor}.frame_yaw_deg"] = 1.2
         for case in "123":
             figures.update({f"cases.{floor}.{case}.{k}": v for k, v in dict(
                 run, frame_yaw_deg=case_yaw_deg, max_abs_error_counts=4, dead_band_counts=67.0,
@@ -110,3 +114,6 @@ def test_the_turn_tests_rows_say_what_the_figures_say():
     assert "no case moves the motor" in on[2] and "(**alike**)" in on[2]
     moved = readme.turn_test_rows(readme.Figures(_turn_summary(5.0, 0.5)))[1][2]
     assert "a case moves the motor" in moved and "**alike**" not in moved
+    assert "the tyres' grip of 3.5 / 3.5 / 3.5 N m" in off[2] and "(**differs**" not in off[2]
+    held = readme.turn_test_rows(readme.Figures(_turn_summary(0.01, 0.02, off_yaw_deg=0.02)))[0][2]
+    assert "would turn it 1.20 / 1.20 / 1.20 degrees" in held and "(**differs**: the grip holds the frame)" in held
