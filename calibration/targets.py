@@ -26,7 +26,6 @@ counts and +/-2 degrees.
 from __future__ import annotations
 
 import math
-import tempfile
 from dataclasses import dataclass
 from functools import partial
 from typing import Callable
@@ -36,6 +35,7 @@ import numpy as np
 
 from controllers.hctl1100 import Reg
 from experiments.context import ExperimentContext
+from experiments.registry import SUITE
 from experiments.suite.magnetometer import calibrate_from_head_sweep
 from experiments.suite.sonar_accuracy import mean_range_to_wall
 from experiments.suite.step_response import StepFigures, measure_step

@@ -78,7 +78,7 @@ def _synthetic_fits():
 
 
 def test_an_interval_crossing_its_bounds_is_shown_cut_to_them_and_alike_in_both_tables():
-    """The breakaway ratio (bounds 1 .. 4) at 1.05 +/- 2: not determined, 1 .. 3.05 in the
+    """The breakaway ratio (bounds 1 .. 2) at 1.05 +/- 2: not determined, 1 .. 2 in the
     fitted-values table and the identifiability table alike; the backlash cut at 0; the
     Stribeck speed unseen; F_c inside its bounds uncut; RESULTS.json's record the same."""
     from calibration.fit_report import fit_record, fit_section
@@ -88,7 +88,7 @@ def test_an_interval_crossing_its_bounds_is_shown_cut_to_them_and_alike_in_both_
     section = fit_section(fits, committed, 1.0, "twin calibrate --results")
     ratio = [line for line in section.splitlines() if line.startswith("| gearbox breakaway ratio")]
     assert len(ratio) == 2
-    expected = "not determined: +/- 2 (1 .. 3.05, cut to its bounds 1 .. 4)"
+    expected = "not determined: +/- 2 (1 .. 2, cut to its bounds 1 .. 2)"
     assert all(expected in line for line in ratio), ratio
     assert "-0.95" not in section
     backlash = next(line for line in section.splitlines() if line.startswith("| drive backlash"))
@@ -97,7 +97,7 @@ def test_an_interval_crossing_its_bounds_is_shown_cut_to_them_and_alike_in_both_
     friction = [line for line in section.splitlines() if line.startswith("| gearbox sliding friction")]
     assert all("+/- 0.01 (0.24 .. 0.26) |" in line for line in friction), friction
     record = fit_record(fits)["unknowns"]
-    assert record["drive.gearbox_breakaway_ratio"]["interval_95"] == pytest.approx([1.0, 3.05])
+    assert record["drive.gearbox_breakaway_ratio"]["interval_95"] == pytest.approx([1.0, 2.0])
     assert record["drive.gearbox_breakaway_ratio"]["determined"] is False
     assert record["drive.backlash_deg"]["interval_alone_95"] == pytest.approx([0.0, 2.25])
     assert record["drive.gearbox_stribeck_speed_rad_s"]["interval_95"] is None

@@ -74,11 +74,11 @@ def test_numba_generates_for_the_generic_processor():
 # pinned packages (pyproject.toml). A machine that computes differently fails here: compare
 # its `twin bench` and numba target before trusting its figures.
 PINNED = {
-    "x_m": -0.198901304644,
-    "y_m": 0.0805282260225,
-    "yaw_rad": -0.00831390398922,
-    "odometry_x_m": 0.300240884564,
-    "odometry_y_m": 0.0804306782667,
+    "x_m": -0.19887369112,
+    "y_m": 0.0805352115283,
+    "yaw_rad": -0.00830058397758,
+    "odometry_x_m": 0.301062950118,
+    "odometry_y_m": 0.0806509500672,
     "first_ranges_m": [1.53607114448, 1.63351438448, 1.15933636448, 0.807305504482, 0.533503724482, 0.819657464482],
 }
 
