@@ -9,13 +9,13 @@ from pathlib import Path
 
 from calibration.bands import (BAND_EXPERIMENTS, CURVATURE_SAMPLES, DEFAULT_SAMPLES, BandsError, check_experiments,
                                check_samples, load_region, run_bands, write_bands)
-from cli.common import EXIT_USAGE, check_out
+from cli.common import check_out
 from experiments.engine import BACKENDS, EngineError, check_jobs, make_engine
 from experiments.sweep import check_sweep_folder
 from model.arenas import UnknownNameError
 from model.fitted import source_checkout
 
-USER_ERRORS = (BandsError, UnknownNameError)
+USER_ERRORS = (BandsError, EngineError, UnknownNameError)
 FIT_RECORD = Path("calibration") / "RESULTS.json"  # `twin calibrate --results` writes it
 
 
@@ -63,11 +63,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--sample-seed is a whole number, at least 0, got {args.sample_seed}")
     check_samples(args.curvature_samples, "--curvature-samples")
     runs = check_sweep_folder(Path(check_out(args.runs)))
-    try:
-        engine = make_engine(args.backend, args.jobs, args.address)
-    except EngineError as error:
-        print(f"twin bands: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
+    engine = make_engine(args.backend, args.jobs, args.address)  # an EngineError is the user's (USER_ERRORS)
     try:
         if not args.quiet:
             print(f"bands: {args.samples} parameter sets from {fit} x {len(experiments)} experiment(s) on the "

@@ -6,12 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from cli.common import EXIT_FAILED, EXIT_USAGE, check_out
+from cli.common import EXIT_FAILED, check_out
 from experiments.engine import BACKENDS, EngineError, check_jobs, make_engine
 from experiments.sweep import check_plan, check_sweep_folder, parse_grid, parse_ranges, parse_seeds, run_sweep
 from model.arenas import UnknownNameError
 
-USER_ERRORS = (UnknownNameError,)
+USER_ERRORS = (EngineError, UnknownNameError)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,11 +41,7 @@ def run(args: argparse.Namespace) -> int:
         check_jobs(args.jobs)
     plan = check_plan(args.experiment, parse_seeds(args.seeds), parse_grid(args.grid), parse_ranges(args.sample),
                       args.samples, args.sample_seed, args.quick, args.fix)
-    try:
-        engine = make_engine(args.backend, args.jobs, args.address)
-    except EngineError as error:
-        print(f"twin sweep: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
+    engine = make_engine(args.backend, args.jobs, args.address)  # an EngineError is the user's (USER_ERRORS)
     try:
         if not args.quiet:
             print(f"sweep of {args.experiment}: {len(plan.specs)} runs on the {engine.name} engine, "
