@@ -3,7 +3,7 @@
 The robot on the open floor, its chips in the loop, turns its wheels through the issue's seven
 steering moves (0 -> 90, 180, 90, 0, 120, 240, 0 degrees), each run until the steering chip has
 settled, on each floor, with the spin resistance where ``simulation.spin_resistance`` puts it:
-on the steering shafts (the model as calibrated), at each tyre-floor contact as MuJoCo's
+on the steering shafts (the earlier model), at each tyre-floor contact as MuJoCo's
 torsional friction (with MuJoCo's frictional impedance ratio and no-slip iterations varied), or
 as the compiled loop's contact-patch (bristle) model at each tyre (twin/tyre_patch.py).
 

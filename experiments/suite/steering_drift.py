@@ -5,9 +5,7 @@ On the open floor, standing, with the drive loop holding its position, the stepp
 wheels by each size in turn (30 to 180 degrees), anticlockwise and back; per move the chassis's
 true heading change (degrees, positive anticlockwise) from the command to the steering chip's
 settling (twin/api.py wait_for_steering). Every size in case 2 (Position Control's, §7.2); the
-other cases at one size (90 degrees), enough to show whether the case matters: the carpet's slow
-anticlockwise moves (about 4 degrees per second) would make every size in every case cost
-several minutes of simulated time. The spin resistance acts at the tyres' contact patches
+other cases at one size (90 degrees), enough to show whether the case matters. The spin resistance acts at the tyres' contact patches
 (``SimulationParams.spin_resistance = "patch"``: a sticking tyre passes the stepper's reaction
 to the floor and turns the frame); the comparison runs the same moves with it on the steering
 shafts (``"shafts"``, inside the robot), where the frame cannot gyrate.
