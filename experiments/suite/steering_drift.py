@@ -33,8 +33,8 @@ CASES = ("1", "2", "3")
 COMPARISON = "shafts"  # the spin resistance inside the robot (model/scene.py apply_spin_friction)
 SIZE_CASE = "2"  # the case every size is run in: Position Control's (§7.2); the comparison's too
 CASE_SIZES_DEG = (90.0,)  # CHOSEN: the sizes the other cases are run at
-SLOWEST_STEER_DEG_S = 2.0  # CHOSEN: a move is given 2 s and its size at this rate to settle (the
-# patches slow an anticlockwise turn to about 4 degrees per second on the carpet); one that has not is reported so
+SLOWEST_STEER_DEG_S = 2.0  # CHOSEN: a move is given 2 s and its size at this rate to settle (a margin:
+# a 90-degree turn settles in 1.1-1.9 s on tile and carpet); one that has not is reported so
 TRIANGLE_TURN_DEG, TRIANGLE_SIDE_M = 120.0, 0.5  # §8.2's triangle (experiments/suite/resync.py)
 
 
