@@ -69,7 +69,7 @@ def test_the_readme_tool_reads_the_checkout_it_is_run_in_not_the_installed_packa
     assert check(ROOT).returncode == 0
     copy = tmp_path / "checkout"
     (copy / "results").mkdir(parents=True)
-    for name in ("README.md", "results/summary.json", "results/distributions.json"):
+    for name in ("README.md", "results/summary.json", "results/distributions.json", "results/bands.json"):
         (copy / name).write_text((ROOT / name).read_text())
     assert check(copy).returncode == 0
     readme = copy / "README.md"
