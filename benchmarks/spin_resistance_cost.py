@@ -1,7 +1,8 @@
 """What the tyres' spin resistance costs where each place puts it (issue 24): ``twin bench``'s
-round (twin/bench.py) with the resistance on the steering shafts (the earlier model) and at the
-contact patches (the model), alternated round by round in one process, so that the ratios compare
-like with like on a noisy machine. ``mj_step`` alone (the bare compiled replay of the twin's own
+round (twin/bench.py) with the earlier model (the resistance on the steering shafts, MuJoCo's
+default frictional impedance), the resistance on the shafts at the model's impedance, and the
+model (the contact patches, the friction stiff against creep), alternated round by round in one
+process, so that the ratios compare like with like on a noisy machine. ``mj_step`` alone (the bare compiled replay of the twin's own
 torques on the same model) and the whole twin without the sonar, per step, with the overhead
 ratio of each.
 
@@ -18,7 +19,11 @@ from pathlib import Path
 from model.params import DEFAULT_PARAMS
 from twin.bench import bench_round, check_arguments
 
-PLACES = ("shafts", "patch")
+VARIANTS = {  # name -> SimulationParams changes
+    "earlier model: shafts, impratio 1": {"spin_resistance": "shafts", "contact_impratio": 1.0},
+    "shafts, impratio 100": {"spin_resistance": "shafts"},
+    "the model: patches, impratio 100": {},
+}
 COLUMNS = ("mj_step_us", "twin_step_no_sonar_us", "overhead_ratio_no_sonar", "twin_step_us", "overhead_ratio")
 
 
@@ -31,19 +36,19 @@ def main() -> None:
         check_arguments(args.seconds, args.rounds)
     except ValueError as error:
         parser.error(str(error))
-    params = {place: DEFAULT_PARAMS.with_changes(simulation={"spin_resistance": place}) for place in PLACES}
-    rounds: dict[str, list[dict]] = {place: [] for place in PLACES}
+    params = {name: DEFAULT_PARAMS.with_changes(simulation=changes) for name, changes in VARIANTS.items()}
+    rounds: dict[str, list[dict]] = {name: [] for name in VARIANTS}
     with tempfile.TemporaryDirectory(prefix="spin-cost-") as folder:
-        for place in PLACES:
-            bench_round(0.2, Path(folder), -1, params[place])  # compile or load the kernels
+        for name in VARIANTS:
+            bench_round(0.2, Path(folder), -1, params[name])  # compile or load the kernels
         for k in range(args.rounds):
-            for place in PLACES:
-                rounds[place].append(bench_round(args.seconds, Path(folder), k, params[place]))
-    print("| spin resistance | " + " | ".join(COLUMNS) + " |")
+            for name in VARIANTS:
+                rounds[name].append(bench_round(args.seconds, Path(folder), k, params[name]))
+    print("| variant | " + " | ".join(COLUMNS) + " |")
     print("| --- |" + " --- |" * len(COLUMNS))
-    for place in PLACES:
-        medians = [statistics.median(r[c] for r in rounds[place]) for c in COLUMNS]
-        print(f"| {place} | " + " | ".join(f"{m:.3g}" for m in medians) + " |")
+    for name in VARIANTS:
+        medians = [statistics.median(r[c] for r in rounds[name]) for c in COLUMNS]
+        print(f"| {name} | " + " | ".join(f"{m:.3g}" for m in medians) + " |")
 
 
 if __name__ == "__main__":
