@@ -51,6 +51,7 @@ CASES = ("1", "2", "3")
 FLOORS = ("smooth", "tile", "carpet")  # §7.2b's smooth floor, the reference tile, its high-friction background
 LOOP_OFF = "off"  # the runs' label with the drive loop off
 CREEPING_IMPRATIO = 1.0  # MuJoCo's default frictional impedance: the comparison run's (module docstring)
+RESOLVED_PIVOT_MM = 1.0  # a frame turn that would move the centre less than this about a wheel tells no pivot
 SETTLE_S = 0.2  # the twin at rest on its wheels before the turn
 TRACE_DECIMATION = 5  # every 5th chip sample (10 ms) in turn_traces.csv
 TRACES = ("frame_yaw_deg", "frame_shift_mm", "odometry_counts", "odometry_mm", "drive_motor_deg", "drive_shaft_deg",
@@ -110,7 +111,11 @@ def _floor_text(r: TurnTestResult, floor: str) -> str:
     turned = min(v.steering_turned_deg for v in (*cases.values(), off))
     pivot_mm = 1000 * r.steering_axis_radius_m * math.radians(off.frame_yaw_deg)
     parts = [f"**{floor}**: with the drive loop off the frame yaws by up to {off.frame_yaw_deg:.2f} degrees."]
-    if off.frame_shift_mm < pivot_mm / 2:
+    if pivot_mm < RESOLVED_PIVOT_MM:
+        parts.append(f"It barely turns, too little to tell what about (about a wheel's contact its centre would move "
+                     f"{pivot_mm:.2f} mm); its centre moves {off.frame_shift_mm:.2f} mm and the odometry wheel is "
+                     f"dragged {off.odometry_counts} counts ({off.odometry_mm:.2f} mm).")
+    elif off.frame_shift_mm < pivot_mm / 2:
         parts.append(f"It turns about its centre (which moves {off.frame_shift_mm:.2f} mm; about a wheel's contact "
                      f"it would move {pivot_mm:.1f} mm), so the central odometry wheel is dragged only "
                      f"{off.odometry_counts} counts ({off.odometry_mm:.2f} mm).")
@@ -154,11 +159,11 @@ def _floor_text(r: TurnTestResult, floor: str) -> str:
 
 def _grip_text(r: TurnTestResult, floors: list[str]) -> str:
     """The moments that decide whether the frame can gyrate, per floor."""
-    pairs = ", ".join(f"{r.loop_off[f].peak_patch_torque_nm * 1000:.0f} against {r.loop_off[f].lateral_grip_nm:.2f} N m "
+    pairs = ", ".join(f"{r.loop_off[f].peak_patch_torque_nm:.3f} against {r.loop_off[f].lateral_grip_nm:.2f} N m "
                       f"({f})" for f in floors)
     held = all(r.loop_off[f].peak_patch_torque_nm < r.loop_off[f].lateral_grip_nm for f in floors)
-    return ("The moments (loop off): the largest net torque the tyres' patches put on the robot, in mN m, against "
-            f"the moment the drive wheels' sliding grip holds about the centre: {pairs}. "
+    return ("The moments (loop off): the largest net torque the tyres' patches put on the robot against the "
+            f"moment the drive wheels' sliding grip holds about the centre: {pairs}. "
             + ("On every floor the grip holds several times what the patches can put on the frame, so the frame "
                "turns only as far as the contacts yield without sliding." if held else
                "On a floor where the patches' torque passes the grip the frame must slide round."))
