@@ -89,10 +89,11 @@ TYRE_PATCH_RECORD = np.dtype([
 @njit(cache=True)
 def patch_law(twist: float, omega: float, normal_n: float, spin_coefficient_m: float, compliance_rad: float,
               damping_ratio: float, inertia: float, dt: float, rolling_m_s: float = 0.0,
-              relaxation_length_m: float = 1.0) -> tuple[float, float]:
+              relaxation_length_m: float = math.inf) -> tuple[float, float]:
     """One step of one patch (module docstring): the twist after ``dt`` and the torque (N m,
     about the vertical, on the tyre) for spin rate ``omega`` (rad/s), load ``normal_n`` (N) and
-    rolling speed ``rolling_m_s`` (m/s) over a patch of relaxation length ``relaxation_length_m``."""
+    rolling speed ``rolling_m_s`` (m/s) over a patch of relaxation length ``relaxation_length_m``
+    (by default neither: the patch of a tyre that does not roll)."""
     if normal_n <= 0.0:
         return 0.0, 0.0  # off the floor: the tread relaxes
     slide_torque = spin_coefficient_m * normal_n
