@@ -1,11 +1,13 @@
-"""`twin reproduce --full`: Chapter 8's figures as distributions (issue 15, point 4).
+"""`twin reproduce --full`: Chapter 8's figures as distributions (issue 15, point 4; issue 25, item 4).
 
 Each Chapter 8 experiment is swept (experiments/sweep.py) over FULL_SEEDS seeds at the committed
-parameters, and over a Latin hypercube of the CHOSEN parameters that drive odometric drift
-within their plausible ranges (PARAMETER_RANGES). The report shows each headline figure's
-median, interquartile range and extremes over the seeds beside the default run (seed 0), and,
-from the hypercube, which parameter moves which figure most (Spearman's rank correlation).
-Nothing is fitted here: the parameters are the calibrated ones, the ranges are stated beliefs.
+parameters, and over a Latin hypercube of the parameters that drive odometric drift within
+their plausible ranges (PARAMETER_RANGES). The report shows each headline figure's median,
+interquartile range and extremes over the seeds beside the default run (seed 0), the first
+collision's visit as a distribution, the navigation runs' per-visit errors as bands over the
+seeds (reports/visit_bands.py), and, from the hypercube, which parameter moves which figure
+most (Spearman's rank correlation, with its p-value). Nothing is fitted here: the parameters are
+the calibrated ones, the ranges are stated beliefs.
 """
 
 from __future__ import annotations
@@ -19,9 +21,10 @@ from scipy.stats import spearmanr
 from experiments.engine import LocalEngine
 from experiments.registry import SUITE
 from experiments.sweep import SweepPlan, check_plan, numeric_metrics, range_position, run_sweep
+from reports.visit_bands import plot_visit_bands, visit_bands
 
-FULL_SEEDS = 16  # issue 15: at least 16 seeds
-HYPERCUBE_SAMPLES = 12  # CHOSEN: points of the parameter hypercube (each at seed 0)
+FULL_SEEDS = 32  # issue 25: 32 seeds
+HYPERCUBE_SAMPLES = 32  # issue 25: at least 32 points of the parameter hypercube (each at seed 0)
 # CHOSEN plausible ranges of the unknowns that drive odometric drift (the spec gives none):
 PARAMETER_RANGES = {
     "steering.belt_axial_stiffness_n": (5000.0, 20000.0),  # the steering belts: half to twice the chosen 10 kN
@@ -31,7 +34,19 @@ PARAMETER_RANGES = {
     "steering.misalignment_deg": ((0.0, 0.0, 0.0), (0.0, 0.24, 0.48)),
     # the tyres' sliding friction: from below the smooth floor's 0.35 to above the carpet's 0.8 (the floor)
     "tyre_friction": (0.3, 0.9),
+    # the tyre patches' spin resistance (issue 24): the tile's spin coefficient over its fit's
+    # interval (calibration/RESULTS.md), the patch's twist at sliding half to twice the chosen
+    # 0.02 rad, and its relaxation length half to twice the chosen 10 mm (model/params.py)
+    "tile_spin_m": (0.008641, 0.009676),
+    "simulation.patch_spin_compliance_rad": (0.01, 0.04),
+    "simulation.patch_relaxation_length_m": (0.005, 0.02),
 }
+# Not swept: MuJoCo's contact_impratio (a solver setting that makes friction stiff against
+# creep, not a belief about the robot: the model card shows the creep it removes) and the
+# smooth floor's and carpet's spin (Chapter 8 runs on tile).
+# CHOSEN: a parameter "moves" a figure where its rank correlation's p-value is below 5% after
+# Bonferroni's correction for the parameters compared (the largest |rho| of several is picked).
+SIGNIFICANCE = 0.05
 NOT_DISTRIBUTED = ("drift-budget-triangle", "drift-budget-square")  # a budget by cause, not a figure of chance
 HEADLINE_PREFIXES = ("nodes", "links", "coverage", "collisions", "mapping_collisions", "complete",
                      "without_correction.", "with_correction.", "final_true_error", "visits_to_settle",
@@ -72,12 +87,14 @@ def runs_record(out_dir: Path, names: list[str]) -> tuple[float, list[str]]:
     return total, sorted(commits)
 
 
-def distribution_figures(sweeps: dict) -> dict[str, dict]:
+def distribution_figures(sweeps: dict, bands: dict[str, dict] | None = None) -> dict[str, dict]:
     """Per experiment: how many runs completed, and for each headline figure its value at seed 0,
     its median, quartiles and extremes over the seeds, and the parameter with the largest
-    |Spearman rho| over the hypercube (None where the figure is constant or too few points
-    completed); and the first collision's visit (:func:`collision_figures`). This dict goes into
-    distributions.json (the README's table) and the report."""
+    |Spearman rho| over the hypercube with that rho's p-value and whether it is significant
+    (SIGNIFICANCE; None where the figure is constant or too few points completed); the first
+    collision's visit (:func:`collision_figures`); and ``bands``' per-visit errors over the seeds
+    (:func:`visit_band_figures`) where it has them. This dict goes into distributions.json (the
+    README's table) and the report."""
     out = {}
     for name, (seed_plan, seed_rows, cube_plan, cube_rows) in sweeps.items():
         complete = [r for r in seed_rows if r["status"] == "complete"]
@@ -88,14 +105,31 @@ def distribution_figures(sweeps: dict) -> dict[str, dict]:
             values = np.array([r[metric] for r in complete], dtype=float)
             q25, median, q75 = np.percentile(values, [25, 50, 75])
             seed0 = default.get(metric)
-            parameter, rho = _most(metric, cube_complete)
+            parameter, rho, p = _most(metric, cube_complete)
             figures[metric] = {"seed_0": float(seed0) if isinstance(seed0, (int, float)) else None,
                                "median": float(median), "q25": float(q25), "q75": float(q75),
                                "min": float(values.min()), "max": float(values.max()),
-                               "moved_most_by": parameter, "rho": rho}
+                               "moved_most_by": parameter, "rho": rho, "p": p,
+                               "significant": p is not None and p < SIGNIFICANCE / len(PARAMETER_RANGES)}
         out[name] = {"seeded_runs": len(seed_rows), "seeded_complete": len(complete),
                      "hypercube_runs": len(cube_rows), "hypercube_complete": len(cube_complete), "figures": figures,
                      "collisions": collision_figures(complete, default)}
+        if bands and bands.get(name):
+            out[name]["visit_bands"] = bands[name]
+    return out
+
+
+def visit_band_figures(out_dir: Path, names: list[str]) -> dict[str, dict]:
+    """Each navigation experiment's per-visit |S_e| and true error over its seeds' runs
+    (reports/visit_bands.py), with the plot written beside the sweep as
+    ``distributions/<name>/visit_bands.png``; experiments without visits are left out."""
+    out = {}
+    for name in names:
+        folder = out_dir / "distributions" / name
+        bands = visit_bands(folder / "seeds" / "runs")
+        if bands:
+            plot_visit_bands(folder / "visit_bands.png", bands, f"{SUITE[name].title}: the error at each visit over seeds")
+            out[name] = bands
     return out
 
 
@@ -127,20 +161,24 @@ def collision_text(c: dict) -> str:
 
 def distributions_section(figures: dict[str, dict]) -> list[str]:
     """The report's section from :func:`distribution_figures`: per experiment, the headline
-    figures over the seeds beside the default run, and the parameter that moves each most."""
+    figures over the seeds beside the default run, the parameter that moves each most, the first
+    collision's visit, and the per-visit error bands."""
+    seeds = max((f["seeded_runs"] for f in figures.values()), default=0)
+    points = max((f["hypercube_runs"] for f in figures.values()), default=0)
     lines = ["## Chapter 8 as distributions (`twin reproduce --full`)", "",
-             f"Each Chapter 8 experiment over {FULL_SEEDS} seeds at the calibrated parameters, and over "
-             f"{HYPERCUBE_SAMPLES} points of a Latin hypercube of the unknowns that drive odometric drift: "
+             f"Each Chapter 8 experiment over {seeds} seeds at the calibrated parameters, and over "
+             f"{points} points of a Latin hypercube of the unknowns that drive odometric drift: "
              + ", ".join(f"`{p}` {_fmt(lo)} to {_fmt(hi)}" for p, (lo, hi) in PARAMETER_RANGES.items())
-             + ". Spearman's rank correlation over the hypercube says which moves a figure most "
-             "(|rho| near 1: strongly; with this few points, below about 0.6 is noise; a tuple range is ranked "
-             "by its largest element). The floor's spin and rolling resistance stay the tile's.", ""]
+             + ". Spearman's rank correlation over the hypercube says which moves a figure most, with its "
+             f"p-value; the parameter is named as moving it only where p is below {SIGNIFICANCE:g} / "
+             f"{len(PARAMETER_RANGES)} (Bonferroni's correction for the {len(PARAMETER_RANGES)} compared); "
+             "a tuple range is ranked by its largest element.", ""]
     for name, found in figures.items():
         lines += [f"### {SUITE[name].title}", "",
                   f"{found['seeded_complete']} of {found['seeded_runs']} seeded runs and "
                   f"{found['hypercube_complete']} of {found['hypercube_runs']} hypercube runs complete; "
                   f"folder `distributions/{name}/`.", "",
-                  "| figure | seed 0 | median | interquartile range | min | max | moved most by (rho) |",
+                  "| figure | seed 0 | median | interquartile range | min | max | moved most by (rho, p) |",
                   "| --- | --- | --- | --- | --- | --- | --- |"]
         for metric, v in found["figures"].items():
             seed0 = "-" if v["seed_0"] is None else f"{v['seed_0']:.4g}"
@@ -150,33 +188,43 @@ def distributions_section(figures: dict[str, dict]) -> list[str]:
             lines += [""] + [f"- {metric}: {collision_text(c)}; seed 0: {seed_0_visit_text(c)}"
                              for metric, c in found["collisions"].items()]
         lines += ["", f"![{name} over seeds](distributions/{name}/seeds/summary.png)", ""]
+        if found.get("visit_bands"):
+            lines += [f"![{name}: the error at each visit over seeds](distributions/{name}/visit_bands.png)", ""]
     return lines
 
 
 def moved_most_text(figure: dict) -> str:
-    """A figure's "moved most by" cell: the parameter and its rho, or why there is none."""
+    """A figure's "moved most by" cell: the parameter with its rho and p-value where that is
+    significant (SIGNIFICANCE), the largest |rho| marked "none significant" where it is not, or why
+    there is none. A figure of the earlier file without a p-value shows its rho alone."""
     if figure["moved_most_by"] is None:
         return "none (constant over the hypercube)" if figure["rho"] == 0.0 else "-"
-    return f"`{figure['moved_most_by']}` ({figure['rho']:+.2f})"
+    if figure.get("p") is None:
+        return f"`{figure['moved_most_by']}` ({figure['rho']:+.2f})"
+    said = f"({figure['rho']:+.2f}, p = {figure['p']:.2g})"
+    if figure["significant"]:
+        return f"`{figure['moved_most_by']}` {said}"
+    return f"none significant (largest: `{figure['moved_most_by']}` {said})"
 
 
 def _fmt(bound) -> str:
     return "(" + ", ".join(f"{v:g}" for v in bound) + ")" if isinstance(bound, tuple) else f"{bound:g}"
 
 
-def _most(metric: str, rows: list[dict]) -> tuple[str | None, float | None]:
-    """The parameter with the largest |Spearman rho| against ``metric`` over the hypercube, and
-    that rho; (None, 0.0) for a constant figure, (None, None) with under 4 complete points."""
+def _most(metric: str, rows: list[dict]) -> tuple[str | None, float | None, float | None]:
+    """The parameter with the largest |Spearman rho| against ``metric`` over the hypercube, that
+    rho and its p-value (the test that rho is 0); (None, 0.0, None) for a constant figure,
+    (None, None, None) with under 4 complete points."""
     if len(rows) < 4:
-        return None, None
+        return None, None, None
     y = np.array([r.get(metric, np.nan) for r in rows], dtype=float)
     if not np.all(np.isfinite(y)):
-        return None, None
+        return None, None, None
     if np.ptp(y) == 0:
-        return None, 0.0
-    best: tuple[str | None, float | None] = (None, None)
+        return None, 0.0, None
+    best: tuple[str | None, float | None, float | None] = (None, None, None)
     for path in PARAMETER_RANGES:
-        rho = spearmanr([range_position(r[path]) for r in rows], y).statistic
-        if np.isfinite(rho) and abs(rho) > abs(best[1] or 0.0):
-            best = (path, float(rho))
+        found = spearmanr([range_position(r[path]) for r in rows], y)
+        if np.isfinite(found.statistic) and abs(found.statistic) > abs(best[1] or 0.0):
+            best = (path, float(found.statistic), float(found.pvalue))
     return best

@@ -32,7 +32,8 @@ from model.fitted import source_checkout
 from model.scene import load_scene
 from model.summary import format_summary, scene_summary
 from reports.chapters import bands_section, calibration_check_section, chapter_section, experiments_of
-from reports.distributions import distribution_figures, distributions_section, run_distributions, runs_record
+from reports.distributions import (FULL_SEEDS, HYPERCUBE_SAMPLES, distribution_figures, distributions_section,
+                                  run_distributions, runs_record, visit_band_figures)
 from reports.summary import build_distributions, build_summary, write_summary
 from twin.bench import as_rows, benchmark
 from twin.render import render_frame, save_png
@@ -82,12 +83,13 @@ def calibration_check() -> tuple[list, dict]:
 
 def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = AVAILABLE_CHAPTERS,
               quick: bool = False, jobs: int | None = None, full: bool = False,
-              update_committed: bool = False) -> Path:
+              update_committed: bool = False, full_seeds: int = FULL_SEEDS, full_points: int = HYPERCUBE_SAMPLES) -> Path:
     """Write ``report.md`` (the model, the design model, the chapters asked for, the demo),
     ``summary.json`` (every headline figure, with the commit, date and machine; its time is the
     main job's, without `--full`'s distributions), with ``full`` ``distributions.json``,
     ``model_summary.json``, the renders and ``speed.md`` into ``out_dir``; ``jobs`` runs at a
-    time (default: the machine's cores). The source tree's committed ``results/`` only with
+    time (default: the machine's cores); ``full_seeds`` seeds and ``full_points`` hypercube points
+    per Chapter 8 experiment for the distributions. The source tree's committed ``results/`` only with
     ``update_committed``; one reproduction at a time into a folder."""
     unknown = sorted(set(chapters) - set(AVAILABLE_CHAPTERS))
     if unknown:
@@ -96,14 +98,18 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
     jobs = default_jobs() if jobs is None else jobs
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a whole number of at least 1, got {jobs!r}")
+    for name, value, least in (("full_seeds", full_seeds, 2), ("full_points", full_points, 4)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ValueError(f"{name} must be a whole number of at least {least}, got {value!r}")
     out_dir = Path(out_dir)
     check_not_committed(out_dir, update_committed)
     check_writable(out_dir)
     with FolderLock(out_dir):
-        return _reproduce(out_dir, progress, chapters, quick, jobs, full)
+        return _reproduce(out_dir, progress, chapters, quick, jobs, (full_seeds, full_points) if full else None)
 
 
-def _reproduce(out_dir: Path, progress: bool, chapters: tuple[int, ...], quick: bool, jobs: int, full: bool) -> Path:
+def _reproduce(out_dir: Path, progress: bool, chapters: tuple[int, ...], quick: bool, jobs: int,
+               full: tuple[int, int] | None) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     steps = 1 + len(ARENAS)  # then the design model, the demo, the benchmark
@@ -163,10 +169,11 @@ def _reproduce(out_dir: Path, progress: bool, chapters: tuple[int, ...], quick: 
                 section += bands_section(committed_bands(), results)
             lines += section
     distributions, distributions_s = None, 0.0
-    if full and 8 in chapters:
-        _progress(progress, "Chapter 8 as distributions (--full): sweeps over seeds and parameters")
+    if full is not None and 8 in chapters:
+        _progress(progress, f"Chapter 8 as distributions (--full): sweeps over {full[0]} seeds and {full[1]} parameter points")
         began = time.perf_counter()
-        distributions = distribution_figures(run_distributions(out_dir, jobs, progress))
+        sweeps = run_distributions(out_dir, jobs, progress, seeds=full[0], samples=full[1])
+        distributions = distribution_figures(sweeps, visit_band_figures(out_dir, list(sweeps)))
         distributions_s = time.perf_counter() - began
         cost_s, commits = runs_record(out_dir, list(distributions))
         lines += distributions_section(distributions)

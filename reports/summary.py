@@ -12,7 +12,6 @@ from experiments.output import now_utc
 from experiments.provenance import provenance
 from experiments.registry import flat_figures
 from experiments.runner import Results
-from reports.distributions import FULL_SEEDS, HYPERCUBE_SAMPLES
 
 SUMMARY_VERSION = 1
 
@@ -46,7 +45,8 @@ def build_distributions(figures: dict, jobs: int, runs_wall_s: float, runs_commi
         "summary_version": SUMMARY_VERSION,
         "written_utc": now_utc(),
         "provenance": provenance(),
-        "run": {"seeds": FULL_SEEDS, "hypercube_samples": HYPERCUBE_SAMPLES, "jobs": jobs,
+        "run": {"seeds": max((d["seeded_runs"] for d in figures.values()), default=0),
+                "hypercube_samples": max((d["hypercube_runs"] for d in figures.values()), default=0), "jobs": jobs,
                 "runs": sum(d["seeded_runs"] + d["hypercube_runs"] for d in figures.values()),
                 "runs_wall_s": round(runs_wall_s, 1), "runs_commits": runs_commits},
         "distributions": figures,

@@ -21,7 +21,7 @@ OPTIONS = {
     ("run", "magnetometer"): ["--seed", "--out"],
     ("run", "no-such-experiment"): ["--seed"],
     ("bench",): ["--seconds", "--rounds"],
-    ("reproduce",): ["--jobs", "--chapter"],
+    ("reproduce",): ["--jobs", "--chapter", "--seeds", "--points"],
     ("view",): [],
     ("calibrate",): ["--bogus"],
 }

@@ -224,7 +224,7 @@ def test_make_engine_names_its_backends():
 def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
     """`twin reproduce --full`'s section, on two quick seeds and a 4-point hypercube of one experiment."""
     from reports.distributions import (PARAMETER_RANGES, distribution_figures, distributions_section, run_distributions,
-                                       runs_record)
+                                       runs_record, visit_band_figures)
     from reports.summary import build_distributions
 
     sweeps = run_distributions(tmp_path, jobs=2, progress=False, seeds=2, samples=4, names=["resync-translation"],
@@ -232,13 +232,17 @@ def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
     plan, rows, cube, cube_rows = sweeps["resync-translation"]
     assert len(rows) == 2 and len(cube_rows) == 4 and all(r["status"] == "complete" for r in rows + cube_rows)
     assert {p for p in cube.swept} == set(PARAMETER_RANGES)
-    figures = distribution_figures(sweeps)["resync-translation"]
+    bands = visit_band_figures(tmp_path, ["resync-translation"])
+    figures = distribution_figures(sweeps, bands)["resync-translation"]
+    assert figures["visit_bands"]["with correction"]["runs"] == 2
+    assert (tmp_path / "distributions" / "resync-translation" / "visit_bands.png").stat().st_size > 0
     assert figures["seeded_complete"] == 2 and figures["hypercube_complete"] == 4
     error = figures["figures"]["final_true_error_m"]
     values = sorted(r["final_true_error_m"] for r in rows)
     assert error["min"] == values[0] and error["max"] == values[1] and error["median"] == pytest.approx(sum(values) / 2)
     assert error["seed_0"] == next(r["final_true_error_m"] for r in rows if r["seed"] == 0)
-    assert error["moved_most_by"] in PARAMETER_RANGES and -1 <= error["rho"] <= 1
+    assert error["moved_most_by"] in PARAMETER_RANGES and -1 <= error["rho"] <= 1 and 0 <= error["p"] <= 1
+    assert error["significant"] == (error["p"] < 0.05 / len(PARAMETER_RANGES))
     from reports.distributions import collision_figures
 
     runs = [{"a.collision_visit": None}, {"a.collision_visit": 7}, {"a.collision_visit": 3}]
@@ -248,11 +252,13 @@ def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
     each = [json.loads(p.read_text())["run"] for p in tmp_path.glob("distributions/*/*/runs/*/metrics.json")]
     assert len(each) == 6 and cost == pytest.approx(sum(r["wall_s"] for r in each)) and cost > 0
     assert len(commits) == 1 and commits[0].startswith(each[0]["git_commit"][:10])
-    document = build_distributions(distribution_figures(sweeps), jobs=2, runs_wall_s=12.34, runs_commits=commits)
-    assert document["run"] == {"seeds": 16, "hypercube_samples": 12, "jobs": 2, "runs": 6, "runs_wall_s": 12.3,
+    document = build_distributions(distribution_figures(sweeps, bands), jobs=2, runs_wall_s=12.34, runs_commits=commits)
+    assert document["run"] == {"seeds": 2, "hypercube_samples": 4, "jobs": 2, "runs": 6, "runs_wall_s": 12.3,
                                "runs_commits": commits}
     assert document["provenance"]["git_commit"] and document["distributions"]["resync-translation"] == figures
-    lines = distributions_section(distribution_figures(sweeps))
+    lines = distributions_section(distribution_figures(sweeps, bands))
+    assert lines[2].startswith("Each Chapter 8 experiment over 2 seeds at the calibrated parameters, and over 4 points")
+    assert "![resync-translation: the error at each visit over seeds](distributions/resync-translation/visit_bands.png)" in lines
     table = [line for line in lines if line.startswith("| final_true_error_m |")]
     assert table and table[0].count("|") == 8 and f"`{error['moved_most_by']}`" in table[0]
     assert (tmp_path / "distributions" / "resync-translation" / "seeds" / "summary.md").exists()
