@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 from typing import Any
 
 from model.fitted import FITTED
-from model.thesis import SONAR_COUNT, SONAR_REACH_M
+from model.thesis import HEAD_GEAR_RATIO, SONAR_COUNT, SONAR_REACH_M, STEERING_GEAR_RATIO
 
 ALUMINIUM_DENSITY_KG_M3 = 2700.0
 STEEL_DENSITY_KG_M3 = 7850.0
@@ -287,7 +287,7 @@ class StepperParams:
 class SteeringParams:
     """Steering stepper, gear and the elastic steering belt (§6.3, Fig 6.7, §6.4.4, §7.2)."""
 
-    gear_ratio: float = 7.5  # §6.3: one full step (of 48) turns the wheels 1 degree
+    gear_ratio: float = STEERING_GEAR_RATIO  # §6.3: one full step (of 48) turns the wheels 1 degree
     encoder_counts_per_rev: int = 1440  # §6.3: 360 slots in quadrature, on the stepper shaft
     # CHOSEN: the stepper's output pulley sits on the belt loop's span from wheel 1 to wheel 3,
     # a quarter of the way from wheel 1: wheel 1 has the shortest belt back to the stepper.
@@ -367,7 +367,7 @@ class HeadParams:
     """The rotating sensor head (§6.3, Fig 6.8-6.10, §6.4.9, §7.4)."""
 
     range_deg: float = 315.0  # §6.3
-    gear_ratio: float = 10.0  # §6.3: 10:1 belt from a stepper identical to the steering one
+    gear_ratio: float = HEAD_GEAR_RATIO  # §6.3: 10:1 belt from a stepper identical to the steering one
     disk_radius_m: float = 0.17  # CHOSEN: the sonar housings sit on its rim
     disk_thickness_m: float = 0.0012  # CHOSEN: 1.2 mm aluminium sheet, kept light to keep the mass low
     guide_gap_m: float = 0.006  # CHOSEN: guide-wheel posts between the upper plate and the head

@@ -13,6 +13,8 @@ from types import MappingProxyType
 
 SONAR_COUNT = 8  # §6.3: eight Polaroid transducers round the head
 SONAR_REACH_M = 10.5  # §7.3: both modes reached 10.5 m on good reflectors
+STEERING_GEAR_RATIO = 7.5  # §6.3: the steering stepper geared down 7.5:1 (one full step of 48 turns the wheels 1 degree)
+HEAD_GEAR_RATIO = 10.0  # §6.3: the head's stepper, identical to the steering one, through a 10:1 belt
 
 # §7.2: the drive plant identified on the robot
 DRIVE_SPEED_AT_12_V_M_S = 0.30  # about 30 cm/s (K_MV = 0.025 m/(V s))

@@ -32,6 +32,8 @@ from experiments.visits import STALL_S
 from model import thesis
 from model.params import DEFAULT_PARAMS
 from reports.distributions import collision_text, moved_most_text, seed_0_visit_text
+from reports.markdown import table as _table
+from reports.model_table import model_table as _model_table
 
 README = Path("README.md")  # relative to the checkout it is run in
 SUMMARY = Path("results") / "summary.json"
@@ -73,11 +75,6 @@ class Figures:
         return found[0]
 
 
-def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> list[str]:
-    return ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |",
-            *("| " + " | ".join(row) + " |" for row in rows)]
-
-
 def _pct(x: float | None) -> str:
     return "-" if x is None else f"{100 * x:.0f}%"
 
@@ -97,20 +94,7 @@ def provenance_line(summary: dict) -> list[str]:
 
 
 def model_table(f: Figures) -> list[str]:
-    m, p = f.summary["model"], DEFAULT_PARAMS
-    rows = [
-        ("body mass", f"{thesis.BODY_MASS_KG:g} kg (§6.3)", f"{m['total_mass_kg']:.3f} kg"),
-        ("wheel radius, triangle", f"{100 * thesis.WHEEL_RADIUS_M:g} cm; triangle not given",
-         f"{100 * p.wheel.radius_m:g} cm; {100 * p.wheel.triangle_radius_m:g} cm (chosen)"),
-        ("odometry encoder", f"E = {thesis.ODOMETRY_COUNTS_PER_M:.0f} counts/m (§6.3)",
-         f"{p.odometry.counts_per_m:.0f} counts/m"),
-        ("top speed at 12 V", f"about {100 * thesis.DRIVE_SPEED_AT_12_V_M_S:.0f} cm/s (§7.2)",
-         f"{100 * m['drive_motor']['top_robot_speed_m_s']:.1f} cm/s against the gearbox friction "
-         f"({100 * m['drive_motor']['no_load_robot_speed_m_s']:.1f} without it)"),
-        ("centre of gravity", "low, batteries beneath the lower plate (§6.2)",
-         f"{1000 * m['com_height_m']:.1f} mm up, the lower plate's top at {1000 * m['lower_plate_top_m']:.1f} mm"),
-    ]
-    return _table(("figure", "thesis", "twin"), rows)
+    return _model_table(f.summary["model"], DEFAULT_PARAMS)
 
 
 def design_table(f: Figures) -> list[str]:

@@ -117,3 +117,18 @@ def test_the_turn_tests_rows_say_what_the_figures_say():
     assert "the tyres' grip of 3.5 / 3.5 / 3.5 N m" in off[2] and "(**differs**" not in off[2]
     held = readme.turn_test_rows(readme.Figures(_turn_summary(0.01, 0.02, off_yaw_deg=0.02)))[0][2]
     assert "would turn it 1.20 / 1.20 / 1.20 degrees" in held and "(**differs**: the grip holds the frame)" in held
+
+
+def test_the_report_and_the_readme_word_the_model_table_once(summary):
+    """The report's model table is the README's, line for line (reports/model_table.py), and it
+    reads the thesis's gears from model/thesis.py."""
+    from model import thesis
+    from model.params import DEFAULT_PARAMS
+    from reports.front_matter import opening_section
+
+    table = readme.model_table(readme.Figures(summary))
+    report = opening_section(summary["model"], DEFAULT_PARAMS)
+    start = report.index(table[0])
+    assert report[start:start + len(table)] == table
+    gears = next(line for line in table if line.startswith("| steering gear"))
+    assert f"{thesis.STEERING_GEAR_RATIO:g}:1, {thesis.HEAD_GEAR_RATIO:g}:1 (§6.3)" in gears
