@@ -218,6 +218,37 @@ def _build(kind: Any, value: Any, where: str) -> Any:
     raise ResultError(f"{where}: cannot read a value of type {kind!r}")
 
 
+def check_figure_path(result_type: type, path: str) -> None:
+    """Raise :class:`ResultError` unless ``path`` (a dotted path of :func:`flat_figures`) can name
+    a figure of ``result_type``: each step a field of a dataclass, a key of a dict (any key, which
+    may itself hold dots), an index of a list. So a reader of figures by path (the README's
+    tables) fails at once when a field is renamed, not at the next run."""
+    if not _path_fits(result_type, path.split(".")):
+        raise ResultError(f"{result_type.__name__} has no figure {path!r}")
+
+
+def _path_fits(kind: Any, parts: list[str]) -> bool:
+    """Whether ``parts`` lead from ``kind`` to a figure (a leaf: not an object of fields or keys)."""
+    origin = typing.get_origin(kind)
+    if not parts:
+        return not (dataclasses.is_dataclass(kind) or origin in (dict, Mapping) or kind is dict)
+    if kind is Any:
+        return True
+    if origin in (typing.Union, types.UnionType):
+        return any(_path_fits(option, parts) for option in typing.get_args(kind) if option is not type(None))
+    if dataclasses.is_dataclass(kind):
+        hints = typing.get_type_hints(kind)
+        return parts[0] in hints and _path_fits(hints[parts[0]], parts[1:])
+    if origin in (dict, Mapping) or kind is dict:
+        value = (typing.get_args(kind) or (str, Any))[1]
+        return any(_path_fits(value, parts[k:]) for k in range(1, len(parts) + 1))
+    if origin in (list, tuple) or kind in (list, tuple):
+        args = typing.get_args(kind)
+        item = args[0] if args and (origin is not tuple or args[-1] is Ellipsis or len(set(args)) == 1) else Any
+        return parts[0].isdigit() and _path_fits(item, parts[1:])
+    return False
+
+
 def _scalar(value: Any) -> bool:
     return value is None or isinstance(value, (int, float, str, bool))
 

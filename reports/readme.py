@@ -13,7 +13,9 @@ Both read and write the checkout in the current folder (``README.md``, ``results
 folder the package was installed into; run them from the project's checkout, or name the files.
 
 tests/test_readme.py runs the check, so a README edited by hand, or a summary changed without
-its tables, fails the test suite.
+its tables, fails the test suite. Every figure read by path is first checked against its
+experiment's result type (experiments.registry.check_figure_path), so a field renamed in the code
+fails the render at once, though the committed summary still holds the old name.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from pathlib import Path
 from typing import Callable
 
 from calibration.bands import read_bands
-from experiments.registry import SUITE
+from experiments.registry import SUITE, check_figure_path
 from experiments.visits import STALL_S
 from model import thesis
 from model.params import DEFAULT_PARAMS
@@ -54,9 +56,11 @@ class Figures:
 
     def band(self, experiment: str, path: str) -> dict | None:
         """One figure's band from bands.json, or None where the file has no such figure."""
+        check_figure_path(SUITE[experiment].result_type, path)
         return ((self.bands or {}).get("bands", {}).get(experiment) or {}).get(path)
 
     def e(self, experiment: str, path: str):
+        check_figure_path(SUITE[experiment].result_type, path)  # a renamed field fails here, not at the next run
         try:
             return self.summary["experiments"][experiment][path]
         except KeyError:

@@ -132,3 +132,24 @@ def test_the_report_and_the_readme_word_the_model_table_once(summary):
     assert report[start:start + len(table)] == table
     gears = next(line for line in table if line.startswith("| steering gear"))
     assert f"{thesis.STEERING_GEAR_RATIO:g}:1, {thesis.HEAD_GEAR_RATIO:g}:1 (§6.3)" in gears
+
+
+def test_a_renamed_result_field_fails_the_readme_at_once(summary, monkeypatch):
+    """The tables read figures by path, each checked against the experiment's result type
+    (experiments.registry.check_figure_path): a field renamed in the code fails the render now,
+    though the committed summary still holds the old name."""
+    import dataclasses
+
+    from experiments.registry import SUITE, ResultError, check_figure_path
+
+    curvature = SUITE["curvature"]
+    fields = [(f.name if f.name != "curvature_deg_per_m" else "curvature_per_m", f.type) for f in
+              dataclasses.fields(curvature.result_type)]
+    renamed = dataclasses.make_dataclass("CurvatureResult", fields)
+    monkeypatch.setitem(SUITE._experiments, "curvature", dataclasses.replace(curvature, result_type=renamed))
+    with pytest.raises(ResultError, match="has no figure 'curvature_deg_per_m'"):
+        readme.chapter_7_table(readme.Figures(summary))
+    check_figure_path(SUITE["turn-test"].result_type, "loop_off.tile.frame_yaw_deg")  # dict keys, nested fields
+    check_figure_path(SUITE["drift-budget-triangle"].result_type, "runs.triangle: all causes.position_error_per_m")
+    with pytest.raises(ResultError):
+        check_figure_path(SUITE["turn-test"].result_type, "loop_off.tile.no_such_figure")
