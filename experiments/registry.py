@@ -12,7 +12,8 @@ about it, with :meth:`Suite.add` (as dm_control's ``@SUITE.add`` registers a tas
 names): ``metrics.json`` is that dataclass as JSON and is read back into it
 (:func:`result_from_json`), so a renamed field fails when the metrics are read, with the
 field's name, not as a missing key somewhere in a report. ``report(result)`` gives the lines of
-the experiment's section in its chapter's report. One module may register several variants of
+the experiment's section in its chapter's report; ``comparisons`` (experiments/figures.py) are its
+rows beside the thesis, which open that section and make the README's chapter tables. One module may register several variants of
 one protocol (decorators stacked, each with its own ``variant`` options).
 """
 
@@ -26,6 +27,7 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
+from experiments.figures import Comparison, FigureReader, MissingFigureError
 from model.arenas import UnknownNameError
 
 CHAPTERS = {4: "Chapter 4: the growing cell structure (2-D simulator)",
@@ -54,6 +56,7 @@ class Experiment:
     full: Mapping[str, Any] = field(default_factory=dict)  # the thesis's protocol
     quick: Mapping[str, Any] = field(default_factory=dict)  # a short run for tests and previews
     place: str = ""  # where its section stands in its chapter: the thesis's section number, as a sort key
+    comparisons: tuple[Comparison, ...] = ()  # its rows beside the thesis (experiments/figures.py)
 
     def options(self, quick: bool) -> dict[str, Any]:
         """The keyword arguments ``run`` is called with."""
@@ -67,7 +70,21 @@ class Experiment:
         return result
 
     def section(self, result: Any) -> list[str]:
-        return self.report(result)
+        """Its report section: the rows beside the thesis (the README's words), then its own lines."""
+        if not self.comparisons:
+            return self.report(result)
+        reader = self.reader(flat_figures(result))
+        try:
+            rows = [c.row(reader) for c in self.comparisons]
+        except MissingFigureError:
+            return ["Beside the thesis: the comparison needs the thesis's protocol (this run is shorter).", "",
+                    *self.report(result)]
+        return ["| beside the thesis | thesis | twin |", "| --- | --- | --- |",
+                *(f"| {test} | {thesis} | {twin} |" for test, thesis, twin in rows), "", *self.report(result)]
+
+    def reader(self, figures: Mapping[str, Any]) -> FigureReader:
+        """A reader of its ``figures`` (a summary's block or flat_figures of its result) by path."""
+        return FigureReader(self.name, self.result_type, figures)
 
 
 class Suite:
@@ -81,9 +98,10 @@ class Suite:
     def add(self, name: str, *, chapter: int | None, place: str, title: str, summary: str,
             report: Callable[[Any], list[str]],
             variant: Mapping[str, Any] | None = None, full: Mapping[str, Any] | None = None,
-            quick: Mapping[str, Any] | None = None):
+            quick: Mapping[str, Any] | None = None, comparisons: tuple[Comparison, ...] = ()):
         """Register the decorated ``run(context, **options) -> Result`` under ``name``; ``place``
-        orders the sections of a chapter (the thesis's section number, "8.3.2" after "8.3.1")."""
+        orders the sections of a chapter (the thesis's section number, "8.3.2" after "8.3.1");
+        ``comparisons`` are its rows beside the thesis, in its report and the README."""
         if chapter not in CHAPTERS:
             raise ValueError(f"{name}: chapter {chapter!r} is not one of {sorted(CHAPTERS, key=str)}")
 
@@ -96,7 +114,8 @@ class Suite:
             if "run" in {f.name for f in dataclasses.fields(result_type)}:
                 raise TypeError(f"{name}: a result may not have a field named 'run' (metrics.json's provenance)")
             self._experiments[name] = Experiment(name, chapter, title, summary, run_function, result_type, report,
-                                                 dict(variant or {}), dict(full or {}), dict(quick or {}), place)
+                                                 dict(variant or {}), dict(full or {}), dict(quick or {}), place,
+                                                 tuple(comparisons))
             return run_function
 
         return register
@@ -216,37 +235,6 @@ def _build(kind: Any, value: Any, where: str) -> Any:
             raise ResultError(f"{where}: expected {kind.__name__}, got {value!r}")
         return value
     raise ResultError(f"{where}: cannot read a value of type {kind!r}")
-
-
-def check_figure_path(result_type: type, path: str) -> None:
-    """Raise :class:`ResultError` unless ``path`` (a dotted path of :func:`flat_figures`) can name
-    a figure of ``result_type``: each step a field of a dataclass, a key of a dict (any key, which
-    may itself hold dots), an index of a list. So a reader of figures by path (the README's
-    tables) fails at once when a field is renamed, not at the next run."""
-    if not _path_fits(result_type, path.split(".")):
-        raise ResultError(f"{result_type.__name__} has no figure {path!r}")
-
-
-def _path_fits(kind: Any, parts: list[str]) -> bool:
-    """Whether ``parts`` lead from ``kind`` to a figure (a leaf: not an object of fields or keys)."""
-    origin = typing.get_origin(kind)
-    if not parts:
-        return not (dataclasses.is_dataclass(kind) or origin in (dict, Mapping) or kind is dict)
-    if kind is Any:
-        return True
-    if origin in (typing.Union, types.UnionType):
-        return any(_path_fits(option, parts) for option in typing.get_args(kind) if option is not type(None))
-    if dataclasses.is_dataclass(kind):
-        hints = typing.get_type_hints(kind)
-        return parts[0] in hints and _path_fits(hints[parts[0]], parts[1:])
-    if origin in (dict, Mapping) or kind is dict:
-        value = (typing.get_args(kind) or (str, Any))[1]
-        return any(_path_fits(value, parts[k:]) for k in range(1, len(parts) + 1))
-    if origin in (list, tuple) or kind in (list, tuple):
-        args = typing.get_args(kind)
-        item = args[0] if args and (origin is not tuple or args[-1] is Ellipsis or len(set(args)) == 1) else Any
-        return parts[0].isdigit() and _path_fits(item, parts[1:])
-    return False
 
 
 def _scalar(value: Any) -> bool:

@@ -8,6 +8,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Callable
 
+from experiments.figures import cm
 from navigation.onboard.visiting import Visit
 
 def truth_scorer(twin, rows: list[dict], origin: tuple[float, float, float] | None = None) -> Callable[[Visit], None]:
@@ -59,6 +60,25 @@ def summarise(rows: list[dict], ended_by: str = "visits") -> NavigationSummary:
                              max((abs(r["error_theta_deg"]) for r in rows), default=0.0),
                              max((r["true_error_m"] for r in rows), default=0.0),
                              max((abs(r["true_angle_error_deg"]) for r in rows), default=0.0), collided, ended_by)
+
+
+def navigation_words(g) -> str:
+    """A §8.3/§8.4 navigation's two runs in words, from its figures (``g(path)``, experiments/figures.py):
+    visits, the largest errors seen and true, and how each run ended."""
+
+    def run(key: str, label: str) -> str:
+        collision = g(f"{key}.collision_visit")
+        ending = ("no collision" if collision is None else f"a collision at visit {collision}"
+                  + (", which ended it" if g(f"{key}.ended_by") == "collision" else ""))
+        if g(f"{key}.ended_by") == "time limit":
+            ending += "; the run's time limit ended it short of its visit budget"
+        if g(f"{key}.ended_by") == "stalled":
+            ending += f"; stopped after {STALL_S:.0f} s without a visit"
+        return (f"{label}: {g(f'{key}.visits')} visits, largest error {cm(g(f'{key}.max_estimated_error_m'))} seen "
+                f"at the nodes (|S_e|), {cm(g(f'{key}.max_true_error_m'))} and "
+                f"{g(f'{key}.max_true_angle_error_deg'):.1f} degrees true, {ending}")
+
+    return run("without_correction", "without correction") + "; " + run("with_correction", "with K = 0.5")
 
 
 def run_navigation(twin, robot, correcting: bool, limit_s: float) -> str:

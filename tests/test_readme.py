@@ -7,6 +7,7 @@ import json
 import pytest
 
 from calibration.bands import read_bands
+from experiments.suite import turn_test
 from reports import readme
 
 
@@ -91,7 +92,7 @@ def _turn_summary(motor_turned_deg: float, case_yaw_deg: float, off_yaw_deg: flo
     """A summary's turn-test figures (the loop off, at the model's and at a creeping contact's
     impedance, and cases 1, 2, 3 on each floor)."""
     figures = {"turn_deg": 180.0, "backlash_deg": 1.0}
-    for floor in readme.TURN_FLOORS:
+    for floor in turn_test.FLOORS:
         run = {"frame_yaw_deg": off_yaw_deg, "odometry_counts": 5,
                "steering_turned_deg": 180.0 if floor != "carpet" else 24.0}
         figures.update({f"loop_off.{floor}.{k}": v for k, v in dict(run, peak_patch_torque_nm=0.5,
@@ -104,18 +105,23 @@ def _turn_summary(motor_turned_deg: float, case_yaw_deg: float, off_yaw_deg: flo
     return {"experiments": {"turn-test": figures}}
 
 
+def _turn_rows(summary: dict) -> list[tuple[str, str, str]]:
+    """The turn test's rows beside the thesis (its declared comparisons), worded from ``summary``."""
+    return [row for _, row in readme.experiment_rows(readme.Figures(summary), "turn-test")]
+
+
 def test_the_turn_tests_rows_say_what_the_figures_say():
     """The loop-off row and the cases' row; their verdicts follow the figures: the carpet's short
     turn is named, a motor that turns beyond the play and a frame that yaws otherwise than
     unpowered change the words."""
-    off, on = readme.turn_test_rows(readme.Figures(_turn_summary(0.01, 1.0)))
+    off, on = _turn_rows(_turn_summary(0.01, 1.0))
     assert off[0] == "7.2b turn test, drive loop off" and "frame yaw 1.00 / 1.00 / 1.00 degrees" in off[2]
     assert "on carpet the wheels turn only 24 of 180 degrees" in off[2] and "tile the wheels" not in off[2]
     assert "no case moves the motor" in on[2] and "(**alike**)" in on[2]
-    moved = readme.turn_test_rows(readme.Figures(_turn_summary(5.0, 0.5)))[1][2]
+    moved = _turn_rows(_turn_summary(5.0, 0.5))[1][2]
     assert "a case moves the motor" in moved and "**alike**" not in moved
     assert "the tyres' grip of 3.5 / 3.5 / 3.5 N m" in off[2] and "(**differs**" not in off[2]
-    held = readme.turn_test_rows(readme.Figures(_turn_summary(0.01, 0.02, off_yaw_deg=0.02)))[0][2]
+    held = _turn_rows(_turn_summary(0.01, 0.02, off_yaw_deg=0.02))[0][2]
     assert "would turn it 1.20 / 1.20 / 1.20 degrees" in held and "(**differs**: the grip holds the frame)" in held
 
 
@@ -136,20 +142,21 @@ def test_the_report_and_the_readme_word_the_model_table_once(summary):
 
 def test_a_renamed_result_field_fails_the_readme_at_once(summary, monkeypatch):
     """The tables read figures by path, each checked against the experiment's result type
-    (experiments.registry.check_figure_path): a field renamed in the code fails the render now,
+    (experiments.figures.check_figure_path): a field renamed in the code fails the render now,
     though the committed summary still holds the old name."""
     import dataclasses
 
-    from experiments.registry import SUITE, ResultError, check_figure_path
+    from experiments.figures import FigurePathError, check_figure_path
+    from experiments.registry import SUITE
 
     curvature = SUITE["curvature"]
     fields = [(f.name if f.name != "curvature_deg_per_m" else "curvature_per_m", f.type) for f in
               dataclasses.fields(curvature.result_type)]
     renamed = dataclasses.make_dataclass("CurvatureResult", fields)
     monkeypatch.setitem(SUITE._experiments, "curvature", dataclasses.replace(curvature, result_type=renamed))
-    with pytest.raises(ResultError, match="has no figure 'curvature_deg_per_m'"):
+    with pytest.raises(FigurePathError, match="has no figure 'curvature_deg_per_m'"):
         readme.chapter_7_table(readme.Figures(summary))
     check_figure_path(SUITE["turn-test"].result_type, "loop_off.tile.frame_yaw_deg")  # dict keys, nested fields
     check_figure_path(SUITE["drift-budget-triangle"].result_type, "runs.triangle: all causes.position_error_per_m")
-    with pytest.raises(ResultError):
+    with pytest.raises(FigurePathError):
         check_figure_path(SUITE["turn-test"].result_type, "loop_off.tile.no_such_figure")

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 from experiments.suite.behaviour_mapping import run_variant
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.plots import draw_arena, draw_topomap
 from experiments.registry import SUITE
 from navigation.linking import active_link, components, connectivity
@@ -69,10 +70,17 @@ def section(r: ActiveLinkingResult) -> list[str]:
     ]
 
 
+COMPARISONS = (
+    Comparison("8.3 active linking on the circle map", "unconnected branches linked",
+               lambda g: f"{g('nodes')} nodes in {g('components_before')} piece(s); {g('links_added')} links added "
+                         f"({g('illegal_links_added')} illegal)"),
+)
+
+
 @SUITE.add("active-linking", chapter=8, place="8.3.5", title="§8.3 active linking",
            summary="§8.3: the circle's behaviour-made map, its branches linked by active linking; illegal links scored",
            variant={"variant": "circle"}, full={"mapping_s": MAPPING_S}, quick={"mapping_s": QUICK_MAPPING_S},
-           report=section)
+           report=section, comparisons=COMPARISONS)
 def run(context: ExperimentContext, variant: str, mapping_s: float) -> ActiveLinkingResult:
     mapping, mapper, twin = run_variant(context, variant, mapping_s)
     arena = twin.scene.arena

@@ -17,6 +17,7 @@ from typing import Callable
 
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
 from experiments.plots import draw_arena, draw_topomap, log_map_growth, plot_map_frames, plot_node_fields
 from navigation.onboard.mapping import BehaviourMapper
@@ -103,14 +104,20 @@ def section(r: MappingResult, name: str) -> list[str]:
     ]
 
 
+def _mapping(variant: str) -> tuple[Comparison, ...]:
+    return (Comparison(f"8.3 behaviour mapping, {variant}", "the map grows, coverage tails off",
+                       lambda g: f"{g('nodes')} nodes, {g('links')} links, coverage {g('coverage'):.2f} in "
+                                 f"{g('sim_time_s'):.0f} s, {g('collisions')} collisions"),)
+
+
 @SUITE.add("behaviour-mapping-rect", chapter=8, place="8.3.1", title="§8.3 behaviour-based mapping, the rectangle",
            summary="§8.3: avoid + coverage mapping of the cardboard rectangle (8.5 cm/s)", variant={"variant": "rect"},
            full={"seconds": MAPPING_S}, quick={"seconds": QUICK_MAPPING_S},
-           report=lambda r: section(r, "behaviour-mapping-rect"))
+           report=lambda r: section(r, "behaviour-mapping-rect"), comparisons=_mapping("rect"))
 @SUITE.add("behaviour-mapping-circle", chapter=8, place="8.3.3", title="§8.3 behaviour-based mapping, round the circular object",
            summary="§8.3: the same round the 60 cm circular object, from the bottom right", variant={"variant": "circle"},
            full={"seconds": MAPPING_S}, quick={"seconds": QUICK_MAPPING_S},
-           report=lambda r: section(r, "behaviour-mapping-circle"))
+           report=lambda r: section(r, "behaviour-mapping-circle"), comparisons=_mapping("circle"))
 def run(context: ExperimentContext, variant: str, seconds: float) -> MappingResult:
     metrics, _, _ = run_variant(context, variant, seconds)
     return metrics

@@ -22,9 +22,10 @@ from dataclasses import dataclass
 from experiments.suite.behaviour_mapping import MAPPING_S, QUICK_MAPPING_S, VARIANTS, run_variant
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
-from experiments.visits import (NavigationSummary, navigation_rows, plot_visit_errors, run_navigation, stalled,
-                                summarise, truth_scorer, write_visits_csv)
+from experiments.visits import (NavigationSummary, navigation_rows, navigation_words, plot_visit_errors, run_navigation,
+                                stalled, summarise, truth_scorer, write_visits_csv)
 from navigation.onboard.visiting import NodeVisitor, in_turn, least_visited
 from navigation.topomap import TopoMap
 from twin.runtime import TwinConfig
@@ -65,19 +66,24 @@ def section(r: BehaviourNavigationResult, name: str) -> list[str]:
     ]
 
 
+def _navigation(variant: str) -> tuple[Comparison, ...]:
+    return (Comparison(f"8.3 navigation on that map, {variant}", "errors grow without correction, stay bounded with it",
+                       navigation_words),)
+
+
 @SUITE.add("behaviour-navigation-rect", chapter=8, place="8.3.2", title="§8.3 navigation on the behaviour-made map, the rectangle",
            summary="§8.3: the rectangle mapped, then least-visited navigation, without then with correction",
            variant={"variant": "rect"},
            full={"mapping_s": MAPPING_S, "visits_per_block": RECT_VISITS_PER_BLOCK, "circle_visits": CIRCLE_VISITS},
            quick={"mapping_s": QUICK_MAPPING_S, "visits_per_block": QUICK_VISITS_PER_BLOCK, "circle_visits": None},
-           report=lambda r: section(r, "behaviour-navigation-rect"))
+           report=lambda r: section(r, "behaviour-navigation-rect"), comparisons=_navigation("rect"))
 @SUITE.add("behaviour-navigation-circle", chapter=8, place="8.3.4",
            title="§8.3 navigation on the behaviour-made map, round the circular object",
            summary="§8.3: the circle's saved map loaded, its nodes visited in order, without and with correction",
            variant={"variant": "circle"},
            full={"mapping_s": MAPPING_S, "visits_per_block": RECT_VISITS_PER_BLOCK, "circle_visits": CIRCLE_VISITS},
            quick={"mapping_s": QUICK_MAPPING_S, "visits_per_block": QUICK_VISITS_PER_BLOCK, "circle_visits": None},
-           report=lambda r: section(r, "behaviour-navigation-circle"))
+           report=lambda r: section(r, "behaviour-navigation-circle"), comparisons=_navigation("circle"))
 def run(context: ExperimentContext, variant: str, mapping_s: float, visits_per_block: int,
         circle_visits: int | None) -> BehaviourNavigationResult:
     """``circle_visits`` None: each node once (a quick run). Without correction a collision ends

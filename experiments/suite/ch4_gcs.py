@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison, pct
 from experiments.registry import SUITE
 from navigation.behaviours import Gains, avoid, fuse, wander
 from navigation.gcs import (
@@ -138,9 +139,25 @@ def section(r: GCSResult) -> list[str]:
                     "![gcs](ch4-gcs/gcs.png)"]
 
 
+def _remedies(g) -> str:
+    last = str(max(g("times_s")))
+    return f"links crossing the object after {last} s: " + ", ".join(
+        f"{name.replace('_', ' ')} {pct(g(f'distortion.{name}.{last}.crossing_fraction'))}"
+        for name in ("random", "robot", "robot_shift_2", "robot_shift_10", "robot_memory_400"))
+
+
+COMPARISONS = (
+    Comparison("Ch 4 sequential correlation", "a robot's samples strongly correlated, random ones not",
+               lambda g: f"correlation coefficient of x at lag 1: "
+                         f"{g('correlation.robot.x.correlation_coefficient_lag1'):.3f} (robot) against "
+                         f"{g('correlation.random.x.correlation_coefficient_lag1'):.3f} (random)"),
+    Comparison("Ch 4 remedies", "a shift register and random sampling from a memory bank reduce the distortion", _remedies),
+)
+
+
 @SUITE.add("ch4-gcs", chapter=4, place="4", title="Ch 4 The growing cell structure from a robot's samples",
            summary="Ch 4: growing cell structure, random against robot samples, with the remedies (2-D sim)",
-           full={"times_s": TIMES_S}, quick={"times_s": (500,)}, report=section)
+           full={"times_s": TIMES_S}, quick={"times_s": (500,)}, report=section, comparisons=COMPARISONS)
 def run(context: ExperimentContext, times_s: tuple[int, ...]) -> GCSResult:
     times = times_s
     env = ch4_room()

@@ -18,6 +18,7 @@ from importlib import resources
 import numpy as np
 
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison, pct
 from experiments.plots import draw_topomap
 from experiments.registry import SUITE
 from navigation.behaviours import Gains
@@ -121,9 +122,20 @@ def section(r: MazeResult) -> list[str]:
     ]
 
 
+COMPARISONS = (
+    Comparison("§5.5.4 maze, delta 40 cm", "coverage-directed search maps the maze, then A* to the bottom left",
+               lambda g: f"{'complete' if g('map_complete') else 'not complete'} in {g('exploration_time_s'):.0f} s "
+                         f"({g('nodes')} nodes; {pct(g('free_space_within_2_delta'))} of the free space within 2 delta "
+                         f"of a node), then A* {g('navigation.path_length_m'):.1f} m, "
+                         f"{'reached' if g('navigation.reached_goal') else 'NOT reached'}, "
+                         f"{g('navigation.collisions')} collisions"),
+)
+
+
 @SUITE.add("ch5-maze", chapter=5, place="5.5.4", title="§5.5.4 the maze",
            summary="§5.5.4: coverage-directed search of an 8 m maze (delta 40 cm), then A* to the bottom left (2-D sim)",
-           full={"explore_limit_s": EXPLORE_LIMIT_S}, quick={"explore_limit_s": QUICK_EXPLORE_LIMIT_S}, report=section)
+           full={"explore_limit_s": EXPLORE_LIMIT_S}, quick={"explore_limit_s": QUICK_EXPLORE_LIMIT_S}, report=section,
+           comparisons=COMPARISONS)
 def run(context: ExperimentContext, explore_limit_s: float) -> MazeResult:
     env = maze()
     sim = Simulator2D(env, START_XY_M, seed=context.seed)

@@ -22,6 +22,7 @@ import numpy as np
 from experiments.suite.active_linking import illegal
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.plots import draw_topomap
 from experiments.registry import SUITE
 from navigation.behaviours import Gains
@@ -261,17 +262,42 @@ FULL = {"seconds": SNAPSHOTS_S[-1], "twin_s": SNAPSHOTS_S[-1]}
 QUICK = {"seconds": SNAPSHOTS_S[-1], "twin_s": TWIN_QUICK_S}  # the 2-D runs are fast: always whole
 
 
+def _basic_map(g) -> str:
+    snaps = [g(f"snapshots.{t}.nodes") for t in ("0", "60", "350")]
+    twin = [g(f"twin.snapshots.{t}.nodes") for t in ("0", "60", "350")]
+    return (f"{snaps[0]}, {snaps[1]}, {snaps[2]} nodes at 0, 60, 350 s; connectivity {g('connectivity'):.2f}. On the "
+            f"twin: {', '.join(map(str, twin))} nodes, {g('twin.path_length_m'):.1f} m driven, {g('twin.collisions')} bumps")
+
+
+BASIC_MAP_COMPARISONS = (
+    Comparison("§5.5.1 wander and avoid, no active linking", "the map grows round the objects; branches stay unlinked",
+               _basic_map),
+)
+ACTIVE_LINKING_COMPARISONS = (
+    Comparison("§5.5.2 active linking every 50 s, the same path", "joins the branches; may add an illegal link",
+               lambda g: f"{g('links_added')} links added ({g('illegal_links_added')} illegal), connectivity "
+                         f"{g('without_linking.connectivity'):.2f} to {g('connectivity'):.2f}. On the twin: "
+                         f"{g('twin.links_added')} added"),
+)
+NAVIGATION_COMPARISONS = (
+    Comparison("§5.5.3 A* between two goals, links removed when stuck", "the robot removes the illegal link and re-plans",
+               lambda g: f"{g('navigation.reached_goals')} of {g('navigation.goals')} legs reached; "
+                         f"{len(g('navigation.removed_links'))} links removed"),
+)
+
+
 @SUITE.add("ch5-basic-map", chapter=5, place="5.5.1", title="§5.5.1 map growth under wander and avoid",
            summary="§5.5.1: map growth under wander and avoid among three circular objects, no active linking "
                    "(2-D sim and the twin)", variant={"part": "basic-map"}, full=FULL, quick=QUICK,
-           report=basic_map_section)
+           report=basic_map_section, comparisons=BASIC_MAP_COMPARISONS)
 @SUITE.add("ch5-active-linking", chapter=5, place="5.5.2", title="§5.5.2 active linking every 50 s",
            summary="§5.5.2: the same path with active linking every 50 s; links crossing objects counted "
                    "(2-D sim and the twin)", variant={"part": "active-linking"}, full=FULL, quick=QUICK,
-           report=active_linking_section)
+           report=active_linking_section, comparisons=ACTIVE_LINKING_COMPARISONS)
 @SUITE.add("ch5-navigation", chapter=5, place="5.5.3", title="§5.5.3 A* navigation, links removed when stuck",
            summary="§5.5.3: A* between two goals on that map, links removed when stuck, re-planning (2-D sim)",
-           variant={"part": "navigation"}, full=FULL, quick=QUICK, report=navigation_section)
+           variant={"part": "navigation"}, full=FULL, quick=QUICK, report=navigation_section,
+           comparisons=NAVIGATION_COMPARISONS)
 def run(context: ExperimentContext, part: str, seconds: float, twin_s: float) -> Ch5ObjectsResult:
     if part not in ("basic-map", "active-linking", "navigation"):
         raise ValueError(f"unknown part {part!r}; known: basic-map, active-linking, navigation")

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
 from model.scene import static_wheel_load_n
 from twin.api import steer_to
@@ -230,10 +231,18 @@ def section(r: CurvatureResult) -> list[str]:
                    "", f"![curvature]({name}/curvature.png)"]
 
 
+COMPARISONS = (
+    Comparison("7.2d curvature", "varies with wheel direction (Fig 7.5)",
+               lambda g: f"{min(g('curvature_deg_per_m')):+.1f} to {max(g('curvature_deg_per_m')):+.1f} degrees per metre "
+                         "round the circle",
+               band=(("largest magnitude", ("max_abs_curvature_deg_per_m",), lambda x: f"{x:.1f} degrees per metre"),)),
+)
+
+
 @SUITE.add("curvature", chapter=7, place="7.2d", title="§7.2d Path curvature against wheel direction (Fig 7.5)",
            summary="§7.2d Fig 7.5: path curvature against wheel direction, 16 directions, 1 m",
            full={"directions": DIRECTIONS, "distance_m": DISTANCE_M}, quick={"directions": 4, "distance_m": 0.3},
-           report=section, variant={"floor": "tile"})
+           report=section, variant={"floor": "tile"}, comparisons=COMPARISONS)
 def run(context: ExperimentContext, directions: int, distance_m: float, floor: str) -> CurvatureResult:
     distance = distance_m
     directions = [360.0 * k / directions for k in range(directions)]

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
 from experiments.suite.resync import SPEED_M_S, START_XY, triangle_map
 from model.params import RobotParams
@@ -168,16 +169,32 @@ def _shares(r: DriftBudgetResult) -> list[str]:
     return [""] + lines if lines else []
 
 
+def _budget(path: str) -> tuple[Comparison, ...]:
+    def words(g) -> str:
+        cells = []
+        for cause in (c for c in CAUSES if g.has(f"runs.{path}: {c}.position_error_per_m")):  # a quick run has fewer
+            per_m = g(f"runs.{path}: {cause}.position_error_per_m")
+            cells.append(f"{cause}: diverged" if per_m is None else
+                         f"{cause}: {100 * per_m:.2f} cm/m, {g(f'runs.{path}: {cause}.heading_error_deg_per_m'):.3f} deg/m")
+        return "; ".join(cells)
+
+    return (Comparison(f"drift budget, {path}, without correction (switched off in turn)",
+                       "misalignment, belt stretch, wheel slip and the frame's gyration make the drift (§7.2d, §7.2b)",
+                       words),)
+
+
 @SUITE.add("drift-budget-triangle", chapter=8, place="8.5.1",
            title="The drift budget on §8.2's triangle: odometric error per metre, by cause",
            summary="odometric drift per metre without correction round §8.2's triangle, each of §7.2d's causes "
                    "switched off in turn", variant={"paths": ("triangle",)},
-           full={"rounds": 4, "causes": CAUSES}, quick={"rounds": 1, "causes": ("all causes", "none")}, report=section)
+           full={"rounds": 4, "causes": CAUSES}, quick={"rounds": 1, "causes": ("all causes", "none")}, report=section,
+           comparisons=_budget("triangle"))
 @SUITE.add("drift-budget-square", chapter=8, place="8.5.2",
            title="The drift budget on a 1 m square: odometric error per metre, by cause",
            summary="odometric drift per metre without correction round a 1 m square in the rectangle, each of "
                    "§7.2d's causes switched off in turn", variant={"paths": ("square",)},
-           full={"rounds": 4, "causes": CAUSES}, quick={"rounds": 1, "causes": ("all causes", "none")}, report=section)
+           full={"rounds": 4, "causes": CAUSES}, quick={"rounds": 1, "causes": ("all causes", "none")}, report=section,
+           comparisons=_budget("square"))
 def run(context: ExperimentContext, paths: tuple[str, ...], rounds: int, causes: tuple[str, ...]) -> DriftBudgetResult:
     unknown = [c for c in causes if c not in CAUSES] + [p for p in paths if p not in PATHS]
     if unknown:

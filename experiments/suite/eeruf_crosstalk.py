@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison, pct
 from experiments.registry import SUITE
 from model.arenas import ARENAS, PAINTED, rectangle_walls
 from model.params import DEFAULT_PARAMS
@@ -225,10 +226,26 @@ def section(r: EERUFCrosstalkResult) -> list[str]:
     return rows
 
 
+COMPARISONS = (
+    Comparison("7.3b crosstalk tests a, b, c", "crosstalk rejected",
+               lambda g: "sensor 2 rejected " + ", ".join(f"{k}: {pct(g(f'{k}.2.rejected_fraction'))}" for k in "abc")),
+    Comparison("7.3b moving, without / with compensation", "compensation cuts rejections; a little above standing",
+               lambda g: "standing " + pct(g("by_speed.0.rejection_compensated")) + "; "
+                         + ", ".join(f"{100 * g(f'by_speed.{reg}.speed_m_s'):.0f} cm/s "
+                                     f"{pct(g(f'by_speed.{reg}.rejection_uncompensated'))} / "
+                                     f"{pct(g(f'by_speed.{reg}.rejection_compensated'))}" for reg in "1234")),
+    Comparison("7.3b standing, 250 ms / 100 ms period", "shorter periods raise rejections (late echoes round the room)",
+               lambda g: "lined room " + " / ".join(pct(g(f"standing_by_period.cardboard.{ms}")) for ms in ("250", "100"))
+                         + ", painted room " + " / ".join(pct(g(f"standing_by_period.painted.{ms}")) for ms in ("250", "100"))
+                         + ": second reflections off diffuse cardboard are too weak to be heard (**differs**)"),
+)
+
+
 @SUITE.add("eeruf-crosstalk", chapter=7, place="7.3b", title="§7.3b EERUF crosstalk tests (Fig 7.8)",
            summary="§7.3b Fig 7.8: crosstalk tests a, b, c; rejection of a moving robot",
            full={"rounds": 20, "seconds": 6.0, "periods_s": PERIODS_S, "speed_regs": SPEED_REGS},
-           quick={"rounds": 6, "seconds": 2.0, "periods_s": (0.25, 0.1), "speed_regs": (0, 2)}, report=section)
+           quick={"rounds": 6, "seconds": 2.0, "periods_s": (0.25, 0.1), "speed_regs": (0, 2)}, report=section,
+           comparisons=COMPARISONS)
 def run(context: ExperimentContext, rounds: int, seconds: float, periods_s: tuple[float, ...],
         speed_regs: tuple[int, ...]) -> EERUFCrosstalkResult:
     import rerun as rr

@@ -13,6 +13,7 @@ import numpy as np
 
 from navigation.onboard.magnetometer import solve_coefficients, sweep_figures
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
 from model.thesis import MAGNETOMETER_ANGLE_ERROR_DEG, MAGNETOMETER_COEFFICIENTS, MAGNETOMETER_COUNTS
 from twin.runtime import TwinConfig
@@ -63,8 +64,20 @@ def section(r: MagnetometerResult) -> list[str]:
 
 
 # the whole range even when quick: the calibration needs all four extremes (3 s of wall time)
+def _magnetometer(g) -> str:
+    counts = [abs(g(f"counts.{s}.{k}") / MAGNETOMETER_COUNTS[s][k] - 1) for s in ("A", "B") for k in ("T0", "Tmax", "Tmin")]
+    return f"within {100 * max(counts):.1f}% each; {g('max_abs_angle_error_deg'):.2f} degrees"
+
+
+COMPARISONS = (
+    Comparison("7.4 magnetometer (target)", f"T0, Tmax, Tmin of A and B (§7.4); +/-{MAGNETOMETER_ANGLE_ERROR_DEG:g} degrees",
+               _magnetometer),
+)
+
+
 @SUITE.add("magnetometer", chapter=7, place="7.4", title="§7.4 Magnetometer calibration (Fig 7.9-7.11)",
-           summary="§7.4 Fig 7.9-7.11: head sweep, counts, the robot's calibration, angle error", report=section)
+           summary="§7.4 Fig 7.9-7.11: head sweep, counts, the robot's calibration, angle error", report=section,
+           comparisons=COMPARISONS)
 def run(context: ExperimentContext) -> MagnetometerResult:
     result, plotted = _sweep_and_calibrate(context)
     _plot(context.out_dir, *plotted)

@@ -20,10 +20,11 @@ from dataclasses import dataclass
 
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
 from experiments.plots import draw_arena, draw_topomap, log_map_growth, plot_map_frames, plot_node_fields
-from experiments.visits import (NavigationSummary, navigation_rows, plot_visit_errors, run_navigation, summarise,
-                                truth_scorer, write_visits_csv)
+from experiments.visits import (NavigationSummary, navigation_rows, navigation_words, plot_visit_errors, run_navigation,
+                                summarise, truth_scorer, write_visits_csv)
 from navigation.onboard.mapping import SearchBehaviour
 from navigation.onboard.visiting import NodeVisitor, in_turn
 from navigation.mesh_search import OBJECT_IN_THE_WAY, MeshSearch
@@ -143,15 +144,28 @@ def section(r: MeshSearchResult, name: str) -> list[str]:
     ]
 
 
+def _mesh_words(g) -> str:
+    return (f"{'complete' if g('complete') else 'not complete'} in {g('sim_time_s'):.0f} s: {g('nodes')} nodes, "
+            f"{g('triangles')} triangles, {g('object_in_the_way')} vertices object-in-the-way, "
+            f"{g('mapping_collisions')} collisions; retracing: " + navigation_words(g))
+
+
+def _mesh(variant: str) -> tuple[Comparison, ...]:
+    _, _, spacing, clearance, _ = VARIANTS[variant]
+    return (Comparison(f"8.4 mesh search, {variant} ({100 * spacing:.0f} cm, clearance {100 * clearance:.0f} cm)",
+                       "the search maps until no potential vertex remains; navigation collision free", _mesh_words),)
+
+
 @SUITE.add("mesh-search-rect", chapter=8, place="8.4.1", title="§8.4 exhaustive mesh search, the rectangle",
            summary="§8.4: exhaustive mesh search of the rectangle (50 cm, clearance 10 cm), then retracing without/with correction",
            variant={"variant": "rect"}, full={"map_limit_s": MAP_LIMIT_S["rect"], "visit_rounds": VISIT_ROUNDS},
-           quick={"map_limit_s": QUICK_MAP_LIMIT_S, "visit_rounds": None}, report=lambda r: section(r, "mesh-search-rect"))
+           quick={"map_limit_s": QUICK_MAP_LIMIT_S, "visit_rounds": None}, report=lambda r: section(r, "mesh-search-rect"),
+           comparisons=_mesh("rect"))
 @SUITE.add("mesh-search-circle", chapter=8, place="8.4.2", title="§8.4 exhaustive mesh search, round the circular object",
            summary="§8.4: the same round the circular object (25 cm, clearance 5 cm), from the bottom right",
            variant={"variant": "circle"}, full={"map_limit_s": MAP_LIMIT_S["circle"], "visit_rounds": VISIT_ROUNDS},
            quick={"map_limit_s": QUICK_MAP_LIMIT_S, "visit_rounds": None},
-           report=lambda r: section(r, "mesh-search-circle"))
+           report=lambda r: section(r, "mesh-search-circle"), comparisons=_mesh("circle"))
 def run(context: ExperimentContext, variant: str, map_limit_s: float, visit_rounds: int | None) -> MeshSearchResult:
     """``visit_rounds`` None: QUICK_VISITS visits in all (a quick run)."""
     searched, search, truth, twin = map_by_search(context, variant, map_limit_s)

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison, cm
 from experiments.registry import SUITE
 from experiments.visits import plot_visit_errors, truth_scorer, write_visits_csv
 from model.thesis import SONAR_COUNT
@@ -130,16 +131,32 @@ FULL = {"visits": VISITS, "disturb_after": DISTURB_AFTER_VISIT}
 QUICK = {"visits": QUICK_VISITS, "disturb_after": QUICK_DISTURB_AFTER_VISIT}
 
 
+def _resync_words(g) -> str:
+    settle = g("visits_to_settle")
+    return (f"first correction after the disturbance {cm(g('first_correction.correction_x_m'))}, "
+            f"{cm(g('first_correction.correction_y_m'))}, {g('first_correction.correction_theta_deg'):.1f} degrees; "
+            f"{g('accumulated_theta_after_5_deg'):.1f} degrees accumulated by the 5th visit after; "
+            + (f"back within 5 cm and 3 degrees {settle} visits after" if settle else "never back within 5 cm")
+            + f"; final true error {cm(g('final_true_error_m'))}, {g('final_true_error_deg'):.1f} degrees")
+
+
+def _resync(kind: str, thesis_says: str) -> tuple[Comparison, ...]:
+    return (Comparison(f"8.2 resync, {kind}", thesis_says, _resync_words),)
+
+
 @SUITE.add("resync-translation", chapter=8, place="8.2.1", title="§8.2 re-synchronising map and environment: translation",
            summary="§8.2 Fig 8.2-8.4: a triangle map, then the robot moved 50 cm up and right unseen; corrections per visit",
            variant={"disturbance": "translation"}, full=FULL, quick=QUICK,
-           report=lambda r: section(r, "resync-translation"))
+           report=lambda r: section(r, "resync-translation"),
+           comparisons=_resync("translation", "corrections halve the error each visit"))
 @SUITE.add("resync-rotation", chapter=8, place="8.2.2", title="§8.2 re-synchronising map and environment: rotation",
            summary="§8.2 Fig 8.5-8.6: the same, the robot turned 45 degrees anticlockwise unseen",
-           variant={"disturbance": "rotation"}, full=FULL, quick=QUICK, report=lambda r: section(r, "resync-rotation"))
+           variant={"disturbance": "rotation"}, full=FULL, quick=QUICK, report=lambda r: section(r, "resync-rotation"),
+           comparisons=_resync("rotation", "the accumulated angular correction climbs to the turn"))
 @SUITE.add("resync-both", chapter=8, place="8.2.3", title="§8.2 re-synchronising map and environment: translation and rotation",
            summary="§8.2 Fig 8.7-8.8: the same, moved 50 cm up and right and turned 45 degrees",
-           variant={"disturbance": "both"}, full=FULL, quick=QUICK, report=lambda r: section(r, "resync-both"))
+           variant={"disturbance": "both"}, full=FULL, quick=QUICK, report=lambda r: section(r, "resync-both"),
+           comparisons=_resync("both", "both corrected"))
 def run(context: ExperimentContext, disturbance: str, visits: int, disturb_after: int) -> ResyncResult:
     if disturbance not in DISTURBANCES:
         raise ValueError(f"unknown disturbance {disturbance!r}; known: {', '.join(DISTURBANCES)}")

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison, cm
 from experiments.registry import SUITE
 from model.arenas import CARDBOARD, PAINTED, target_wall_arena
 from model.scene import load_scene
@@ -115,10 +116,26 @@ def mean_range_to_wall(distance_m: float, mode: str, seed: int, surface=CARDBOAR
     return float(np.mean(values)) if values else None
 
 
+def _accuracy(g) -> str:
+    errors = [(d, x) for d, x in g("long.errors") + g("short.errors") if x is not None and 0.45 <= d <= 2.5]
+    return f"{cm(g('short.errors')[1][1])} at 10 cm; within {1000 * max(abs(x) for _, x in errors):.1f} mm from 45 cm to 2.5 m, both modes"
+
+
+COMPARISONS = (
+    Comparison("7.3a accuracy", f"short mode down to {100 * SONAR_SHORT_ERROR_AT_10_CM_M:.2f} cm close in", _accuracy),
+    Comparison("7.3a reach, large painted wall / cardboard",
+               "both modes to 10.5 m on good reflectors; the long mode steadier on poor ones",
+               lambda g: f"painted: {g('reach.painted.short.farthest_m'):g} / {g('reach.painted.long.farthest_m'):g} m "
+                         f"(short / long); cardboard: {g('reach.cardboard.short.farthest_m'):g} / "
+                         f"{g('reach.cardboard.long.farthest_m'):g} m"),
+)
+
+
 @SUITE.add("sonar-accuracy", chapter=7, place="7.3a", title="§7.3a Range accuracy and minimum range (Fig 7.6)",
            summary="§7.3a Fig 7.6: range error against distance and minimum range, both modes",
            full={"distances_m": FULL_DISTANCES_M, "reach_m": REACH_DISTANCES_M},
-           quick={"distances_m": QUICK_DISTANCES_M, "reach_m": QUICK_REACH_DISTANCES_M}, report=section)
+           quick={"distances_m": QUICK_DISTANCES_M, "reach_m": QUICK_REACH_DISTANCES_M}, report=section,
+           comparisons=COMPARISONS)
 def run(context: ExperimentContext, distances_m: tuple[float, ...], reach_m: tuple[float, ...]) -> SonarAccuracyResult:
     import rerun as rr
 

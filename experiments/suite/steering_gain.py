@@ -15,6 +15,7 @@ import numpy as np
 from controllers.host_api import COMPENSATOR_CASES
 from experiments.common import trace_chip
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
 from twin.runtime import TwinConfig
 
@@ -92,10 +93,18 @@ def section(r: SteeringGainResult) -> list[str]:
                    "![steering gain](steering-gain/steering_gain.png)"]
 
 
+COMPARISONS = (
+    Comparison("7.2 steering gain, smooth and carpet", "K = 40, below the oscillation threshold on both",
+               lambda g: "oscillates from K = " + " / ".join(str(g(f"onset_gain.{floor}")) for floor in ("smooth", "carpet"))
+                         + " (smooth / carpet): K = 40 below both",
+               band=(("oscillates from K =", ("onset_gain.smooth", "onset_gain.carpet"), lambda x: f"{x:.0f}"),)),
+)
+
+
 @SUITE.add("steering-gain", chapter=7, place="7.2", title="§7.2 The steering loop's gain on smooth and carpet floors",
            summary="§7.2: the steering loop's oscillation threshold on the smooth and carpet floors, beside K = 40",
            full={"gains": GAINS, "record_s": 1.5}, quick={"gains": (24, 40, 56, 72, 96), "record_s": 1.2},
-           report=section)
+           report=section, comparisons=COMPARISONS)
 def run(context: ExperimentContext, gains: tuple[int, ...], record_s: float) -> SteeringGainResult:
     trials: dict[str, list[GainTrial]] = {}
     onset: dict[str, int | None] = {}

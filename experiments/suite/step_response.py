@@ -15,7 +15,9 @@ import numpy as np
 from controllers.design import continuous_closed_loop, friction_dead_band_m, step_metrics
 from experiments.common import trace_chip
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
+from model.params import DEFAULT_PARAMS
 from model.thesis import STEP_CASE_1
 from twin.runtime import TwinConfig
 
@@ -145,9 +147,48 @@ def carpet_verdict(r: StepResponseResult) -> str:
             "`step-response`.")
 
 
+def _case_1_twin(g) -> str:
+    final = g("cases.1.final_value_m") - STEP_CASE_1["step_m"]
+    drive = DEFAULT_PARAMS.drive
+    return (f"overshoot {g('cases.1.overshoot_pct'):.1f}% (fitted: gearbox friction {drive.gearbox_friction_nm:g} N m "
+            f"sliding, breakaway {drive.gearbox_breakaway_ratio:g} times it); rise {g('cases.1.rise_time_0_100_s'):.2f} s, "
+            f"peak {g('cases.1.peak_time_s'):.2f} s; at rest {1000 * abs(final):.2f} mm "
+            f"{'**past**' if final > 0 else 'short of'} the command (dead band +/- "
+            f"{1000 * g('cases.1.friction_dead_band_m'):.1f} mm)")
+
+
+def _mm(x: float) -> str:
+    return f"{1000 * x:.1f} mm"
+
+
+def _pct(x: float) -> str:
+    return f"{x:.1f}%"
+
+
+COMPARISONS = (
+    Comparison("7.2a case-1 step (target)",
+               f"overshoot {STEP_CASE_1['overshoot_pct']:g}%, rise {STEP_CASE_1['rise_time_0_100_s']:g} s (to the final "
+               f"value), peak {STEP_CASE_1['peak_time_s']:g} s, short of the command", _case_1_twin,
+               band=(("at rest", ("cases.1.final_value_m",), lambda x: f"{1000 * x:.2f} mm"),
+                     ("dead band +/-", ("cases.1.friction_dead_band_m",), _mm))),
+    Comparison("7.2a cases 2, 3", "- (the linear model: lead compensation, critically damped)",
+               lambda g: f"rise 10-90% {g('cases.2.rise_time_s'):.2f} / {g('cases.3.rise_time_s'):.2f} s, overshoot "
+                         f"{g('cases.2.overshoot_pct'):.1f} / {g('cases.3.overshoot_pct'):.1f}%",
+               band=(("rise 10-90%", ("cases.2.rise_time_s", "cases.3.rise_time_s"), lambda x: f"{x:.2f} s"),
+                     ("overshoot", ("cases.2.overshoot_pct", "cases.3.overshoot_pct"), _pct))),
+)
+CARPET_COMPARISONS = (
+    Comparison("7.2a on carpet", "-",
+               lambda g: f"case-1 overshoot {g('cases.1.overshoot_pct'):.1f}%, at rest "
+                         f"{1000 * g('cases.1.final_value_m'):.1f} mm (a prediction)",
+               band=(("case-1 overshoot", ("cases.1.overshoot_pct",), _pct), ("at rest", ("cases.1.final_value_m",), _mm))),
+)
+
+
 @SUITE.add("step-response", chapter=7, place="7.2a", title="§7.2a Step response of the drive (Fig 7.2)",
            summary="§7.2a Fig 7.2: a 0.1 m position step, cases 1, 2, 3, beside the linear model",
-           full={"record_s": RECORD_S}, quick={"record_s": 1.5}, report=section, variant={"floor": "tile"})
+           full={"record_s": RECORD_S}, quick={"record_s": 1.5}, report=section, variant={"floor": "tile"},
+           comparisons=COMPARISONS)
 def run(context: ExperimentContext, record_s: float, floor: str) -> StepResponseResult:
     cases, model, traces = {}, {}, {}
     for case in CASES:
@@ -165,7 +206,8 @@ def run(context: ExperimentContext, record_s: float, floor: str) -> StepResponse
 
 SUITE.add("step-response-carpet", chapter=7, place="7.2a", title="§7.2a Step response of the drive on carpet",
           summary="§7.2a on the carpet: the same 0.1 m step, cases 1, 2, 3 (a prediction)",
-          full={"record_s": RECORD_S}, quick={"record_s": 1.5}, report=section, variant={"floor": "carpet"})(run)
+          full={"record_s": RECORD_S}, quick={"record_s": 1.5}, report=section, variant={"floor": "carpet"},
+          comparisons=CARPET_COMPARISONS)(run)
 
 
 def control_step(case: str, t: np.ndarray):

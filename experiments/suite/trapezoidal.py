@@ -25,6 +25,7 @@ import numpy as np
 
 from experiments.common import trace_chip
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
 from twin.runtime import TwinConfig
 
@@ -141,9 +142,24 @@ def section(r: TrapezoidalResult) -> list[str]:
 
 
 # the whole 1.5 m even when quick: a shorter run never reaches velocity 7 at acceleration 1
+COMPARISONS = (
+    Comparison("7.2c trapezoid, acceleration 1, velocity 7, 1.5 m", "velocity 7 the drive's top",
+               lambda g: f"peak {g('cases.2.peak_velocity_m_s'):.3f} m/s against the profile's "
+                         f"{g('cases.2.profile_peak_velocity_m_s'):.3f}; following error on the ramp "
+                         f"{1000 * g('cases.2.ramp_following_error_m'):.0f} mm (case 2), "
+                         f"{1000 * g('cases.3.ramp_following_error_m'):.0f} mm (case 3); start delay "
+                         f"{g('cases.2.start_delay_s'):.2f} / {g('cases.3.start_delay_s'):.2f} s",
+               band=(("peak", ("cases.2.peak_velocity_m_s",), lambda x: f"{x:.3f} m/s"),
+                     ("ramp error", ("cases.2.ramp_following_error_m", "cases.3.ramp_following_error_m"),
+                      lambda x: f"{1000 * x:.0f} mm"),
+                     ("start delay", ("cases.2.start_delay_s", "cases.3.start_delay_s"), lambda x: f"{x:.2f} s"))),
+)
+
+
 @SUITE.add("trapezoidal", chapter=7, place="7.2c", title="§7.2c Trapezoidal profile (Fig 7.4)",
            summary="§7.2c Fig 7.4: trapezoidal profile, acceleration 1, maximum velocity 7, 1.5 m",
-           full={"distance_m": DISTANCE_M}, quick={"distance_m": DISTANCE_M}, report=section)
+           full={"distance_m": DISTANCE_M}, quick={"distance_m": DISTANCE_M}, report=section,
+           comparisons=COMPARISONS)
 def run(context: ExperimentContext, distance_m: float) -> TrapezoidalResult:
     distance = distance_m
     cases, traces = {}, {}

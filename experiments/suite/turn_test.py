@@ -42,6 +42,7 @@ import numpy as np
 from controllers.design import friction_dead_band_m
 from experiments.common import tyre_loads_n
 from experiments.context import ExperimentContext
+from experiments.figures import Comparison
 from experiments.registry import SUITE
 from model.scene import PATCH_TYRES
 from twin.runtime import Twin, TwinConfig
@@ -202,10 +203,61 @@ def section(r: TurnTestResult) -> list[str]:
                    "`/signals/turn/`."]
 
 
+def _loop_off_words(g) -> str:
+    """§7.2b with the drive loop off: what the floor does to the frame, against a creeping contact."""
+    off = lambda floor, name: g(f"loop_off.{floor}.{name}")  # noqa: E731
+    turn = g("turn_deg")
+    short = [(floor, min(off(floor, "steering_turned_deg"),
+                         *(g(f"cases.{floor}.{c}.steering_turned_deg") for c in CASES))) for floor in FLOORS]
+    yaws = " / ".join(f"{off(floor, 'frame_yaw_deg'):.2f}" for floor in FLOORS)
+    dragged = " / ".join(str(off(floor, "odometry_counts")) for floor in FLOORS)
+    words = (f"frame yaw {yaws} degrees ({' / '.join(FLOORS)}); the odometry wheel dragged {dragged} counts"
+             + "".join(f"; on {floor} the wheels turn only {turned:.0f} of {turn:.0f} degrees in the record"
+                       for floor, turned in short if turned < turn - 1.0))
+    torque = " / ".join(f"{off(floor, 'peak_patch_torque_nm'):.2f}" for floor in FLOORS)
+    grip = " / ".join(f"{off(floor, 'lateral_grip_nm'):.1f}" for floor in FLOORS)
+    creep = " / ".join(f"{g(f'creeping.{floor}.frame_yaw_deg'):.2f}" for floor in FLOORS)
+    pinned = max(off(floor, "frame_yaw_deg") for floor in FLOORS) >= 0.5
+    return words + (f"; the patches put at most {torque} N m on the frame against the tyres' grip of {grip} N m; "
+                    f"a creeping contact (MuJoCo's default impedance) would turn it {creep} degrees"
+                    + ("" if pinned else " (**differs**: the grip holds the frame)"))
+
+
+def _loop_on_words(g) -> str:
+    """§7.2b with the loop holding, cases 1-3: the errors against the dead bands, the motor, the frame."""
+    case = lambda floor, c, name: g(f"cases.{floor}.{c}.{name}")  # noqa: E731
+    runs = [(floor, c) for floor in FLOORS for c in CASES]
+    errors = " and ".join(" / ".join(str(case(floor, c, "max_abs_error_counts")) for c in CASES) for floor in FLOORS)
+    inside = all(case(floor, c, "max_abs_error_counts") < case(floor, c, "dead_band_counts") for floor, c in runs)
+    motor = max(case(floor, c, "drive_motor_turned_deg") for floor, c in runs)
+    alike = all(abs(case(floor, c, "frame_yaw_deg") - g(f"loop_off.{floor}.frame_yaw_deg"))
+                <= max(0.05 * g(f"loop_off.{floor}.frame_yaw_deg"), 0.01) for floor, c in runs)
+    return (f"error at most {errors} counts (cases 1 / 2 / 3; {' / '.join(FLOORS)}), "
+            + ("inside" if inside else "beyond") + " the dead bands; the drive motor turns at most "
+            f"{motor:.2f} degrees: " + ("a case moves the motor" if motor > g("backlash_deg") else "no case moves the motor")
+            + ("; the frame yaws as with the loop off (**alike**)" if alike
+               else "; the cases' frame yaws differ from the loop off's"))
+
+
+def _counts(x: float) -> str:
+    return f"{x:.0f}"
+
+
+COMPARISONS = (
+    Comparison("7.2b turn test, drive loop off", "on a high-friction floor the wheels pin and the frame gyrates",
+               _loop_off_words, band=(("frame yaw", tuple(f"loop_off.{floor}.frame_yaw_deg" for floor in FLOORS),
+                                       lambda x: f"{x:.2f} degrees"),)),
+    Comparison("7.2b turn test, cases 1 / 2 / 3", "the loop holds the frame if fast enough", _loop_on_words,
+               band=tuple((f"{floor}: at most", tuple(f"cases.{floor}.{c}.max_abs_error_counts" for c in CASES), _counts)
+                          for floor in FLOORS)),
+)
+
+
 @SUITE.add("turn-test", chapter=7, place="7.2b", title="§7.2b Holding position during a turn on the spot (Fig 7.3)",
            summary="§7.2b Fig 7.3: wheels turned 180 degrees while the drive holds (cases 1, 2, 3) and with it "
                    "unpowered, on smooth, tile and carpet",
-           full={"record_s": 4.5}, quick={"record_s": 4.5}, report=section)  # the tile's turn takes 3 s
+           full={"record_s": 4.5}, quick={"record_s": 4.5}, report=section,  # the tile's turn takes 3 s
+           comparisons=COMPARISONS)
 def run(context: ExperimentContext, record_s: float) -> TurnTestResult:
     cases: dict[str, dict[str, TurnCase]] = {}
     loop_off: dict[str, TurnCase] = {}
