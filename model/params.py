@@ -521,6 +521,12 @@ class RobotParams:
         """0.75 degrees of head per full step (§6.3)."""
         return 360.0 / self.stepper.full_steps_per_rev / self.head.gear_ratio
 
+    def sonar_face_radius_m(self) -> float:
+        """How far each transducer's face stands from the head's axis (m): the housings sit
+        inside the bumpers on the 40 cm rim, so a range is measured from about 19.4 cm out."""
+        h = self.head
+        return self.chassis.body_diameter_m / 2 - h.bumper_thickness_m
+
     def with_changes(self, **groups: dict[str, Any]) -> "RobotParams":
         """A copy with some fields changed, e.g. ``with_changes(wheel={"radius_m": 0.031})``."""
         changes = {}

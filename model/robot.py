@@ -260,7 +260,7 @@ def _head(p: RobotParams) -> Body:
                           (h.sonar_housing_depth_m / 2, h.sonar_housing_width_m / 2, h.sonar_housing_height_m / 2),
                           (housing_r * ca, housing_r * sa, housing_z), h.sonar_housing_mass_kg, "both",
                           quat=yaw_quat(a), rgba=SONAR))
-        face_r = housing_r + h.sonar_housing_depth_m / 2
+        face_r = p.sonar_face_radius_m()
         sites.append(Site(f"sonar_{n}", (face_r * ca, face_r * sa, housing_z), "cylinder", (0.019, 0.001),
                           z_to_horizontal_quat(a), rgba=(0.2, 0.2, 0.2, 1.0)))
         bumper_r = rim - h.bumper_thickness_m / 2

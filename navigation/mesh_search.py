@@ -15,8 +15,11 @@ failure of the search. A collision is counted once per contact, however many rou
 stays pressed while the wheels turn to back away. No POTENTIAL vertex left: the search is complete.
 
 Two parameters only (§8.4): the spacing (the map's density) and the clearance (a margin chosen
-from the positional error). The search sees only its ranges, odometry and collisions: the same
-code runs on the 2-D simulator and on the twin.
+from the positional error). How the free-space test reads a node's ranges (which beam
+"overlays" the vertex, and whether a range runs from the transducer's face or the robot's
+centre) is ``FreeSpaceReading``; its default is the reading adopted, its alternatives are
+swept by benchmarks/mesh_search_readings.py. The search sees only its ranges, odometry and
+collisions: the same code runs on the 2-D simulator and on the twin.
 """
 
 from __future__ import annotations
@@ -66,10 +69,21 @@ class Collision:
 
 
 @dataclass
+class Meeting:
+    """A candidate vertex found where a node already stood (where the search's arms meet): the
+    candidate's link (a, b) is linked to that node, closing the triangle (a, b, node)."""
+
+    time_s: float
+    link: tuple[int, int]
+    node: int
+
+
+@dataclass
 class MeshSearchLog:
     vertices_made: int = 0
     collisions: int = 0  # contacts: a round with a collision after one without
     bumps: list[Collision] = field(default_factory=list)
+    meetings: list[Meeting] = field(default_factory=list)
     history: list[tuple[float, int, int]] = field(default_factory=list)  # (time, nodes, potential vertices)
 
 
@@ -86,47 +100,117 @@ def apex(topomap: TopoMap, a: int, b: int, opposite: int) -> tuple[float, float]
     return mx + h * px, my + h * py
 
 
-def free_range(topomap: TopoMap, node: int, x: float, y: float, origin: tuple[float, float] | None = None) -> float:
+BEAMS = ("polygon", "nearest", "flanking-min")  # which reading "overlays" the vertex (FreeSpaceReading.beam)
+RANGE_ORIGINS = ("face", "centre")  # where a stored range is measured from (FreeSpaceReading.range_from)
+
+
+@dataclass(frozen=True)
+class FreeSpaceReading:
+    """How §8.4's free-space test reads a node's ranges: the alternatives the thesis's text
+    allows (issue 25 item 3; the sweep is benchmarks/mesh_search_readings.py).
+
+    ``beam``: which reading is "the range reading whose beam overlays the candidate vertex"
+    (the lattice's vertices lie at multiples of 60 degrees, the sensors' axes at 45): "polygon",
+    the line through the two flanking readings' ends, met along the vertex's bearing; "nearest",
+    the one sensor whose axis is nearest the bearing; "flanking-min", the smaller of the two
+    flanking readings. ``range_from``: "face", a reading as the module gives it, from the
+    transducer's face, compared with the vertex's distance from the node plus the clearance; or
+    "centre", the reading plus ``face_m`` (the face's distance from the robot's centre), the
+    surface's distance from the node's centre. ``face_m``: the transducers' faces from the
+    robot's centre (the twin: ``RobotConstants.sonar_face_m``; the 2-D simulator: its robot's
+    radius, its ranges running from the point robot to the walls grown by the radius).
+
+    The default, "polygon" from the "face", is the reading adopted (issue 25 item 3). From the
+    face, because §8.4's "if the error bound stays below the clearance, navigation is collision
+    free" holds only so: a node then stands the clearance plus the face's 19.4 cm (about the
+    robot's 20 cm radius) from a surface its test beam saw, as the thesis's own simulator's
+    ranges run to walls grown by the radius (Ch 3); from the centre a node may stand 5 cm from a
+    wall, inside the robot (the sweep: nodes 15 cm from a surface, 8-20 collisions round the
+    circle). The polygon, because the text names one beam and only two of the lattice's six
+    bearings lie on a sensor's axis (0 and 180 degrees, where all three readings are that
+    beam's); the other four lie 15 degrees off one axis and 30 off the next, outside both main
+    lobes (the piston's first null at 12.6 degrees, twin/sensors/sonar.py), so the text leaves
+    the reading there open and the polygon takes both flanking beams as the geometry between them
+    allows. The flanking minimum stops the search at its start round the circle (5 nodes); the
+    nearest beam maps the circle as the polygon does (18 nodes against 20, no arm meeting either)
+    but leaves the rectangle's search unfinished at 300 s. The sweep's table: navigation/README.md.
+    """
+
+    beam: str = "polygon"
+    range_from: str = "face"
+    face_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.beam not in BEAMS:
+            raise MeshSearchError(f"unknown free-space beam {self.beam!r}: use one of {', '.join(BEAMS)}")
+        if self.range_from not in RANGE_ORIGINS:
+            raise MeshSearchError(f"unknown range origin {self.range_from!r}: use one of {', '.join(RANGE_ORIGINS)}")
+        if not (self.face_m >= 0 and math.isfinite(self.face_m)):
+            raise MeshSearchError(f"the transducers' face distance must be zero or more, got {self.face_m}")
+
+    @property
+    def offset_m(self) -> float:
+        """What a stored reading needs added to be a distance from the node's centre."""
+        return self.face_m if self.range_from == "centre" else 0.0
+
+
+ADOPTED = FreeSpaceReading()
+
+
+def free_range(topomap: TopoMap, node: int, x: float, y: float, origin: tuple[float, float] | None = None,
+               reading: FreeSpaceReading = ADOPTED) -> float:
     """How far the node saw free space in the bearing of (x, y) from ``origin``, where its
     readings were taken (default the node itself; the start triangle's three nodes all hold the
-    readings taken at its centre, spec algorithms.md). Along a sensor's axis its
-    stored reading; between two sensors the polygon through the two readings' ends. CHOSEN
-    reading of "the range reading whose beam overlays the vertex": eight beams of about 25
-    degrees leave gaps, and the lattice's vertices lie at 60 degrees where the sensors are 45
-    apart; the nearest beam alone stops a search arm in any corridor narrower than its
-    diagonal view."""
+    readings taken at its centre, spec algorithms.md), read as ``reading`` says
+    (FreeSpaceReading): along a sensor's axis its stored reading; between two sensors the polygon
+    through the two readings' ends (adopted: eight beams of about 25 degrees leave gaps, and the
+    lattice's vertices lie at 60 degrees where the sensors are 45 apart), the nearer axis's
+    reading or the smaller of the two."""
     n = topomap.nodes[node]
     ox, oy = origin if origin is not None else (n.x_m, n.y_m)
     bearing = math.atan2(y - oy, x - ox) % (2 * math.pi)
     step = 2 * math.pi / SENSORS
     k = int(bearing // step) % SENSORS
     k1 = (k + 1) % SENSORS
-    ax, ay = n.ranges_m[k] * math.cos(k * step), n.ranges_m[k] * math.sin(k * step)
-    bx, by = n.ranges_m[k1] * math.cos(k1 * step), n.ranges_m[k1] * math.sin(k1 * step)
+    ra, rb = n.ranges_m[k] + reading.offset_m, n.ranges_m[k1] + reading.offset_m
+    if reading.beam == "nearest":
+        return ra if bearing - k * step <= step / 2 else rb
+    if reading.beam == "flanking-min":
+        return min(ra, rb)
+    ax, ay = ra * math.cos(k * step), ra * math.sin(k * step)
+    bx, by = rb * math.cos(k1 * step), rb * math.sin(k1 * step)
     ux, uy = math.cos(bearing), math.sin(bearing)
     denominator = ux * (by - ay) - uy * (bx - ax)
     if abs(denominator) < 1e-12:
-        return min(n.ranges_m[k], n.ranges_m[k1])
+        return min(ra, rb)
     return (ax * by - ay * bx) / denominator
 
 
 def free_space(topomap: TopoMap, a: int, b: int, x: float, y: float, clearance_m: float,
-               origins: dict[int, tuple[float, float]] | None = None) -> bool:
+               origins: dict[int, tuple[float, float]] | None = None, reading: FreeSpaceReading = ADOPTED) -> bool:
     """Both nodes saw free space towards the vertex beyond its distance (the spacing, from a
     node's own readings) plus the clearance."""
     origins = origins or {}
     for n in (a, b):
         node = topomap.nodes[n]
         ox, oy = origins.get(n, (node.x_m, node.y_m))
-        if free_range(topomap, n, x, y, (ox, oy)) <= math.hypot(x - ox, y - oy) + clearance_m:
+        if free_range(topomap, n, x, y, (ox, oy), reading) <= math.hypot(x - ox, y - oy) + clearance_m:
             return False
     return True
+
+
+def referred(ranges: list[float], dx: float, dy: float) -> list[float]:
+    """Readings taken at (dx, dy) from a node referred to it (shifted_ranges), never below 0: a
+    robot that stops within the arrival radius short of a surface it touches reads 0, and a
+    node a little beyond that would otherwise hold a negative range."""
+    return [max(0.0, r) for r in shifted_ranges(ranges, dx, dy)]
 
 
 class MeshSearch:
     """The search as the robot's behaviour: ``step`` once per sensing round gives the demand."""
 
-    def __init__(self, spacing_m: float, clearance_m: float, arena: str | None = None):
+    def __init__(self, spacing_m: float, clearance_m: float, arena: str | None = None,
+                 reading: FreeSpaceReading = ADOPTED):
         if not (spacing_m > 0 and math.isfinite(spacing_m)):
             raise MeshSearchError(f"the spacing must be a positive distance, got {spacing_m}")
         if not (clearance_m >= 0 and math.isfinite(clearance_m)):
@@ -136,6 +220,7 @@ class MeshSearch:
                                   f"reach ({MAX_RANGE_M:.1f} m): no vertex could ever pass the free-space test")
         self.spacing = spacing_m
         self.clearance = clearance_m
+        self.reading = reading
         self.map = TopoMap(delta_m=spacing_m, epsilon=0.0, arena=arena)
         self.candidates: dict[tuple[int, int, int], Candidate] = {}
         self.target: Candidate | None = None
@@ -187,8 +272,9 @@ class MeshSearch:
             if triangle not in self.map.triangles:
                 self.map.triangles.add(triangle)
                 self._pending.append(triangle)
+                self.log.meetings.append(Meeting(self.time_s, (a, b), d))
             return TRIANGLE_PRESENT
-        if free_space(self.map, a, b, x, y, self.clearance, self.origins):
+        if free_space(self.map, a, b, x, y, self.clearance, self.origins, self.reading):
             return POTENTIAL
         return OBJECT_IN_THE_WAY
 
@@ -299,7 +385,7 @@ class MeshSearch:
         self.settle = 0
         # arrival: a new node at the vertex with the ranges sensed here referred to it, and its
         # triangle
-        new = self.map.add_node(t.x_m, t.y_m, shifted_ranges(self._node_ranges, x - t.x_m, y - t.y_m), self.field)
+        new = self.map.add_node(t.x_m, t.y_m, referred(self._node_ranges, x - t.x_m, y - t.y_m), self.field)
         self.origins[new] = (t.x_m, t.y_m)
         a, b = t.link
         self.map.link(a, new)
@@ -328,7 +414,7 @@ class MeshSearch:
         node's readings with those sensed on it, and the centre's are a node's circumradius,
         29 cm at 50 cm spacing, off)."""
         n = self.map.nodes[node]
-        n.ranges_m = shifted_ranges(ranges, x - n.x_m, y - n.y_m)
+        n.ranges_m = referred(ranges, x - n.x_m, y - n.y_m)
         if self.field is not None:
             n.field = list(self.field)
         self.origins[node] = (n.x_m, n.y_m)

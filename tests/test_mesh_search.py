@@ -2,12 +2,16 @@
 whole search on the 2-D simulator round an object."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from experiments.suite.mesh_search import ROBOT_RADIUS_M, loop_margin, seam_links
+from model.arenas import Cylinder, get_arena
 from navigation.mesh_search import (
-    OBJECT_IN_THE_WAY, POTENTIAL, TRIANGLE_PRESENT, MeshSearch, MeshSearchError, apex, free_range, free_space,
+    OBJECT_IN_THE_WAY, POTENTIAL, TRIANGLE_PRESENT, FreeSpaceReading, MeshSearch, MeshSearchError, apex, free_range,
+    free_space,
 )
 from navigation.topomap import Node, TopoMap
 from simulator2d.environment import GridEnvironment
@@ -53,6 +57,78 @@ def test_free_range_along_a_sensor_axis_and_between_two():
     # (both ends lie on it), so at 20 degrees the free range is 0.75 / cos 20
     a = math.radians(20)
     assert free_range(m, 1, node.x_m + math.cos(a), node.y_m + math.sin(a)) == pytest.approx(0.75 / math.cos(a))
+
+
+def test_the_free_space_readings_the_text_allows():
+    """Node 1 at (0.25, 0) in the 2 m box reads 0.75 m at 0 degrees, 1.06 m at 45. At 20 degrees
+    the polygon meets the right wall (0.75 / cos 20); the nearest beam is the 0-degree sensor's,
+    at 30 degrees the 45-degree one's; the flanking minimum is the 0-degree reading either way.
+    From the centre: each reading plus the face's distance."""
+    m = two_node_map()
+    node = m.nodes[1]
+
+    def at(deg, reading):
+        a = math.radians(deg)
+        return free_range(m, 1, node.x_m + math.cos(a), node.y_m + math.sin(a), reading=reading)
+
+    assert at(20, FreeSpaceReading("polygon")) == pytest.approx(0.75 / math.cos(math.radians(20)))
+    assert at(20, FreeSpaceReading("nearest")) == pytest.approx(0.75)
+    assert at(30, FreeSpaceReading("nearest")) == pytest.approx(0.75 * math.sqrt(2))
+    assert at(30, FreeSpaceReading("flanking-min")) == pytest.approx(0.75)
+    assert at(0, FreeSpaceReading("nearest", "centre", face_m=0.2)) == pytest.approx(0.95)
+    assert at(0, FreeSpaceReading("polygon", "face", face_m=0.2)) == pytest.approx(0.75)  # the face's own reading
+    for bad in ({"beam": "widest"}, {"range_from": "bumper"}, {"face_m": -0.1}):
+        with pytest.raises(MeshSearchError):
+            FreeSpaceReading(**bad)
+
+
+def lattice_ring(hole: float, outer: float, gap: bool) -> TopoMap:
+    """Unit triangles of a lattice between two circles round the origin, numbered outward from
+    the first triangle as a search makes them; ``gap``: without those crossing the positive x
+    axis (a horseshoe)."""
+    e1, e2 = (1.0, 0.0), (0.5, math.sqrt(3) / 2)
+    at = lambda n: (n[0] * e1[0] + n[1] * e2[0], n[0] * e1[1] + n[1] * e2[1])
+    ok = lambda t: all(hole <= math.hypot(*at(n)) <= outer for n in t) and not (
+        gap and any(at(n)[0] > 0 and abs(at(n)[1]) < 1.0 for n in t))
+    first = tuple(sorted(((0, -3), (1, -3), (0, -2))))
+    order, seen = [first], {first}
+    for t in order:
+        for i in range(3):
+            a, b, c = t[i], t[(i + 1) % 3], t[(i + 2) % 3]
+            other = tuple(sorted((a, b, (a[0] + b[0] - c[0], a[1] + b[1] - c[1]))))
+            if other not in seen and ok(other):
+                seen.add(other)
+                order.append(other)
+    m, ids = TopoMap(delta_m=1.0), {}
+    for t in order:
+        for n in t:
+            if n not in ids:
+                ids[n] = len(ids)
+                m.nodes[ids[n]] = Node(ids[n], *at(n), [1.0] * 8)
+        for i in range(3):
+            m.link(ids[t[i]], ids[t[(i + 1) % 3]])
+    return m
+
+
+def test_the_seam_is_where_a_ring_of_triangles_closes_round_a_point():
+    ring = lattice_ring(1.5, 3.2, gap=False)
+    seam = seam_links(ring, (0.0, 0.0))
+    assert seam and all(late > early for late, early in seam)
+    assert seam_links(lattice_ring(1.5, 3.2, gap=True), (0.0, 0.0)) == []  # a horseshoe: the arms never met
+    assert seam_links(ring, (10.0, 0.0)) == []  # a point outside the ring
+
+
+def test_round_the_circle_no_lattice_of_the_search_keeps_the_robots_radius_from_every_surface():
+    """Ch 8's room with the 60 cm-radius object at its centre: the side passages are 63 cm wide,
+    and a strip of 25 cm triangles up them, with the start triangle pointing up, needs its nodes
+    in a band 1.5 spacings (37.5 cm) wide: 10.9 cm of margin each side, under the robot's 20 cm
+    radius. A 30 cm-radius object leaves 93 cm passages: room for the robot."""
+    arena = get_arena("rectangle-circle")
+    start = arena.start_pose[:2]
+    tight = loop_margin(arena, 0.25, start)
+    assert tight == pytest.approx(0.109, abs=0.002) and tight < ROBOT_RADIUS_M
+    small = replace(arena, cylinders=(Cylinder("small", (0.0, 0.0), 0.30),))
+    assert loop_margin(small, 0.25, start) > ROBOT_RADIUS_M
 
 
 @pytest.mark.parametrize("y, expected", [(0.0, True), (0.3, True), (0.5, False)])
@@ -127,6 +203,7 @@ def test_the_search_maps_round_an_object_until_no_potential_vertex_remains():
     # no node inside the object or the walls (grown by the robot's radius)
     assert not any(env.blocked(x, y) for x, y in xy)
     assert sim.collisions <= 3  # the clearance keeps collisions rare; each one marks a vertex
+    assert seam_links(ms.map, (1.5 - 0.6, 2.0 - 0.6))  # and met: links between nodes reached round opposite sides
     assert ms.log.vertices_made == len(ms.map.nodes) - 3
 
 
@@ -151,3 +228,15 @@ def test_a_collision_on_the_vertex_leg_marks_the_vertex_and_counts_once_per_cont
     search.step(t, x, y, box_ranges(x, y, 3.0))
     search.step(t + 0.25, x, y, box_ranges(x, y, 3.0), collided=True)
     assert search.log.collisions == 2 and search.log.bumps[1].phase == "retreat" and search.log.bumps[1].vertex is None
+
+
+def test_the_circle_room_rasterised_for_the_2d_simulator_is_free_round_its_object():
+    """The room is filled from the robot's start, not the grid's centre, where the object stands."""
+    from experiments.suite.compare_2d import arena_grid
+
+    arena = get_arena("rectangle-circle")
+    env, (ox, oy) = arena_grid(arena, 0.02)
+    sx, sy = arena.start_pose[:2]
+    assert not env.blocked(ox + sx, oy + sy)  # the start: 35 cm from two walls
+    assert env.blocked(ox, oy)  # the object
+    assert not env.blocked(ox - sx, oy - sy) and not env.blocked(ox, oy + 0.98)  # the far corner, above the object

@@ -102,22 +102,23 @@ def test_the_report_has_chapter_8(tmp_path):
         assert f"]({image})" in report and (tmp_path / image).exists()
 
 
-def test_round_the_circle_the_search_passes_the_wide_passage_and_not_the_narrow_ones(tmp_path):
+def test_round_the_circle_the_search_passes_the_wide_passage_and_its_arms_cannot_meet(tmp_path):
     """§8.4 round the circular object (25 cm lattice, 5 cm clearance) from the bottom right. A
     node records what it fired at rest (an echo or, with none, the module's reach), not a value
     carried from elsewhere: so the search passes the 75 cm passage below the object and stops at
-    the 63 cm side passages: the free-space test keeps a vertex about 22 cm (the transducers'
-    17 cm and the 5 cm clearance) from a surface it faces, leaving about 31 cm for vertices below
-    the object but 19 cm at the sides, less than a 25 cm triangle's height (21.7 cm).
+    the 63 cm side passages. The free-space test reads the ranges from the transducers' faces,
+    19.4 cm out, so it keeps a vertex about the face's distance plus the 5 cm clearance from a
+    surface a test beam meets (the nodes' nearest approach, 21.2 cm at seed 0, where the polygon
+    between two beams lets one through nearer). And no reading could let the arms meet: with the
+    start triangle pointing up, a strip of 25 cm triangles up a side passage needs its nodes in a
+    band 1.5 spacings (37.5 cm) wide, so a loop of the search's lattice round the object keeps at
+    most 10.9 cm from the surfaces, under the robot's 20 cm radius
+    (benchmarks/mesh_search_readings.py sweeps the readings).
 
-    Seed 0 bumps the object once, at t = 125 s, on the leg from node 5 to the vertex (-0.375,
-    0.361) m, which lies 21.9 cm from the object (/work/notes/s6/ch8_collisions.md): node 3's
-    free range towards it (bearing 120 degrees) is the polygon between sensor 3's 27.6 cm (the
-    object) and sensor 2's 2.03 m (past the object's edge), 36.5 cm against the 30 cm needed. The
-    estimate was 2.4 cm off, towards the object, leaving the bumper's 20.4 cm short of the vertex;
-    with the spin resistance on the shafts the error pointed away and the robot made a node there
-    with 2.2 cm to spare. A 2.4 cm error is under the 5 cm clearance: the collision is the loop
-    finding the vertex in the way, as §8.4's loop does."""
+    Seed 0 at the present model completes in 128 s with no collision. Under the earlier patch
+    model it bumped the object once, at 125 s, on the leg to a vertex 21.9 cm from it
+    (/work/notes/s6/ch8_collisions.md): a collision while mapping is the loop finding a vertex in
+    the way, and the test below holds every one to that."""
     context = ExperimentContext(out_dir=tmp_path, seed=0, quick=True, rerun=False, progress=False)
     m = get_experiment("mesh-search-circle").run(context)
     saved = TopoMap.load(tmp_path / "map_circle.json", arena="rectangle-circle")
@@ -126,3 +127,5 @@ def test_round_the_circle_the_search_passes_the_wide_passage_and_not_the_narrow_
     assert_bumps_find_objects_in_the_way(context, m)
     assert min(n.x_m for n in saved.nodes.values()) + start_x < -0.5  # across the bottom, past the object
     assert max(n.y_m for n in saved.nodes.values()) < 0.5  # and not up either side
+    assert m.seam_links == 0  # so the arms never met
+    assert m.loop_margin_m < DEFAULT_PARAMS.chassis.body_diameter_m / 2  # nor could they

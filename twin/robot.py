@@ -35,6 +35,7 @@ class RobotConstants:
     head_range_rad: float  # the head's 315 degrees (§6.3)
     sonar_count: int  # eight sensors (§6.3)
     sonar_reach_m: float  # what a range timer reads with no echo (§7.3)
+    sonar_face_m: float  # the transducers' faces from the head's axis: where a range is measured from
     sonar_mode: str  # the modules' mode the software set: "long" or "short" (§7.3)
 
     @classmethod
@@ -45,7 +46,7 @@ class RobotConstants:
                    head_step_rad=math.radians(params.head_degrees_per_step()),
                    head_range_rad=math.radians(params.head.range_deg),
                    sonar_count=params.head.sonar_count, sonar_reach_m=params.head.sonar_reach_m,
-                   sonar_mode=sonar_mode)
+                   sonar_face_m=params.sonar_face_radius_m(), sonar_mode=sonar_mode)
 
     def velocity_register(self, speed_m_s: float) -> int:
         """The drive chip's velocity register (counts per sample) nearest ``speed_m_s``."""

@@ -68,15 +68,18 @@ def arena_grid(arena: Arena, cell_m: float = CELL_M) -> tuple[GridEnvironment, t
         occupied |= np.hypot(gx - (x0 + t * dx), gy - (y0 + t * dy)) <= wall.thickness_m / 2 + cell_m / 2
     for c in arena.cylinders:
         occupied |= np.hypot(gx - c.centre[0], gy - c.centre[1]) <= c.radius_m
-    # everything outside the walls is out of reach: fill from the grid's edge
-    return GridEnvironment(occupied | ~_inside(occupied), cell_m), origin
+    # everything outside the walls is out of reach: fill from the robot's start (an object may
+    # stand at the room's centre)
+    sx, sy = arena.start_pose[:2]
+    start = (int((origin[1] - sy) // cell_m), int((origin[0] + sx) // cell_m))
+    return GridEnvironment(occupied | ~_inside(occupied, start), cell_m), origin
 
 
-def _inside(occupied: np.ndarray) -> np.ndarray:
-    """The cells reachable from the grid's centre without crossing an occupied cell."""
-    rows, cols = occupied.shape
+def _inside(occupied: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """The cells reachable from the cell ``start`` (row, column) without crossing an occupied cell."""
     seen = np.zeros_like(occupied)
-    stack = [(rows // 2, cols // 2)]
+    rows, cols = occupied.shape
+    stack = [start]
     while stack:
         r, c = stack.pop()
         if not (0 <= r < rows and 0 <= c < cols) or seen[r, c] or occupied[r, c]:

@@ -11,11 +11,20 @@ consecutive nodes in the order of creation, round and round (navigation/onboard/
 each arrival the correction (navigation/correction.py) against the node's stored ranges and
 magnetic field (read on every round while mapping). The twin's ground truth scores the runs and
 never reaches the robot's code.
+
+Round the circular object the result says whether the search's two arms met (``seam_links``:
+links whose nodes the map reached round opposite sides of the object) and how far from the
+surfaces a loop of the search's lattice round the object could keep at best (``loop_margin``).
+At 25 cm spacing that is 10.9 cm, under the robot's 20 cm radius: no reading of the free-space
+test lets the arms meet in this room (benchmarks/mesh_search_readings.py sweeps them, on the
+twin and on the 2-D simulator), so there is no seam whose ranges, late against early, §8.4's
+figure could show.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 
 from experiments.common import MAPPING_PERIOD_S
@@ -24,14 +33,17 @@ from experiments.registry import SUITE
 from experiments.plots import draw_arena, draw_topomap, log_map_growth, plot_map_frames, plot_node_fields
 from experiments.visits import (NavigationSummary, navigation_rows, plot_visit_errors, run_navigation, summarise,
                                 truth_scorer, write_visits_csv)
+from model.arenas import RECT_X_M, RECT_Y_M, Arena
+from model.params import DEFAULT_PARAMS
+from navigation.mesh_search import ADOPTED, OBJECT_IN_THE_WAY, FreeSpaceReading, MeshSearch
 from navigation.onboard.mapping import SearchBehaviour
 from navigation.onboard.visiting import NodeVisitor, in_turn
-from navigation.mesh_search import OBJECT_IN_THE_WAY, MeshSearch
-from navigation.topomap import TopoMap
+from navigation.topomap import SENSORS, Node, TopoMap
 from twin.runtime import TwinConfig
 from twin.sensors.eeruf import EERUFParams
 
 K_CORRECTION = 0.5  # §8.4: K_xy = K_theta
+ROBOT_RADIUS_M = DEFAULT_PARAMS.chassis.body_diameter_m / 2  # §6.2: the 40 cm circle
 VARIANTS = {
     # arena, start (x, y) in the arena or None for the arena's own, spacing (m), clearance (m), sonar mode
     "rect": ("rectangle", (0.0, 0.0), 0.50, 0.10, "long"),  # §8.4
@@ -46,9 +58,11 @@ QUICK_VISITS = 3
 NAVIGATION_LIMIT_S = 2400.0  # CHOSEN: give up a navigation run after this (the visits made are reported)
 
 
-def _config(variant: str) -> TwinConfig:
-    """The variant's twin (the run's seed and overrides are added by ``context.make_twin``)."""
-    arena, start, _, _, mode = VARIANTS[variant]
+def _config(variant: str, mode: str | None = None) -> TwinConfig:
+    """The variant's twin (the run's seed and overrides are added by ``context.make_twin``);
+    ``mode``: the sonar's mode, default the variant's."""
+    arena, start, _, _, variant_mode = VARIANTS[variant]
+    mode = mode or variant_mode
     return TwinConfig(arena=arena, floor="tile",
                       start_pose=None if start is None else (start[0], start[1], 0.0),
                       eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
@@ -66,6 +80,11 @@ class SearchedMap:
     spacing_m: float
     clearance_m: float
     mapping_collisions: int  # contacts while mapping; each on a vertex leg marks that vertex object in the way
+    # round an object: the links where the search's two arms met (seam_links; None: no object),
+    # and the largest margin from the surfaces at which the search's lattice can go round it at
+    # all (loop_margin; None: no object, or not even at 0)
+    seam_links: int | None
+    loop_margin_m: float | None
 
 
 @dataclass
@@ -74,11 +93,110 @@ class MeshSearchResult(SearchedMap):
     with_correction: NavigationSummary
 
 
-def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tuple[SearchedMap, MeshSearch, list, object]:
-    """The mapping run: until no potential vertex remains or the limit."""
+def seam_links(topomap: TopoMap, centre: tuple[float, float]) -> list[tuple[int, int]]:
+    """The links where the search's arms met round a point (the object's centre, odometric
+    frame): links (late, early) whose two nodes the map reached round opposite sides of it.
+    Each node's path back to the start follows its link to the oldest node it is linked to;
+    the angle that path turns round the point, carried over the link, differs from the
+    other node's by a full turn. None: the map holds no loop of links round the point."""
+    cx, cy = centre
+    angle = {n: math.atan2(node.y_m - cy, node.x_m - cx) for n, node in topomap.nodes.items()}
+
+    def turn(a: int, b: int) -> float:
+        return (angle[b] - angle[a] + math.pi) % (2 * math.pi) - math.pi
+
+    neighbours: dict[int, set[int]] = {n: set() for n in topomap.nodes}
+    for a, b in topomap.links:
+        neighbours[a].add(b)
+        neighbours[b].add(a)
+    lifted: dict[int, float] = {}
+    for n in sorted(topomap.nodes):  # in the order made: each node's oldest neighbour is older
+        older = [m for m in neighbours[n] if m < n and m in lifted]
+        lifted[n] = lifted[min(older)] + turn(min(older), n) if older else angle[n]
+    return sorted((max(a, b), min(a, b)) for a, b in topomap.links
+                  if abs(lifted[a] + turn(a, b) - lifted[b]) > math.pi)
+
+
+def loop_margin(arena: Arena, spacing_m: float, start: tuple[float, float], theta_rad: float = 0.0) -> float | None:
+    """The largest distance (m, to 1 mm) from the walls of Ch 8's rectangle and its object that the nodes and links of a
+    lattice of ``spacing_m`` equilateral triangles can keep while an edge-connected strip of its
+    triangles, grown from the start triangle, goes round the arena's first object; None: not
+    even at 0. The lattice is the search's: its start triangle points up (TopoMap.start) from
+    ``start`` (arena frame), turned by ``theta_rad``. A node nearer a surface than the robot's
+    radius cannot be reached, so where this margin is under the radius no reading of the
+    free-space test lets the search's arms meet."""
+    centre, radius = arena.cylinders[0].centre, arena.cylinders[0].radius_m
+    x0, x1, y0, y1 = -RECT_X_M / 2, RECT_X_M / 2, -RECT_Y_M / 2, RECT_Y_M / 2  # Ch 8's rectangle's inner faces
+    r = spacing_m / math.sqrt(3)
+    apex0 = (start[0] - r * math.sin(theta_rad), start[1] + r * math.cos(theta_rad))
+    e1 = (spacing_m * math.cos(theta_rad), spacing_m * math.sin(theta_rad))
+    e2 = (spacing_m * math.cos(theta_rad + math.pi / 3), spacing_m * math.sin(theta_rad + math.pi / 3))
+
+    def at(n: tuple[int, int]) -> tuple[float, float]:
+        return apex0[0] + n[0] * e1[0] + n[1] * e2[0], apex0[1] + n[0] * e1[1] + n[1] * e2[1]
+
+    def clear(p, q, margin: float) -> bool:
+        if not all(x0 + margin <= x <= x1 - margin and y0 + margin <= y <= y1 - margin for x, y in (p, q)):
+            return False
+        return _segment_distance(centre, p, q) - radius >= margin
+
+    def around(margin: float) -> bool:
+        first = tuple(sorted(((0, 0), (0, -1), (1, -1))))
+        ok = lambda tri: all(clear(at(tri[i]), at(tri[(i + 1) % 3]), margin) for i in range(3))
+        if not ok(first):
+            return False
+        order, seen = [first], {first}
+        for tri in order:
+            for i in range(3):
+                a, b, c = tri[i], tri[(i + 1) % 3], tri[(i + 2) % 3]
+                other = tuple(sorted((a, b, (a[0] + b[0] - c[0], a[1] + b[1] - c[1]))))
+                if other not in seen and ok(other):
+                    seen.add(other)
+                    order.append(other)
+        ids: dict[tuple[int, int], int] = {}
+        for tri in order:
+            for n in tri:
+                ids.setdefault(n, len(ids))
+        lattice = TopoMap(delta_m=spacing_m)
+        for n, i in ids.items():
+            lattice.nodes[i] = Node(i, *at(n), [0.0] * SENSORS)
+        for tri in order:
+            for i in range(3):
+                lattice.link(ids[tri[i]], ids[tri[(i + 1) % 3]])
+        return bool(seam_links(lattice, centre))
+
+    if not around(0.0):
+        return None
+    low, high = 0.0, spacing_m
+    while high - low > 0.001:
+        low, high = ((low + high) / 2, high) if around((low + high) / 2) else (low, (low + high) / 2)
+    return low
+
+
+def _segment_distance(c: tuple[float, float], p: tuple[float, float], q: tuple[float, float]) -> float:
+    dx, dy = q[0] - p[0], q[1] - p[1]
+    t = max(0.0, min(1.0, ((c[0] - p[0]) * dx + (c[1] - p[1]) * dy) / (dx * dx + dy * dy)))
+    return math.hypot(p[0] + t * dx - c[0], p[1] + t * dy - c[1])
+
+
+def _round_the_object(arena: Arena, topomap: TopoMap, spacing_m: float) -> tuple[int | None, float | None]:
+    """The seam links round the room's object and the search lattice's loop margin (None, None
+    in a room without one)."""
+    if not arena.cylinders:
+        return None, None
+    sx, sy = arena.start_pose[:2]
+    cx, cy = arena.cylinders[0].centre
+    return len(seam_links(topomap, (cx - sx, cy - sy))), loop_margin(arena, spacing_m, (sx, sy))
+
+
+def map_by_search(context: ExperimentContext, variant: str, limit: float, reading: FreeSpaceReading = ADOPTED,
+                  mode: str | None = None) -> tuple[SearchedMap, MeshSearch, list, object]:
+    """The mapping run: until no potential vertex remains or the limit; ``reading`` and ``mode``
+    (the free-space test's reading, the sonar's mode) for the sweep of their alternatives
+    (benchmarks/mesh_search_readings.py)."""
     _, _, spacing, clearance, _ = VARIANTS[variant]
-    twin = context.make_twin(_config(variant), f"mesh_search_{variant}")
-    robot = SearchBehaviour(twin.robot, spacing, clearance, twin.config.arena)
+    twin = context.make_twin(_config(variant, mode), f"mesh_search_{variant}")
+    robot = SearchBehaviour(twin.robot, spacing, clearance, twin.config.arena, reading)
     twin.robot.install(robot)
     twin.host.keep_rounds = False
     truth: list[tuple[float, float]] = []
@@ -93,7 +211,8 @@ def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tup
     search.map.save(context.out_dir / f"map_{variant}.json")
     metrics = SearchedMap(len(search.map.nodes), len(search.map.links), len(search.map.triangles), search.complete,
                           sum(c.status == OBJECT_IN_THE_WAY for c in search.candidates.values()),
-                          len(search.potential()), twin.time_s, spacing, clearance, search.log.collisions)
+                          len(search.potential()), twin.time_s, spacing, clearance, search.log.collisions,
+                          *_round_the_object(twin.scene.arena, search.map, spacing))
     start_xy = twin.scene.arena.start_pose[:2]
     plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.scene.arena, robot.snapshots, start_xy,
                     f"Exhaustive mesh search ({variant}): the map's growth (compare Figs 8.21-8.31)")
@@ -133,11 +252,23 @@ def section(r: MeshSearchResult, name: str) -> list[str]:
         f"| search complete (no potential vertex left) | {'yes' if r.complete else 'no'}, after {r.sim_time_s:.0f} s |",
         f"| nodes, triangles; vertices marked object in the way | {r.nodes}, {r.triangles}; {r.object_in_the_way} |",
         f"| collisions while mapping | {r.mapping_collisions} |",
+        *([] if r.seam_links is None else [
+            f"| the search's arms meet round the object (links where they met) | {'yes' if r.seam_links else 'no'} "
+            f"({r.seam_links}) |",
+            "| the largest margin from the surfaces at which the search's lattice can go round the object | " +
+            ("none" if r.loop_margin_m is None else f"{100 * r.loop_margin_m:.1f} cm") +
+            f" (the robot's radius: {100 * ROBOT_RADIUS_M:.0f} cm) |"]),
         "",
         *navigation_rows(r.without_correction, r.with_correction),
         "", "The thesis (§8.4): the search maps until no potential vertex remains; navigation is collision free while",
         "the positional error stays under the clearance. While mapping, a collision on the way to a potential vertex is",
         "the loop's own way of finding it in the way: it marks the vertex object in the way.", "",
+        *([] if r.seam_links is None or r.seam_links or (r.loop_margin_m or 0.0) >= ROBOT_RADIUS_M else [
+            "Round the object the arms did not meet, and no reading of the free-space test could make them: a loop of",
+            f"the search's {100 * r.spacing_m:.0f} cm lattice round it keeps at most "
+            f"{100 * (r.loop_margin_m or 0.0):.1f} cm from the surfaces, under the robot's radius, so there is no seam",
+            "to compare late nodes' ranges with early ones' (the readings swept: benchmarks/mesh_search_readings.py).",
+            ""]),
         f"![{name}]({name}/map_{variant}.png)", "", f"![{name} growth]({name}/growth_{variant}.png)", "",
         f"![{name} field]({name}/field_{variant}.png)", "", f"![{name} errors]({name}/errors.png)",
     ]

@@ -4,9 +4,11 @@ host's behaviour hook driving the chips (navigation/onboard/behaviour.py)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from navigation.behaviours import DriveDemand, Gains
 from navigation.explorer import Explorer
-from navigation.mesh_search import MeshSearch
+from navigation.mesh_search import ADOPTED, FreeSpaceReading, MeshSearch
 from navigation.onboard.behaviour import BACK_OFF_ROUNDS, ChipBehaviour, away_from_bumper
 from navigation.topomap import TopoMap, snapshot
 
@@ -75,9 +77,12 @@ class BehaviourMapper(ChipBehaviour):
 class SearchBehaviour(ChipBehaviour):
     """The exhaustive mesh search (navigation/mesh_search.py) in full control: its demand through the chips."""
 
-    def __init__(self, robot, spacing_m: float, clearance_m: float, arena: str):
+    def __init__(self, robot, spacing_m: float, clearance_m: float, arena: str, reading: FreeSpaceReading = ADOPTED):
+        """``reading``: how the free-space test reads the ranges (its ``face_m`` is set here, from
+        where the robot's transducers stand)."""
         super().__init__(robot)
-        self.search = MeshSearch(spacing_m, clearance_m, arena=arena)  # the room's name, for the map file
+        reading = replace(reading, face_m=robot.constants.sonar_face_m)
+        self.search = MeshSearch(spacing_m, clearance_m, arena=arena, reading=reading)  # arena: the room's name
         self.snapshots: list[tuple[float, list, list]] = []
 
     def demand(self, sv, ranges, collided):
