@@ -118,7 +118,7 @@ def on_2d(reading: FreeSpaceReading, seed: int, limit_s: float) -> Outcome:
 def margins(own: float | None, scan: bool) -> str:
     """Why the arms can or cannot meet whatever the reading: the largest margin from the surfaces
     at which the search's lattice (and, with ``scan``, any lattice of its spacing: turned every
-    5 degrees, shifted over a cell in steps of a fifth) goes round the object, against the robot's radius."""
+    5 degrees, shifted over a cell in steps of a third) goes round the object, against the robot's radius."""
     arena_name, _, spacing, clearance, _ = VARIANTS[VARIANT]
     arena = get_arena(arena_name)
     start = arena.start_pose[:2]
@@ -128,10 +128,10 @@ def margins(own: float | None, scan: bool) -> str:
             f"{100 * (DEFAULT_PARAMS.sonar_face_radius_m() + clearance):.1f} cm along the test beams.")
     if scan:
         h = spacing * math.sqrt(3) / 2
-        best = max(((loop_margin(arena, spacing, (start[0] - i * spacing / 5, start[1] - j * h / 5),
+        best = max(((loop_margin(arena, spacing, (start[0] - i * spacing / 3, start[1] - j * h / 3),
                                  math.radians(deg)) or 0.0), deg, i, j)
-                   for deg in range(0, 60, 5) for i in range(5) for j in range(5))
-        text += (f" Any lattice of that spacing (turned every 5 degrees, shifted in fifths of a cell): at most "
+                   for deg in range(0, 60, 5) for i in range(3) for j in range(3))
+        text += (f" Any lattice of that spacing (turned every 5 degrees, shifted in thirds of a cell): at most "
                  f"{_cm(best[0])} (turned {best[1]} degrees).")
     return text
 

@@ -47,7 +47,8 @@ def rect(tmp_path_factory):
 
 
 def test_the_search_of_the_rectangle_completes_and_finds_the_walls_it_bumps(rect):
-    """Seed 0 bumps once, at t = 60 s, driving from node 6 to the vertex (0.50, -1.44) m, 8.8 cm
+    """At the present model seed 0 maps the rectangle without a collision (182 s). Under the
+    earlier patch model it bumped once, at t = 60 s, driving from node 6 to the vertex (0.50, -1.44) m, 8.8 cm
     beyond the south wall (/work/notes/s6/ch8_collisions.md): the nodes 5 and 6 beside it stand
     34.5 cm from the wall, whose echoes come back inside the long mode's 40 cm minimum range
     (sensors.md): no echo, so the free-space test reads the module's reach and keeps the vertex.
