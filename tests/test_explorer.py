@@ -1,11 +1,14 @@
 """Exploration, the switch to navigation and stuck handling, on the 2-D simulator."""
 
+import math
+
+import numpy as np
+import pytest
+
 from navigation.explorer import Explorer
 from navigation.topomap import Node, TopoMap
 from simulator2d.environment import GridEnvironment
 from simulator2d.simulator import Demand, Simulator2D
-
-import numpy as np
 
 
 def room(size_cells=32, cell=0.125, block=True):
@@ -67,3 +70,52 @@ def test_a_link_across_an_object_is_removed_when_the_robot_sticks_on_it():
     assert (0, 1) in explorer.log.removed_links  # stuck on the wall: the link is removed
     assert (0, 1) not in m.links
     assert sim.x > wall_x  # and the robot went round by the gap
+
+
+def stuck_explorer(delta=0.4):
+    """An explorer at rest at the origin, its map started there (1 m all round): stuck after
+    STUCK_ROUNDS rounds. Avoid is out of it (no ranges) and wander off."""
+    from navigation.behaviours import Gains
+
+    explorer = Explorer(TopoMap(delta_m=delta), Gains(wander=0.0, avoid=0.0, coverage=1.0), navigate=False, seed=4)
+    explorer.step(0.0, 0.0, 0.0, [1.0] * 8)
+    return explorer
+
+
+def test_an_escape_lasts_until_the_robot_has_got_away():
+    """On the robot the drive waits while the wheels swing round: an escape counted in rounds
+    alone was spent turning them and never moved the robot (traced on the twin). The escape
+    drives on, beyond ESCAPE_ROUNDS, until ESCAPE_DISTANCE_DELTAS x delta from where it stuck."""
+    from navigation.explorer import ESCAPE_DISTANCE_DELTAS, ESCAPE_ROUNDS, STUCK_ROUNDS
+
+    explorer = stuck_explorer()
+    for k in range(STUCK_ROUNDS):
+        explorer.step(0.5 * (k + 1), 0.0, 0.0, [None] * 8)
+    assert explorer._escape_from == (0.0, 0.0)  # stuck: escaping from here
+    escape_direction = explorer.direction
+    for k in range(3 * ESCAPE_ROUNDS):  # the wheels turning: no motion yet
+        d = explorer.step(10.0 + 0.5 * k, 0.0, 0.0, [None] * 8)
+        assert d.power == pytest.approx(1.0) and d.direction_rad == pytest.approx(escape_direction)
+    away = 1.01 * ESCAPE_DISTANCE_DELTAS * explorer.map.delta_m
+    x, y = away * math.cos(escape_direction), away * math.sin(escape_direction)
+    explorer.step(20.0, x, y, [None] * 8)
+    assert explorer._escape_from is None  # got away: the escape is over
+
+
+def test_stuck_exploring_gives_up_the_free_segment_its_node_points_at():
+    """Stuck while exploring (the robot at rest where its node's coverage vector points), the
+    node's vector turns to its next greatest free segment, and stays off the given-up one when
+    the vectors are recomputed after a new node."""
+    from navigation.coverage import sector_of
+    from navigation.explorer import STUCK_ROUNDS
+
+    explorer = stuck_explorer()
+    node = explorer.map.current
+    before = sector_of(explorer.vectors[node])
+    assert before is not None
+    for k in range(STUCK_ROUNDS):
+        explorer.step(0.5 * (k + 1), 0.0, 0.0, [1.0] * 8)
+    assert explorer.log.given_up == [(node, before)]
+    assert sector_of(explorer.vectors[node]) not in (before, None)
+    explorer.step(20.0, 2.0, 0.0, [1.0] * 8)  # a new node: every vector recomputed
+    assert len(explorer.map.nodes) == 4 and sector_of(explorer.vectors[node]) != before

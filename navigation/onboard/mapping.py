@@ -28,8 +28,10 @@ EPSILON = 0.1
 class BehaviourMapper(ChipBehaviour):
     """The host's behaviour hook: the shared explorer (navigation/explorer.py, the
     same code as on the 2-D simulator) in exploration only, plus the robot's collision handling
-    (back away from the bumper hit); its demand sets the steering chip's position and the drive
-    chip's integral velocity at §8.3's 8.5 cm/s (navigation/onboard/behaviour.py)."""
+    (back away from the bumper hit, at full power); its demand, the fused vector's direction and
+    its length as the power factor (up to 1, §8.3's 8.5 cm/s), sets the steering chip's position
+    and the drive chip's integral velocity (navigation/onboard/behaviour.py). Avoid reads the
+    sensor vector, each sensor's last valid reading, as the map does."""
 
     def __init__(self, robot, delta_m: float, arena: str, seed: int = 0, gains: Gains | None = None):
         """``gains`` default to §8.3's: avoid (by the sonar mode) plus coverage, no wander."""
@@ -56,20 +58,23 @@ class BehaviourMapper(ChipBehaviour):
         return self.explorer.coverage
 
     def demand(self, sv, ranges: list[float], collided: bool) -> DriveDemand:
-        # the ranges are what a node stores; the field in the chassis frame is the odometric
-        # frame's: the mapping never turns theta
-        demand = self.explorer.step(sv.time_s, sv.x_m, sv.y_m, ranges, sv.valid, sv.sensor_heading_rad,
+        # the ranges are what a node stores and what avoid reads: the sensor vector, each
+        # sensor's last valid reading (§3.4: the controller samples all eight; this round's EERUF
+        # verdicts are not a second filter on it). The field in the chassis frame is the
+        # odometric frame's: the mapping never turns theta
+        demand = self.explorer.step(sv.time_s, sv.x_m, sv.y_m, ranges, None, sv.sensor_heading_rad,
                                     field_oe=self.field.latest, echoed=list(self.ranges.echoed))
+        power = demand.power  # the fused vector's length: the demand's power factor (§3.4, §3.6.1)
         if collided:
-            self.direction, self.back_off = away_from_bumper(sv), BACK_OFF_ROUNDS
+            self.direction, self.back_off, power = away_from_bumper(sv), BACK_OFF_ROUNDS, 1.0
         elif self.back_off > 0:
-            self.back_off -= 1
+            self.back_off, power = self.back_off - 1, 1.0  # backing off the bumper hit at full speed
         elif demand.power > 0:
             self.direction = demand.direction_rad
         self.history.append({"t": sv.time_s, "nodes": len(self.map.nodes), "coverage": self.coverage})
         if not self.snapshots or len(self.map.nodes) != len(self.snapshots[-1][1]):
             self.snapshots.append(snapshot(sv.time_s, self.map))
-        return DriveDemand(self.direction, 1.0)
+        return DriveDemand(self.direction, power)
 
 
 class SearchBehaviour(ChipBehaviour):
