@@ -78,11 +78,10 @@ def test_the_recording_holds_the_map_growing_beside_the_robot(tmp_path):
     assert "/world/map/nodes" in text and "/world/map/links" in text and "/world/robot/joints/root" in text
 
 
-def test_the_mappers_demand_is_the_fused_vector_avoid_reading_the_sensor_vector():
+def test_the_mappers_demand_is_the_fused_vector():
     """§3.4, §3.6.1: the demand is the fused vector's direction and its length as the power
-    factor (the drive's set point), not full speed whatever the sum; avoid reads the sensor
-    vector (each sensor's last valid reading), so a round whose readings EERUF rejected leaves
-    the demand as it was. A bumper hit is backed off at full power."""
+    factor (the drive's set point), not full speed whatever the sum. A bumper hit is backed off
+    at full power."""
     from types import SimpleNamespace
 
     from navigation.behaviours import Gains
@@ -91,15 +90,14 @@ def test_the_mappers_demand_is_the_fused_vector_avoid_reading_the_sensor_vector(
 
     twin = Twin(TwinConfig(arena="rectangle", seed=0))
     ranges = [0.5] + [2.0] * 7  # a wall 0.5 m east (sensor 0), 2 m elsewhere
-    avoid_only = Gains(wander=0.0, avoid=0.1, coverage=0.0)
-    demands = []
-    for valid in ([True] * 8, [False] * 8):
-        mapper = BehaviourMapper(twin.robot, 0.4, "rectangle", gains=avoid_only)
-        sv = SimpleNamespace(time_s=0.0, x_m=0.0, y_m=0.0, sensor_heading_rad=0.0, valid=valid, collision_bits=0,
-                             ranges_m=ranges)
-        demands.append(mapper.demand(sv, ranges, collided=False))
-    for d in demands:  # 0.1 x (1/0.5 - 1/2) west
-        assert d.power == pytest.approx(0.15) and abs(math.remainder(d.direction_rad - math.pi, 2 * math.pi)) < 1e-9
-    bumped = mapper.demand(SimpleNamespace(time_s=0.25, x_m=0.0, y_m=0.0, sensor_heading_rad=0.0, valid=[True] * 8,
-                                           collision_bits=1, ranges_m=ranges), ranges, collided=True)
+    mapper = BehaviourMapper(twin.robot, 0.4, "rectangle", gains=Gains(wander=0.0, avoid=0.1, coverage=0.0))
+
+    def sv(t, bumpers):
+        return SimpleNamespace(time_s=t, x_m=0.0, y_m=0.0, sensor_heading_rad=0.0, valid=[True] * 8,
+                               collision_bits=bumpers, ranges_m=ranges)
+
+    d = mapper.demand(sv(0.0, 0), ranges, collided=False)
+    assert d.power == pytest.approx(0.15)  # 0.1 x (1/0.5 - 1/2), west
+    assert abs(math.remainder(d.direction_rad - math.pi, 2 * math.pi)) < 1e-9
+    bumped = mapper.demand(sv(0.25, 1), ranges, collided=True)  # bumper 0, east: away is west
     assert bumped.power == 1.0 and abs(math.remainder(bumped.direction_rad - math.pi, 2 * math.pi)) < 1e-9

@@ -30,8 +30,7 @@ class BehaviourMapper(ChipBehaviour):
     same code as on the 2-D simulator) in exploration only, plus the robot's collision handling
     (back away from the bumper hit, at full power); its demand, the fused vector's direction and
     its length as the power factor (up to 1, §8.3's 8.5 cm/s), sets the steering chip's position
-    and the drive chip's integral velocity (navigation/onboard/behaviour.py). Avoid reads the
-    sensor vector, each sensor's last valid reading, as the map does."""
+    and the drive chip's integral velocity (navigation/onboard/behaviour.py)."""
 
     def __init__(self, robot, delta_m: float, arena: str, seed: int = 0, gains: Gains | None = None):
         """``gains`` default to §8.3's: avoid (by the sonar mode) plus coverage, no wander."""
@@ -58,11 +57,11 @@ class BehaviourMapper(ChipBehaviour):
         return self.explorer.coverage
 
     def demand(self, sv, ranges: list[float], collided: bool) -> DriveDemand:
-        # the ranges are what a node stores and what avoid reads: the sensor vector, each
-        # sensor's last valid reading (§3.4: the controller samples all eight; this round's EERUF
-        # verdicts are not a second filter on it). The field in the chassis frame is the
-        # odometric frame's: the mapping never turns theta
-        demand = self.explorer.step(sv.time_s, sv.x_m, sv.y_m, ranges, None, sv.sensor_heading_rad,
+        # the ranges are what a node stores; the field in the chassis frame is the odometric
+        # frame's: the mapping never turns theta. Avoid reads only this round's accepted readings
+        # (sv.valid): fed the carried ones too, it read 0.09 m south-west in the circle room's
+        # east passage, where nothing stands within 0.5 m that way, and stopped the robot there
+        demand = self.explorer.step(sv.time_s, sv.x_m, sv.y_m, ranges, sv.valid, sv.sensor_heading_rad,
                                     field_oe=self.field.latest, echoed=list(self.ranges.echoed))
         power = demand.power  # the fused vector's length: the demand's power factor (§3.4, §3.6.1)
         if collided:
