@@ -4,9 +4,7 @@ Each of a node's eight range readings is a circular sector (the beam's angle, ra
 An element of area belongs to the map if it lies within delta of some node. A node's coverage is
 the covered part of its sectors' area; the map's is the mean over its nodes. The coverage vector
 of a node points at its sector with the most uncovered area (the robot's "greatest free
-segment", quantised to the eight sensor directions). A segment the robot stuck on while
-exploring is given up (navigation/explorer.py): the vector points at the next greatest, and the
-node's coverage still counts it.
+segment", quantised to the eight sensor directions).
 
 A direction in which a node has had no echo (navigation/topomap.py) is no sector at all: a sensor
 whose module timed out cannot tell a surface too oblique or too close to echo from free space
@@ -97,36 +95,23 @@ def node_coverage(topomap: TopoMap, node_id: int, index: NodeIndex | None = None
     return (covered_area / total_area if total_area else 1.0), uncovered
 
 
-def coverage_vector(uncovered: list[float], given_up: frozenset[int] | set[int] = frozenset()) -> tuple[float, float]:
-    """Unit vector (x, y) towards the sector with the most uncovered area, leaving out the
-    sectors in ``given_up`` (free segments the robot stuck on, navigation/explorer.py); (0, 0)
-    when none is left."""
-    free = [0.0 if k in given_up else area for k, area in enumerate(uncovered)]
-    k = int(np.argmax(free))
-    if free[k] <= 0:
+def coverage_vector(uncovered: list[float]) -> tuple[float, float]:
+    """Unit vector (x, y) towards the sector with the most uncovered area; (0, 0) when none."""
+    k = int(np.argmax(uncovered))
+    if uncovered[k] <= 0:
         return 0.0, 0.0
     a = 2 * math.pi * k / SENSORS
     return math.cos(a), math.sin(a)
 
 
-def sector_of(vector: tuple[float, float]) -> int | None:
-    """The sector a coverage vector points at (None for the zero vector)."""
-    if vector == (0.0, 0.0):
-        return None
-    return round(math.atan2(vector[1], vector[0]) / (2 * math.pi / SENSORS)) % SENSORS
-
-
-def map_coverage(topomap: TopoMap, given_up: dict[int, set[int]] | None = None
-                 ) -> tuple[float, dict[int, tuple[float, float]]]:
-    """The map's coverage (mean over nodes) and every node's coverage vector; ``given_up`` maps
-    a node to the sectors its vector no longer points at (the coverage itself counts them)."""
+def map_coverage(topomap: TopoMap) -> tuple[float, dict[int, tuple[float, float]]]:
+    """The map's coverage (mean over nodes) and every node's coverage vector."""
     if not topomap.nodes:
         raise ValueError("the map is empty")
-    given_up = given_up or {}
     index = NodeIndex(topomap)
     values, vectors = [], {}
     for node_id in topomap.nodes:
         c, uncovered = node_coverage(topomap, node_id, index)
         values.append(c)
-        vectors[node_id] = coverage_vector(uncovered, given_up.get(node_id, frozenset()))
+        vectors[node_id] = coverage_vector(uncovered)
     return float(np.mean(values)), vectors

@@ -4,11 +4,10 @@ Start exploring (avoid plus coverage, optionally wander); when the map's coverag
 switch to navigation: lock on to the nearest node, choose the least-visited node as the
 destination, plan with A*, and follow the route by the nodes' positions. Stuck (the estimated
 position hardly moving for a while): while navigating, remove the link being travelled and
-re-plan to the same goal, returning to exploration if the map has split; while exploring, give
-up the free segment the present node's coverage vector points at (GIVE_UP_STUCK_SEGMENT). Either
-way the robot then drives off in a random direction until it has got away (ESCAPE_*). The same
-code runs on the 2-D simulator and on the twin: it sees only ranges with their confidence and
-the odometric estimate.
+re-plan to the same goal, returning to exploration if the map has split. Either way the robot
+then drives off in a random direction until it has got away (ESCAPE_*). The same code runs on
+the 2-D simulator and on the twin: it sees only ranges with their confidence and the odometric
+estimate.
 """
 
 from __future__ import annotations
@@ -20,7 +19,7 @@ import numpy as np
 
 from navigation.astar import NoRoute, astar
 from navigation.behaviours import DriveDemand, Gains, avoid, fuse, wander
-from navigation.coverage import coverage_vector, map_coverage, node_coverage, sector_of
+from navigation.coverage import map_coverage
 from navigation.topomap import TopoMap
 
 STUCK_ROUNDS = 16  # CHOSEN: rounds of near-zero progress that mean "stuck"
@@ -32,19 +31,12 @@ ESCAPE_DISTANCE_DELTAS = 0.5  # CHOSEN: ...and on until this fraction of delta f
 # the stuck patch's radius): on the robot the drive waits while the wheels swing round, and four
 # rounds (1 s) went on turning them: the robot never moved on an escape (traced on the twin).
 ESCAPE_LIMIT_ROUNDS = 40  # CHOSEN: an escape that cannot get away (pinned) ends after this many rounds
-GIVE_UP_STUCK_SEGMENT = True  # CHOSEN (the spec gives exploration no stuck rule; navigation's removes
-# the link being travelled, the map's element that led the robot there): stuck while exploring,
-# the robot gives up the free segment its node's coverage vector points at, and that vector points
-# at the next greatest. Traced on the twin round the circular object: nodes' stored ranges miss
-# the object's oblique face (1.7-1.9 m where it stands 0.3 m off), their vectors point into it,
-# avoid cancels them, and the robot dithered between two nodes' cells for 155 s of 240.
 ARRIVAL_DELTAS = 0.35  # CHOSEN: a route node is reached within this fraction of delta
 
 
 @dataclass
 class ExplorerLog:
     removed_links: list[tuple[int, int]] = field(default_factory=list)
-    given_up: list[tuple[int, int]] = field(default_factory=list)  # (node, sector) free segments stuck on
     goals_reached: int = 0
     switches: list[tuple[float, str]] = field(default_factory=list)
 
@@ -60,7 +52,6 @@ class Explorer:
         self.mode = "explore"
         self.coverage = 0.0
         self.vectors: dict[int, tuple[float, float]] = {}
-        self.given_up: dict[int, set[int]] = {}  # node -> the free segments it stuck on (_on_stuck)
         self.route: list[int] = []
         self.goal: int | None = None
         self.direction = 0.0
@@ -86,7 +77,7 @@ class Explorer:
         if all(r is not None for r in full):
             made = self.map.update(x, y, full, field_oe, echoed)
             if made is not None or not self.vectors:
-                self.coverage, self.vectors = map_coverage(self.map, self.given_up)
+                self.coverage, self.vectors = map_coverage(self.map)
         self._recent.append((x, y))
         del self._recent[:-STUCK_ROUNDS]
         stuck = len(self._recent) == STUCK_ROUNDS and _spread(self._recent) < STUCK_DISTANCE_DELTAS * self.map.delta_m
@@ -171,24 +162,10 @@ class Explorer:
             self.route = []
             if here is not None and not self._plan(here):
                 self._switch("explore")
-        elif self.mode == "explore" and GIVE_UP_STUCK_SEGMENT:
-            self._give_up_segment()
         self.direction = float(self.rng.uniform(0, 2 * math.pi))
         self.escape = ESCAPE_ROUNDS
         self._escape_rounds = 0
         self._escape_from = (x, y)
-
-    def _give_up_segment(self) -> None:
-        """The free segment the present node's coverage vector points at is given up and the
-        vector points at the next greatest (module doc, GIVE_UP_STUCK_SEGMENT)."""
-        node = self.map.current
-        sector = None if node is None else sector_of(self.vectors.get(node, (0.0, 0.0)))
-        if sector is None:
-            return
-        self.given_up.setdefault(node, set()).add(sector)
-        self.log.given_up.append((node, sector))
-        _, uncovered = node_coverage(self.map, node)
-        self.vectors[node] = coverage_vector(uncovered, self.given_up[node])
 
     def _escaping(self, x: float, y: float) -> bool:
         """Whether this round drives the escape: its first ESCAPE_ROUNDS, then on until

@@ -101,21 +101,3 @@ def test_an_escape_lasts_until_the_robot_has_got_away():
     explorer.step(20.0, x, y, [None] * 8)
     assert explorer._escape_from is None  # got away: the escape is over
 
-
-def test_stuck_exploring_gives_up_the_free_segment_its_node_points_at():
-    """Stuck while exploring (the robot at rest where its node's coverage vector points), the
-    node's vector turns to its next greatest free segment, and stays off the given-up one when
-    the vectors are recomputed after a new node."""
-    from navigation.coverage import sector_of
-    from navigation.explorer import STUCK_ROUNDS
-
-    explorer = stuck_explorer()
-    node = explorer.map.current
-    before = sector_of(explorer.vectors[node])
-    assert before is not None
-    for k in range(STUCK_ROUNDS):
-        explorer.step(0.5 * (k + 1), 0.0, 0.0, [1.0] * 8)
-    assert explorer.log.given_up == [(node, before)]
-    assert sector_of(explorer.vectors[node]) not in (before, None)
-    explorer.step(20.0, 2.0, 0.0, [1.0] * 8)  # a new node: every vector recomputed
-    assert len(explorer.map.nodes) == 4 and sector_of(explorer.vectors[node]) != before
