@@ -5,7 +5,7 @@ switch to navigation: lock on to the nearest node, choose the least-visited node
 destination, plan with A*, and follow the route by the nodes' positions. Stuck (the estimated
 position hardly moving for a while): while navigating, remove the link being travelled and
 re-plan to the same goal, returning to exploration if the map has split. Either way the robot
-then drives off in a random direction until it has got away (ESCAPE_*). The same code runs on
+then drives off in a random direction for a few rounds of motion (ESCAPE_*). The same code runs on
 the 2-D simulator and on the twin: it sees only ranges with their confidence and the odometric
 estimate.
 """
@@ -26,11 +26,11 @@ STUCK_ROUNDS = 16  # CHOSEN: rounds of near-zero progress that mean "stuck"
 STUCK_DISTANCE_DELTAS = 0.25  # CHOSEN: "near zero": every position of those rounds within a quarter of
 # delta of their mean. A spread, not the net displacement, so that a dither between two nodes'
 # coverage vectors (a limit cycle, seen in the maze) counts as stuck as well as a robot on a wall.
-ESCAPE_ROUNDS = 4  # CHOSEN: rounds driven at least in a random direction to get away when stuck...
-ESCAPE_DISTANCE_DELTAS = 0.5  # CHOSEN: ...and on until this fraction of delta from where it stuck (twice
-# the stuck patch's radius): on the robot the drive waits while the wheels swing round, and four
-# rounds (1 s) went on turning them: the robot never moved on an escape (traced on the twin).
-ESCAPE_LIMIT_ROUNDS = 40  # CHOSEN: an escape that cannot get away (pinned) ends after this many rounds
+ESCAPE_ROUNDS = 4  # CHOSEN: rounds of motion driven in a random direction to get away when stuck:
+# rounds in which the estimated position moved. On the robot the drive waits while the wheels
+# swing round, and four rounds counted from the stuck (1 s) went on turning them: traced on the
+# twin round the circular object, the robot never moved on an escape (37 in 155 s). A robot that
+# cannot move at all is stuck again STUCK_ROUNDS later and escapes in a new direction.
 ARRIVAL_DELTAS = 0.35  # CHOSEN: a route node is reached within this fraction of delta
 
 
@@ -55,9 +55,8 @@ class Explorer:
         self.route: list[int] = []
         self.goal: int | None = None
         self.direction = 0.0
-        self.escape = 0  # rounds of the escape still to drive at least
-        self._escape_from: tuple[float, float] | None = None  # where the escape began
-        self._escape_rounds = 0
+        self.escape = 0  # rounds of motion the escape still has to drive
+        self._escape_from: tuple[float, float] | None = None  # the position at the escape's last round
         self._recent: list[tuple[float, float]] = []
         self.log = ExplorerLog()
         self.time_s = 0.0
@@ -164,20 +163,18 @@ class Explorer:
                 self._switch("explore")
         self.direction = float(self.rng.uniform(0, 2 * math.pi))
         self.escape = ESCAPE_ROUNDS
-        self._escape_rounds = 0
         self._escape_from = (x, y)
 
     def _escaping(self, x: float, y: float) -> bool:
-        """Whether this round drives the escape: its first ESCAPE_ROUNDS, then on until
-        ESCAPE_DISTANCE_DELTAS x delta from where it began or ESCAPE_LIMIT_ROUNDS in all."""
+        """Whether this round drives the escape: until ESCAPE_ROUNDS rounds in which the robot moved."""
         if self._escape_from is None:
             return False
-        away = math.dist((x, y), self._escape_from) >= ESCAPE_DISTANCE_DELTAS * self.map.delta_m
-        if (self.escape <= 0 and away) or self._escape_rounds >= ESCAPE_LIMIT_ROUNDS:
+        if (x, y) != self._escape_from:
+            self.escape -= 1
+            self._escape_from = (x, y)
+        if self.escape <= 0:
             self._escape_from, self.escape = None, 0
             return False
-        self.escape = max(0, self.escape - 1)
-        self._escape_rounds += 1
         return True
 
 

@@ -1,7 +1,6 @@
 """Behaviour-based mapping on the twin (quick), and the mapping code's isolation from the physics."""
 
 import json
-import math
 from pathlib import Path
 
 import pytest
@@ -76,28 +75,3 @@ def test_the_recording_holds_the_map_growing_beside_the_robot(tmp_path):
                              timeout=120)
     text = printed.stdout + printed.stderr
     assert "/world/map/nodes" in text and "/world/map/links" in text and "/world/robot/joints/root" in text
-
-
-def test_the_mappers_demand_is_the_fused_vector():
-    """§3.4, §3.6.1: the demand is the fused vector's direction and its length as the power
-    factor (the drive's set point), not full speed whatever the sum. A bumper hit is backed off
-    at full power."""
-    from types import SimpleNamespace
-
-    from navigation.behaviours import Gains
-    from navigation.onboard.mapping import BehaviourMapper
-    from twin.runtime import Twin, TwinConfig
-
-    twin = Twin(TwinConfig(arena="rectangle", seed=0))
-    ranges = [0.5] + [2.0] * 7  # a wall 0.5 m east (sensor 0), 2 m elsewhere
-    mapper = BehaviourMapper(twin.robot, 0.4, "rectangle", gains=Gains(wander=0.0, avoid=0.1, coverage=0.0))
-
-    def sv(t, bumpers):
-        return SimpleNamespace(time_s=t, x_m=0.0, y_m=0.0, sensor_heading_rad=0.0, valid=[True] * 8,
-                               collision_bits=bumpers, ranges_m=ranges)
-
-    d = mapper.demand(sv(0.0, 0), ranges, collided=False)
-    assert d.power == pytest.approx(0.15)  # 0.1 x (1/0.5 - 1/2), west
-    assert abs(math.remainder(d.direction_rad - math.pi, 2 * math.pi)) < 1e-9
-    bumped = mapper.demand(sv(0.25, 1), ranges, collided=True)  # bumper 0, east: away is west
-    assert bumped.power == 1.0 and abs(math.remainder(bumped.direction_rad - math.pi, 2 * math.pi)) < 1e-9

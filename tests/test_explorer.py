@@ -82,22 +82,35 @@ def stuck_explorer(delta=0.4):
     return explorer
 
 
-def test_an_escape_lasts_until_the_robot_has_got_away():
+def test_an_escape_counts_the_rounds_in_which_the_robot_moves():
     """On the robot the drive waits while the wheels swing round: an escape counted in rounds
-    alone was spent turning them and never moved the robot (traced on the twin). The escape
-    drives on, beyond ESCAPE_ROUNDS, until ESCAPE_DISTANCE_DELTAS x delta from where it stuck."""
-    from navigation.explorer import ESCAPE_DISTANCE_DELTAS, ESCAPE_ROUNDS, STUCK_ROUNDS
+    from the stuck was spent turning them and never moved the robot (traced on the twin). The
+    escape drives ESCAPE_ROUNDS rounds of motion; a robot that cannot move at all is stuck again
+    and escapes in a new direction."""
+    from navigation.explorer import ESCAPE_ROUNDS, STUCK_ROUNDS
 
-    explorer = stuck_explorer()
-    for k in range(STUCK_ROUNDS):
-        explorer.step(0.5 * (k + 1), 0.0, 0.0, [None] * 8)
-    assert explorer._escape_from == (0.0, 0.0)  # stuck: escaping from here
+    def stuck() -> Explorer:
+        explorer = stuck_explorer()
+        for k in range(STUCK_ROUNDS):  # at rest: stuck on the last of these rounds, its first escape round
+            explorer.step(0.25 * (k + 1), 0.0, 0.0, [None] * 8)
+            if explorer._escape_from is not None:
+                return explorer
+        raise AssertionError("never stuck")
+
+    explorer = stuck()
     escape_direction = explorer.direction
-    for k in range(3 * ESCAPE_ROUNDS):  # the wheels turning: no motion yet
-        d = explorer.step(10.0 + 0.5 * k, 0.0, 0.0, [None] * 8)
-        assert d.power == pytest.approx(1.0) and d.direction_rad == pytest.approx(escape_direction)
-    away = 1.01 * ESCAPE_DISTANCE_DELTAS * explorer.map.delta_m
-    x, y = away * math.cos(escape_direction), away * math.sin(escape_direction)
-    explorer.step(20.0, x, y, [None] * 8)
-    assert explorer._escape_from is None  # got away: the escape is over
+    t = 10.0
 
+    def escaping(x: float) -> bool:
+        nonlocal t
+        t += 0.25
+        d = explorer.step(t, x, 0.0, [None] * 8)  # no coverage, no avoid: the escape or nothing
+        return d.power == pytest.approx(1.0) and d.direction_rad == pytest.approx(escape_direction)
+
+    assert all(escaping(0.0) for _ in range(ESCAPE_ROUNDS + 2))  # the wheels turning: no motion yet
+    assert all(escaping(0.01 * (k + 1)) for k in range(ESCAPE_ROUNDS - 1))
+    assert not escaping(0.01 * ESCAPE_ROUNDS)  # the fourth round of motion ends it
+    explorer = stuck()
+    escape_direction = explorer.direction
+    assert sum(escaping(0.0) for _ in range(STUCK_ROUNDS + 2)) == STUCK_ROUNDS - 1  # pinned: then a new escape
+    assert explorer._escape_from is not None and explorer.direction != escape_direction

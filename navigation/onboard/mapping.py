@@ -23,14 +23,20 @@ AVOID_GAIN = {"long": 0.25, "short": 0.1}
 # anywhere in a 40 cm cell would pull a node's data to its cell's average, 10-20 cm off the node
 # (measured on the twin), as would the start triangle's nodes holding the start's own readings.
 EPSILON = 0.1
+# CHOSEN, a departure from §3.4 kept on purpose: the demand drives at full power whatever the fused
+# vector's length (the spec's power factor). Measured on the twin with the length as the power:
+# the drive register resolves §8.3's 8.5 cm/s in 2 counts, so a sum under 0.75 drives at half
+# speed, and the stuck rule (navigation/explorer.py: 16 rounds within a quarter of delta) then
+# takes a robot crossing the rectangle at half speed for stuck; the rectangle's seed 0 made 4
+# nodes in 240 s against 12. A power factor wants a stuck rule on velocity first.
+FULL_POWER = 1.0
 
 
 class BehaviourMapper(ChipBehaviour):
     """The host's behaviour hook: the shared explorer (navigation/explorer.py, the
     same code as on the 2-D simulator) in exploration only, plus the robot's collision handling
-    (back away from the bumper hit, at full power); its demand, the fused vector's direction and
-    its length as the power factor (up to 1, §8.3's 8.5 cm/s), sets the steering chip's position
-    and the drive chip's integral velocity (navigation/onboard/behaviour.py)."""
+    (back away from the bumper hit); its demand sets the steering chip's position and the drive
+    chip's integral velocity at §8.3's 8.5 cm/s (navigation/onboard/behaviour.py)."""
 
     def __init__(self, robot, delta_m: float, arena: str, seed: int = 0, gains: Gains | None = None):
         """``gains`` default to §8.3's: avoid (by the sonar mode) plus coverage, no wander."""
@@ -58,22 +64,19 @@ class BehaviourMapper(ChipBehaviour):
 
     def demand(self, sv, ranges: list[float], collided: bool) -> DriveDemand:
         # the ranges are what a node stores; the field in the chassis frame is the odometric
-        # frame's: the mapping never turns theta. Avoid reads only this round's accepted readings
-        # (sv.valid): fed the carried ones too, it read 0.09 m south-west in the circle room's
-        # east passage, where nothing stands within 0.5 m that way, and stopped the robot there
+        # frame's: the mapping never turns theta
         demand = self.explorer.step(sv.time_s, sv.x_m, sv.y_m, ranges, sv.valid, sv.sensor_heading_rad,
                                     field_oe=self.field.latest, echoed=list(self.ranges.echoed))
-        power = demand.power  # the fused vector's length: the demand's power factor (§3.4, §3.6.1)
         if collided:
-            self.direction, self.back_off, power = away_from_bumper(sv), BACK_OFF_ROUNDS, 1.0
+            self.direction, self.back_off = away_from_bumper(sv), BACK_OFF_ROUNDS
         elif self.back_off > 0:
-            self.back_off, power = self.back_off - 1, 1.0  # backing off the bumper hit at full speed
+            self.back_off -= 1
         elif demand.power > 0:
             self.direction = demand.direction_rad
         self.history.append({"t": sv.time_s, "nodes": len(self.map.nodes), "coverage": self.coverage})
         if not self.snapshots or len(self.map.nodes) != len(self.snapshots[-1][1]):
             self.snapshots.append(snapshot(sv.time_s, self.map))
-        return DriveDemand(self.direction, power)
+        return DriveDemand(self.direction, FULL_POWER)
 
 
 class SearchBehaviour(ChipBehaviour):
