@@ -4,10 +4,9 @@ Start exploring (avoid plus coverage, optionally wander); when the map's coverag
 switch to navigation: lock on to the nearest node, choose the least-visited node as the
 destination, plan with A*, and follow the route by the nodes' positions. Stuck (the estimated
 position hardly moving for a while): while navigating, remove the link being travelled and
-re-plan to the same goal, returning to exploration if the map has split. Either way the robot
-then drives off in a random direction for a few rounds of motion (ESCAPE_*). The same code runs on
-the 2-D simulator and on the twin: it sees only ranges with their confidence and the odometric
-estimate.
+re-plan to the same goal, returning to exploration if the map has split; while exploring, turn
+away to a random direction for a few rounds. The same code runs on the 2-D simulator and on the
+twin: it sees only ranges with their confidence and the odometric estimate.
 """
 
 from __future__ import annotations
@@ -26,11 +25,9 @@ STUCK_ROUNDS = 16  # CHOSEN: rounds of near-zero progress that mean "stuck"
 STUCK_DISTANCE_DELTAS = 0.25  # CHOSEN: "near zero": every position of those rounds within a quarter of
 # delta of their mean. A spread, not the net displacement, so that a dither between two nodes'
 # coverage vectors (a limit cycle, seen in the maze) counts as stuck as well as a robot on a wall.
-ESCAPE_ROUNDS = 4  # CHOSEN: rounds of motion driven in a random direction to get away when stuck:
-# rounds in which the estimated position moved. On the robot the drive waits while the wheels
-# swing round, and four rounds counted from the stuck (1 s) went on turning them: traced on the
-# twin round the circular object, the robot never moved on an escape (37 in 155 s). A robot that
-# cannot move at all is stuck again STUCK_ROUNDS later and escapes in a new direction.
+# Not the spec's "velocity stays zero": measured on the twin (§8.3's rectangle, delta 40 cm) it
+# also fires on a robot driving straight at 5 cm/s (19 cm in the 16 rounds, a spread of 9.7 cm).
+ESCAPE_ROUNDS = 4  # CHOSEN: rounds driven in a random direction to get away in exploration
 ARRIVAL_DELTAS = 0.35  # CHOSEN: a route node is reached within this fraction of delta
 
 
@@ -55,8 +52,7 @@ class Explorer:
         self.route: list[int] = []
         self.goal: int | None = None
         self.direction = 0.0
-        self.escape = 0  # rounds of motion the escape still has to drive
-        self._escape_from: tuple[float, float] | None = None  # the position at the escape's last round
+        self.escape = 0
         self._recent: list[tuple[float, float]] = []
         self.log = ExplorerLog()
         self.time_s = 0.0
@@ -82,11 +78,12 @@ class Explorer:
         stuck = len(self._recent) == STUCK_ROUNDS and _spread(self._recent) < STUCK_DISTANCE_DELTAS * self.map.delta_m
         if stuck:
             self._recent.clear()
-            self._on_stuck(x, y)
+            self._on_stuck()
         if self.mode == "explore" and self.allow_navigation and self.coverage >= self.coverage_to_navigate:
             self._switch("navigate")
         avoid_v = avoid(ranges, valid, head_angle_rad)
-        if self._escaping(x, y):
+        if self.escape > 0:
+            self.escape -= 1
             target_v = np.array([math.cos(self.direction), math.sin(self.direction)])
         elif self.mode == "navigate":
             if self.arrived:
@@ -152,7 +149,7 @@ class Explorer:
         n = float(np.hypot(*v))
         return v / n if n > 1e-9 else np.zeros(2)
 
-    def _on_stuck(self, x: float, y: float) -> None:
+    def _on_stuck(self) -> None:
         if self.mode == "navigate" and self.route:
             here = self.map.current
             ahead = self.route[0]
@@ -163,19 +160,6 @@ class Explorer:
                 self._switch("explore")
         self.direction = float(self.rng.uniform(0, 2 * math.pi))
         self.escape = ESCAPE_ROUNDS
-        self._escape_from = (x, y)
-
-    def _escaping(self, x: float, y: float) -> bool:
-        """Whether this round drives the escape: until ESCAPE_ROUNDS rounds in which the robot moved."""
-        if self._escape_from is None:
-            return False
-        if (x, y) != self._escape_from:
-            self.escape -= 1
-            self._escape_from = (x, y)
-        if self.escape <= 0:
-            self._escape_from, self.escape = None, 0
-            return False
-        return True
 
 
 def _spread(points: list[tuple[float, float]]) -> float:

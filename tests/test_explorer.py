@@ -1,14 +1,11 @@
 """Exploration, the switch to navigation and stuck handling, on the 2-D simulator."""
 
-import math
-
-import numpy as np
-import pytest
-
 from navigation.explorer import Explorer
 from navigation.topomap import Node, TopoMap
 from simulator2d.environment import GridEnvironment
 from simulator2d.simulator import Demand, Simulator2D
+
+import numpy as np
 
 
 def room(size_cells=32, cell=0.125, block=True):
@@ -70,47 +67,3 @@ def test_a_link_across_an_object_is_removed_when_the_robot_sticks_on_it():
     assert (0, 1) in explorer.log.removed_links  # stuck on the wall: the link is removed
     assert (0, 1) not in m.links
     assert sim.x > wall_x  # and the robot went round by the gap
-
-
-def stuck_explorer(delta=0.4):
-    """An explorer at rest at the origin, its map started there (1 m all round): stuck after
-    STUCK_ROUNDS rounds. Avoid is out of it (no ranges) and wander off."""
-    from navigation.behaviours import Gains
-
-    explorer = Explorer(TopoMap(delta_m=delta), Gains(wander=0.0, avoid=0.0, coverage=1.0), navigate=False, seed=4)
-    explorer.step(0.0, 0.0, 0.0, [1.0] * 8)
-    return explorer
-
-
-def test_an_escape_counts_the_rounds_in_which_the_robot_moves():
-    """On the robot the drive waits while the wheels swing round: an escape counted in rounds
-    from the stuck was spent turning them and never moved the robot (traced on the twin). The
-    escape drives ESCAPE_ROUNDS rounds of motion; a robot that cannot move at all is stuck again
-    and escapes in a new direction."""
-    from navigation.explorer import ESCAPE_ROUNDS, STUCK_ROUNDS
-
-    def stuck() -> Explorer:
-        explorer = stuck_explorer()
-        for k in range(STUCK_ROUNDS):  # at rest: stuck on the last of these rounds, its first escape round
-            explorer.step(0.25 * (k + 1), 0.0, 0.0, [None] * 8)
-            if explorer._escape_from is not None:
-                return explorer
-        raise AssertionError("never stuck")
-
-    explorer = stuck()
-    escape_direction = explorer.direction
-    t = 10.0
-
-    def escaping(x: float) -> bool:
-        nonlocal t
-        t += 0.25
-        d = explorer.step(t, x, 0.0, [None] * 8)  # no coverage, no avoid: the escape or nothing
-        return d.power == pytest.approx(1.0) and d.direction_rad == pytest.approx(escape_direction)
-
-    assert all(escaping(0.0) for _ in range(ESCAPE_ROUNDS + 2))  # the wheels turning: no motion yet
-    assert all(escaping(0.01 * (k + 1)) for k in range(ESCAPE_ROUNDS - 1))
-    assert not escaping(0.01 * ESCAPE_ROUNDS)  # the fourth round of motion ends it
-    explorer = stuck()
-    escape_direction = explorer.direction
-    assert sum(escaping(0.0) for _ in range(STUCK_ROUNDS + 2)) == STUCK_ROUNDS - 1  # pinned: then a new escape
-    assert explorer._escape_from is not None and explorer.direction != escape_direction
