@@ -25,6 +25,8 @@ STUCK_ROUNDS = 16  # CHOSEN: rounds of near-zero progress that mean "stuck"
 STUCK_DISTANCE_DELTAS = 0.25  # CHOSEN: "near zero": every position of those rounds within a quarter of
 # delta of their mean. A spread, not the net displacement, so that a dither between two nodes'
 # coverage vectors (a limit cycle, seen in the maze) counts as stuck as well as a robot on a wall.
+# Not the spec's "velocity stays zero": measured on the twin (§8.3's rectangle, delta 40 cm) it
+# also fires on a robot driving straight at 5 cm/s (19 cm in the 16 rounds, a spread of 9.7 cm).
 ESCAPE_ROUNDS = 4  # CHOSEN: rounds driven in a random direction to get away in exploration
 ARRIVAL_DELTAS = 0.35  # CHOSEN: a route node is reached within this fraction of delta
 

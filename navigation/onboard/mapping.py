@@ -25,6 +25,13 @@ AVOID_GAIN = {"long": 0.25, "short": 0.1}
 # anywhere in a 40 cm cell would pull a node's data to its cell's average, 10-20 cm off the node
 # (measured on the twin), as would the start triangle's nodes holding the start's own readings.
 EPSILON = 0.1
+# CHOSEN, a departure from §3.4 kept on purpose: the demand drives at full power whatever the fused
+# vector's length (the spec's power factor). Measured on the twin with the length as the power:
+# the drive register resolves §8.3's 8.5 cm/s in 2 counts, so a sum under 0.75 drives at half
+# speed, and the stuck rule (navigation/explorer.py: 16 rounds within a quarter of delta) then
+# takes a robot crossing the rectangle at half speed for stuck; the rectangle's seed 0 made 4
+# nodes in 240 s against 12. A power factor wants a stuck rule on velocity first.
+FULL_POWER = 1.0
 
 
 class BehaviourMapper(ChipBehaviour):
@@ -71,7 +78,7 @@ class BehaviourMapper(ChipBehaviour):
         self.history.append({"t": sv.time_s, "nodes": len(self.map.nodes), "coverage": self.coverage})
         if not self.snapshots or len(self.map.nodes) != len(self.snapshots[-1][1]):
             self.snapshots.append(snapshot(sv.time_s, self.map))
-        return DriveDemand(self.direction, 1.0)
+        return DriveDemand(self.direction, FULL_POWER)
 
 
 class SearchBehaviour(ChipBehaviour):
