@@ -28,6 +28,10 @@ from model.thesis import SONAR_COUNT
 from twin.sensors.ray_caster import cast_rays
 
 SENSOR_SPACING_RAD = 2.0 * math.pi / SONAR_COUNT  # the transducers' spacing round the head
+# A bound on a second-reflection arrival's intensity is raised by this before it is compared with
+# the floor, so that the directivity table's interpolation (at most 1, give or take rounding)
+# can never make an arrival the bound rejected pass the floor (second_echoes).
+_BOUND_MARGIN = 1.0 + 1e-9
 
 # The sonar's parameters as the kernels read them (SonarArray's record; names as SonarParams's,
 # the angles in radians, and what SonarArray derives: the weakest second-reflection arrival kept,
@@ -160,10 +164,11 @@ def _interp(x: float, grid: np.ndarray, values: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _toward_receiver(px, py, pz, j, rx_pos, rx_axes, dir_grid, dir_values):
+def _toward(px, py, pz, j, rx_pos, rx_axes):
     """From a reflecting point to receiver ``j`` (its position and axis): the unit vector, the
-    distance and the receiver's directivity that way (0.0: the receiver cannot hear the point).
-    Called per hit and receiver: it takes arrays, not the sonar's tuples, so the call stays cheap."""
+    distance and the cosine of the angle off the receiver's axis (0.0 or less: the receiver
+    cannot hear the point). Called per hit and receiver: it takes arrays, not the sonar's
+    tuples, so the call stays cheap."""
     ux, uy, uz = rx_pos[j, 0] - px, rx_pos[j, 1] - py, rx_pos[j, 2] - pz
     r_rx = math.sqrt(ux * ux + uy * uy + uz * uz)
     if r_rx < 1e-9:
@@ -172,12 +177,19 @@ def _toward_receiver(px, py, pz, j, rx_pos, rx_axes, dir_grid, dir_values):
     c_rx = -(ux * rx_axes[j, 0] + uy * rx_axes[j, 1] + uz * rx_axes[j, 2])
     if c_rx > 1.0:
         c_rx = 1.0
+    return ux, uy, uz, r_rx, c_rx
+
+
+@njit(cache=True)
+def _directivity(c_rx: float, dir_grid, dir_values) -> float:
+    """The receiver's directivity (intensity, 1 on its axis) at the cosine ``c_rx`` off its
+    axis (:func:`_toward`); 0.0 at or beyond 90 degrees."""
     if c_rx <= 0.0:
-        return ux, uy, uz, r_rx, 0.0
+        return 0.0
     theta_rx = math.acos(c_rx)
     if theta_rx >= 0.5 * math.pi:
-        return ux, uy, uz, r_rx, 0.0
-    return ux, uy, uz, r_rx, _interp(theta_rx, dir_grid, dir_values)
+        return 0.0
+    return _interp(theta_rx, dir_grid, dir_values)
 
 
 @njit(cache=True)
@@ -190,6 +202,10 @@ def _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min)
     accept = transducer_radius / r_rx
     if accept < accept_min:
         accept = accept_min
+    # cos(a) >= 1 - a^2 / 2, so a cosine below that (with a margin far above acos's rounding)
+    # is an angle beyond the acceptance: the same answer as the arc cosine, without it
+    if c_miss < 1.0 - 0.5 * accept * accept - 1e-9:
+        return False
     return math.acos(c_miss) < accept
 
 
@@ -245,17 +261,23 @@ def first_echoes(sonar, hits: int, receivers, fire_time: float, store, start: in
             dn = dx * nx + dy * ny + dz * nz
             fx, fy, fz = dx - 2.0 * dn * nx, dy - 2.0 * dn * ny, dz - 2.0 * dn * nz
         for j in range(n_rx):
-            ux, uy, uz, r_rx, d_rx = _toward_receiver(px, py, pz, j, rx_pos, rx_axes, dir_grid, dir_values)
-            if d_rx <= 0.0:
+            ux, uy, uz, r_rx, c_rx = _toward(px, py, pz, j, rx_pos, rx_axes)
+            if c_rx <= 0.0:
                 continue
             path = r_in + r_rx
             if rough:
                 cos_out = ux * nx + uy * ny + uz * nz
                 if cos_out <= 0.0:
                     continue
+                d_rx = _directivity(c_rx, dir_grid, dir_values)
+                if d_rx <= 0.0:
+                    continue
                 inten = rough_echo(s.hit_weight[h], d_rx, cos_out, s.hit_solid[h], r_rx, albedo)
             else:
                 if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min):
+                    continue
+                d_rx = _directivity(c_rx, dir_grid, dir_values)
+                if d_rx <= 0.0:
                     continue
                 inten = s.hit_weight[h] * d_rx * reflectivity / (path * path)
             _store_arrival(store, start + count, receivers[j], fire_time + path / speed, inten, path)
@@ -350,19 +372,33 @@ def second_echoes(sonar, hits: int, receivers, fire_time: float, store, start: i
                 vn = vx * mx + vy * my + vz * mz
                 fx, fy, fz = vx - 2.0 * vn * mx, vy - 2.0 * vn * my, vz - 2.0 * vn * mz
             for j in range(n_rx):
-                ux, uy, uz, r_rx, d_rx = _toward_receiver(qx, qy, qz, j, rx_pos, rx_axes, dir_grid, dir_values)
-                if d_rx <= 0.0:
+                ux, uy, uz, r_rx, c_rx = _toward(qx, qy, qz, j, rx_pos, rx_axes)
+                if c_rx <= 0.0:
                     continue
+                # Each arrival's intensity is the bound below times the receiver's directivity
+                # (at most 1), which rounding cannot raise above the bound: an arrival whose bound
+                # (with a margin) is under the floor would be dropped below, so its directivity
+                # (an arc cosine) and the mirror test need not be worked out.
                 if rough2:
                     cos_out = ux * mx + uy * my + uz * mz
                     if cos_out <= 0.0:
                         continue
                     r_eff = r_rx if r_rx > 0.01 else 0.01
+                    if carried * albedo / math.pi * cos_out / (r_eff * r_eff) * _BOUND_MARGIN < floor:
+                        continue
+                    d_rx = _directivity(c_rx, dir_grid, dir_values)
+                    if d_rx <= 0.0:
+                        continue
                     inten = carried * d_rx * albedo / math.pi * cos_out / (r_eff * r_eff)
                 else:
+                    reach = source_distance + r2 + r_rx
+                    if source * reflectivity / (reach * reach) * _BOUND_MARGIN < floor:
+                        continue
                     if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min):
                         continue
-                    reach = source_distance + r2 + r_rx
+                    d_rx = _directivity(c_rx, dir_grid, dir_values)
+                    if d_rx <= 0.0:
+                        continue
                     inten = source * d_rx * reflectivity / (reach * reach)
                 if inten < floor:
                     continue

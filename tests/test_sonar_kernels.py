@@ -1,0 +1,55 @@
+"""The sonar kernels' short cuts (issue 26) give the answers of the full arithmetic: the mirror
+test without its arc cosine where the angle is plainly too wide, and the second reflection's
+arrivals skipped before their directivity only where they fall under its floor."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from model.scene import load_scene
+from twin.sensors.sonar import SonarArray, SonarParams
+from twin.sensors.sonar_kernels import _mirror_reaches
+
+
+def test_the_mirror_test_agrees_with_the_arc_cosine_at_every_angle():
+    rng = np.random.default_rng(7)
+    radius, accept_min = 0.0192, math.radians(1.5)
+    cases = 0
+    for r_rx in (0.005, 0.02, 0.3, 1.0, 4.0):
+        accept = max(radius / r_rx, accept_min)
+        # angles spread round the acceptance, and some within a few units of rounding of it
+        angles = np.concatenate([rng.uniform(0.0, math.pi, 400), accept + rng.uniform(-1e-12, 1e-12, 50),
+                                 accept * (1 + np.linspace(-1e-6, 1e-6, 50))])
+        for angle in angles:
+            u = np.array([1.0, 0.0, 0.0])
+            f = np.array([math.cos(angle), math.sin(angle), 0.0])
+            c = min(1.0, float(u @ f))
+            expected = math.acos(c) < accept
+            assert _mirror_reaches(*u, *f, r_rx, radius, accept_min) == expected, (r_rx, angle)
+            cases += expected
+    assert cases > 100  # both answers were asked for
+
+
+@pytest.mark.parametrize("arena", ["rectangle", "rectangle-circle"])
+def test_the_second_reflection_drops_only_what_falls_under_its_floor(arena):
+    scene = load_scene(arena, "tile")
+    data = scene.make_data()
+    sonar = SonarArray(scene.model)
+    floor = float(sonar.record["second_bounce_floor_intensity"])
+    unfloored = SonarArray(scene.model)
+    unfloored.record["second_bounce_floor_intensity"] = 0.0  # every arrival worked out in full, none dropped
+    first_only = SonarArray(scene.model, dataclasses.replace(SonarParams(), second_bounce_rays=0))
+    dropped = kept = 0
+    for transmitter in range(len(sonar.site_ids)):
+        got = sonar.burst(data, transmitter, 0.0)
+        full = unfloored.burst(data, transmitter, 0.0)
+        first = len(first_only.burst(data, transmitter, 0.0))
+        keep = (np.arange(len(full)) < first) | (full.intensity >= floor)
+        expected = full.select(keep)
+        for name in ("receiver", "time_s", "intensity", "transmitter", "path_m"):
+            assert np.array_equal(getattr(got, name), getattr(expected, name)), (transmitter, name)
+        dropped += int((~keep).sum())
+        kept += len(got) - first
+    assert dropped > 0 and kept > 0  # the floor mattered, and second arrivals were heard
