@@ -1,6 +1,7 @@
 """The sonar kernels' short cuts (issue 26) give the answers of the full arithmetic: the mirror
 test without its arc cosine where the angle is plainly too wide, and the second reflection's
-arrivals skipped before their directivity only where they fall under its floor."""
+arrivals skipped before their directivity only where they fall under its floor; and a round's
+range timers read in one compiled call give the readings read one at a time."""
 
 import dataclasses
 import math
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from model.scene import load_scene
-from twin.sensors.sonar import SonarArray, SonarParams
+from twin.sensors.sonar import ArrivalStore, SonarArray, SonarParams
 from twin.sensors.sonar_kernels import _mirror_reaches
 
 
@@ -53,3 +54,21 @@ def test_the_second_reflection_drops_only_what_falls_under_its_floor(arena):
         dropped += int((~keep).sum())
         kept += len(got) - first
     assert dropped > 0 and kept > 0  # the floor mattered, and second arrivals were heard
+
+
+def test_a_rounds_readings_in_one_call_are_the_readings_one_at_a_time():
+    scene = load_scene("rectangle-circle", "tile")
+    data = scene.make_data()
+    batched, single = SonarArray(scene.model, seed=11), SonarArray(scene.model, seed=11)
+    store = ArrivalStore()
+    for k in range(len(batched.site_ids)):
+        batched.burst_into(store, data, k, 0.025 * k)
+    # each sensor's own window, one long after every echo (nothing heard), and a sensor read twice
+    windows = [(k, 0.025 * k) for k in range(len(batched.site_ids))] + [(2, 5.0), (5, 0.125)]
+    for mode in ("long", "short"):
+        got = batched.readings(windows, store, mode)
+        expected = [single.reading(sensor, t, store, mode) for sensor, t in windows]
+        assert got == expected
+        assert any(r.range_m is None for r in got) and sum(r.range_m is not None for r in got) >= 2
+    with pytest.raises(ValueError, match="sonar mode"):
+        batched.readings(windows, store, "medium")

@@ -252,15 +252,13 @@ class EERUF:
         their jitter drawn) in the order the timers ran out, so this is the same as reading each
         when its timer ran out, for one event a round instead of one a sensor."""
         windows = self._open_windows.pop(round_index, [])
-        if windows:
-            self._arrivals.forget_before(min(t for _, t in windows) - self.sonar.params.max_time_s)
-        for sensor, t_init in windows:
-            self._close_window(sensor, t_init, round_index)
-
-    def _close_window(self, sensor: int, t_init: float, round_index: int) -> None:
-        reading = self.sonar.reading(sensor, t_init, self._arrivals, self.params.mode)
-        reading.host_pose = self._poses.pop((sensor, t_init), None)
-        self._round_readings.setdefault(round_index, []).append(reading)
+        if not windows:
+            return
+        self._arrivals.forget_before(min(t for _, t in windows) - self.sonar.params.max_time_s)
+        readings = self._round_readings.setdefault(round_index, [])
+        for reading in self.sonar.readings(windows, self._arrivals, self.params.mode):
+            reading.host_pose = self._poses.pop((reading.sensor, reading.fire_time_s), None)
+            readings.append(reading)
 
     # --------------------------------------------------------------- rejection
 

@@ -54,8 +54,8 @@ from model.thesis import SONAR_COUNT
 from twin.mujoco_c import MjViews, mj_views
 from twin.sensors.ray_caster import arena_geometry
 from twin.sensors.sonar_kernels import (DETECTOR_RECORD, SONAR_RECORD, BurstScratch, FanTables, Sonar, StoreArrays,
-                                        burst_into_store, detect_at, forget_before, peak_level, receiver_level,
-                                        square_wall_echo)
+                                        burst_into_store, detect_at, detect_windows, forget_before, peak_level,
+                                        receiver_level, square_wall_echo)
 
 
 @dataclass(frozen=True)
@@ -418,7 +418,32 @@ class SonarArray:
         detection = self._detect(store, sensor, init_time_s, mode)
         if detection is None:
             return SonarReading(sensor, init_time_s, None, None)
-        t, source = detection
+        return self._ranged(sensor, init_time_s, *detection, mode)
+
+    def readings(self, windows: list[tuple[int, float]], store: ArrivalStore, mode: str = "long"
+                 ) -> list[SonarReading]:
+        """:meth:`reading` for each (sensor, INIT time) of ``windows`` from ``store``, in that
+        order (their jitter drawn in that order, so the same readings as one call each), with
+        the detections made in one compiled call (a round's range timers, as EERUF reads them)."""
+        if mode not in MODES:
+            raise ValueError(f"sonar mode must be 'long' or 'short', got {mode!r}")
+        n = len(windows)
+        sensors = np.fromiter((sensor for sensor, _ in windows), dtype=np.int64, count=n)
+        inits = np.fromiter((t for _, t in windows), dtype=np.float64, count=n)
+        times, sources = np.empty(n), np.empty(n, dtype=np.int64)
+        detect_windows(store.arrays, sensors, inits, self.detectors[mode], times, sources)
+        heard = sources >= 0
+        jitter = iter(self.rng.normal(0.0, self.params.timing_jitter_s, size=int(heard.sum())).tolist())
+        out = []
+        for (sensor, init), t, source, detected in zip(windows, times.tolist(), sources.tolist(), heard.tolist()):
+            if detected:
+                out.append(self._ranged(sensor, init, t + next(jitter), int(source), mode))
+            else:
+                out.append(SonarReading(sensor, init, None, None))
+        return out
+
+    def _ranged(self, sensor: int, init_time_s: float, t: float, source: int, mode: str) -> SonarReading:
+        """The reading of a threshold crossing at ``t`` (jittered): c (t - t_cal)/2, timer-quantised."""
         ticks = math.floor((t - init_time_s) * self.params.range_timer_hz)  # the range timer's count
         elapsed = ticks / self.params.range_timer_hz - self._calibration[mode]
         return SonarReading(sensor, init_time_s, 0.5 * self.params.speed_of_sound_m_s * elapsed, t, source)

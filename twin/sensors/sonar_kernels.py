@@ -594,6 +594,16 @@ def detect_at(store, sensor: int, init_time: float, detector):
 
 
 @njit(cache=True)
+def detect_windows(store, sensors, init_times, detector, times_out, sources_out) -> None:
+    """:func:`detect_at` for several range timers in one call (a round's, as EERUF reads them):
+    timer ``k`` of ``sensors[k]`` from ``init_times[k]``; its crossing time and source (or -1.0,
+    -1) into ``times_out[k]``, ``sources_out[k]``."""
+    for k in range(sensors.shape[0]):
+        t, source = detect_at(store, sensors[k], init_times[k], detector)
+        times_out[k], sources_out[k] = t, source
+
+
+@njit(cache=True)
 def burst_into_store(mj, sonar, transmitter: int, receivers, fire_time: float, store) -> int:
     """One burst of ``transmitter`` heard at ``receivers`` (indices into ``tables.site_ids``),
     its arrivals appended to the store (which has room): :func:`cast_fan`, :func:`gather_hits`,
