@@ -4,6 +4,10 @@ Geoms go into two default classes after MuJoCo Menagerie: ``visual`` (group 2, n
 and ``collision`` (group 3). The robot's collision geoms only touch the arena (contype 1,
 conaffinity 0; arena geoms have contype 0, conaffinity 1), so the mechanism never collides with
 itself. Each geom's user data holds its acoustic roughness for the sonar model.
+
+``visuals=False`` leaves the visual geoms out: they carry no mass (the bodies' inertials are
+explicit) and touch nothing, so the model steps exactly as the full one, without the kinematics
+of geoms only a renderer needs (the twin's stepped model; issue 26, ``tests/test_scenes.py``).
 """
 
 from __future__ import annotations
@@ -60,17 +64,17 @@ def _add_defaults(spec: mujoco.MjSpec, params: RobotParams) -> None:
     wheel.geom.solimp = list(params.simulation.wheel_contact_solimp)
 
 
-def _add_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody, geom: Geom) -> None:
+def _add_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody, geom: Geom, visuals: bool) -> None:
     common = dict(type=_SHAPES[geom.shape], size=list(geom.size) + [0.0] * (3 - len(geom.size)), pos=list(geom.pos),
                   quat=list(geom.quat), userdata=[geom.roughness_m])
-    if geom.kind in ("visual", "both"):
+    if visuals and geom.kind in ("visual", "both"):
         body.add_geom(default=spec.find_default("visual"), name=f"{geom.name}_visual" if geom.kind == "both" else geom.name,
                       rgba=list(geom.rgba), **common)
     if geom.kind in ("collision", "both"):
         body.add_geom(default=spec.find_default(geom.collision_class), name=geom.name, **common)
 
 
-def _add_body(spec: mujoco.MjSpec, parent: mujoco.MjsBody, body: Body, params: RobotParams) -> None:
+def _add_body(spec: mujoco.MjSpec, parent: mujoco.MjsBody, body: Body, params: RobotParams, visuals: bool) -> None:
     mb = parent.add_body(name=body.name, pos=list(body.pos))
     mp = body.mass_properties
     mb.explicitinertial = True
@@ -97,16 +101,17 @@ def _add_body(spec: mujoco.MjSpec, parent: mujoco.MjsBody, body: Body, params: R
                 mj.limited = mujoco.mjtLimited.mjLIMITED_FALSE
     for geom in body.geoms:
         if geom.kind != "inertia":
-            _add_geom(spec, mb, geom)
+            _add_geom(spec, mb, geom, visuals)
     for site in body.sites:
         mb.add_site(name=site.name, type=_SHAPES[site.shape], size=list(site.size) + [0.0] * (3 - len(site.size)),
                     pos=list(site.pos), quat=list(site.quat), rgba=list(site.rgba), group=4)
     for child in body.children:
-        _add_body(spec, mb, child, params)
+        _add_body(spec, mb, child, params, visuals)
 
 
-def robot_spec(description: RobotDescription, params: RobotParams) -> mujoco.MjSpec:
-    """The robot alone (no floor), named ``durham_synchro_robot``, ready to attach to an arena."""
+def robot_spec(description: RobotDescription, params: RobotParams, visuals: bool = True) -> mujoco.MjSpec:
+    """The robot alone (no floor), named ``durham_synchro_robot``, ready to attach to an arena
+    (``visuals=False``: without its visual geoms, module docstring)."""
     spec = mujoco.MjSpec()
     spec.modelname = "durham_synchro_robot"
     spec.compiler.degree = False
@@ -114,7 +119,7 @@ def robot_spec(description: RobotDescription, params: RobotParams) -> mujoco.MjS
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     spec.nuser_geom = N_USER_GEOM
     _add_defaults(spec, params)
-    _add_body(spec, spec.worldbody, description.root, params)
+    _add_body(spec, spec.worldbody, description.root, params, visuals)
 
     solref = coupling_solref(params)
     for tendon in description.tendons:

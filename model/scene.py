@@ -6,7 +6,7 @@ import contextlib
 import math
 import sys
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -25,7 +25,11 @@ OFFSCREEN_HEIGHT = 960
 
 @dataclass
 class Scene:
-    """A compiled scene: the model, what it was built from, and the home keyframe's id."""
+    """A compiled scene: the model, what it was built from, and the home keyframe's id.
+
+    ``visuals`` says whether ``model`` holds the robot's visual geoms; the twin steps a scene
+    without them (the same dynamics, bit for bit, for less of MuJoCo's kinematics: issue 26),
+    and renders :attr:`render_model`."""
 
     model: mujoco.MjModel
     spec: mujoco.MjSpec
@@ -33,6 +37,30 @@ class Scene:
     description: RobotDescription
     arena: Arena
     floor: FloorType
+    visuals: bool = True
+    _render_model: mujoco.MjModel | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def render_model(self) -> mujoco.MjModel:
+        """The scene with the robot's visual geoms: :attr:`model` where it holds them, else the
+        same scene built with them (once), whose bodies, joints and ``qpos`` are the model's."""
+        if self.visuals:
+            return self.model
+        if self._render_model is None:
+            self._render_model = load_scene(self.arena, self.floor, self.params, self.description).model
+        return self._render_model
+
+    def render_data(self, data: mujoco.MjData) -> mujoco.MjData:
+        """``data``'s state (joints, mocap bodies) in a data of :attr:`render_model`, its poses
+        computed: ``data`` itself where the model holds the visuals."""
+        model = self.render_model
+        if model is self.model:
+            return data
+        shown = mujoco.MjData(model)
+        shown.qpos[:], shown.qvel[:] = data.qpos, data.qvel
+        shown.mocap_pos[:], shown.mocap_quat[:] = data.mocap_pos, data.mocap_quat
+        mujoco.mj_forward(model, shown)
+        return shown
 
     def to_xml(self) -> str:
         """The whole scene as one self-contained MJCF document."""
@@ -185,12 +213,14 @@ def _tyre_normal_sensors(spec: mujoco.MjSpec) -> None:
 
 
 def build_scene_spec(params: RobotParams, arena: Arena, floor: FloorType,
-                     description: RobotDescription | None = None) -> tuple[mujoco.MjSpec, RobotDescription]:
-    """The uncompiled scene: the arena with the robot attached at the arena's start pose."""
+                     description: RobotDescription | None = None, visuals: bool = True
+                     ) -> tuple[mujoco.MjSpec, RobotDescription]:
+    """The uncompiled scene: the arena with the robot attached at the arena's start pose
+    (``visuals=False``: without the robot's visual geoms, :func:`model.mjcf.robot_spec`)."""
     description = description or describe_robot(params)
     scene = arena_spec(arena, floor, wheel_contact_solref(params), list(params.simulation.wheel_contact_solimp))
     set_options(scene, params)
-    robot = robot_spec(description, params)
+    robot = robot_spec(description, params, visuals)
     x, y, _ = arena.start_pose
     frame = scene.worldbody.add_frame(name="robot_mount", pos=[x, y, 0.0])
     with _quiet_empty_prefix_warning():
@@ -213,16 +243,18 @@ def home_qpos(model: mujoco.MjModel, description: RobotDescription, arena: Arena
 
 
 def load_scene(arena: str | Arena = "open", floor: str | FloorType = "tile",
-               params: RobotParams = DEFAULT_PARAMS, description: RobotDescription | None = None) -> Scene:
+               params: RobotParams = DEFAULT_PARAMS, description: RobotDescription | None = None,
+               visuals: bool = True) -> Scene:
     """Build and compile a scene by arena and floor name (raises UnknownNameError on a bad name);
-    ``description``, the robot's, if not the one ``params`` describes (a study's variant)."""
+    ``description``, the robot's, if not the one ``params`` describes (a study's variant);
+    ``visuals=False``: the model to step, without the robot's visual geoms (:class:`Scene`)."""
     arena_obj = get_arena(arena) if isinstance(arena, str) else arena
     floor_obj = get_floor(floor) if isinstance(floor, str) else floor
-    spec, description = build_scene_spec(params, arena_obj, floor_obj, description)
+    spec, description = build_scene_spec(params, arena_obj, floor_obj, description, visuals)
     model = _compile(spec)
     spec.add_key(name="home", qpos=home_qpos(model, description, arena_obj).tolist())
     model = _compile(spec)
-    return Scene(model, spec, params, description, arena_obj, floor_obj)
+    return Scene(model, spec, params, description, arena_obj, floor_obj, visuals)
 
 
 def _compile(spec: mujoco.MjSpec) -> mujoco.MjModel:

@@ -19,7 +19,8 @@ VIEWS = ("robot", "arena")
 
 def render_frame(scene: Scene, data: mujoco.MjData | None = None, width: int = 960, height: int = 720,
                  view: str = "robot") -> np.ndarray:
-    """An RGB image (height x width x 3, uint8) of the scene at ``data`` (default: `home`).
+    """An RGB image (height x width x 3, uint8) of the scene at ``data`` (default: `home`), with
+    the robot's visual geoms (the scene's :attr:`~model.scene.Scene.render_model`).
 
     ``robot`` frames the whole robot from three-quarters above; ``arena`` shows the arena
     from above at an angle with the robot in it.
@@ -31,10 +32,10 @@ def render_frame(scene: Scene, data: mujoco.MjData | None = None, width: int = 9
     for name, size in (("width", width), ("height", height)):
         if not whole_number(size) or size < 1:
             raise ValueError(f"image {name} must be a whole number of pixels, at least 1, got {size!r}")
-    model = scene.model
+    model = scene.render_model  # with the robot's visual geoms, which a stepped scene leaves out
     if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
         raise ValueError(f"image size at most {model.vis.global_.offwidth}x{model.vis.global_.offheight}")
-    data = data if data is not None else scene.make_data()
+    data = scene.render_data(data if data is not None else scene.make_data())
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
     chassis = data.xpos[model.body("chassis").id]

@@ -161,7 +161,7 @@ class Twin:
             arena = get_arena(config.arena)
             if config.start_pose is not None:
                 arena = dataclasses.replace(arena, start_pose=_checked_start(config.start_pose, arena))
-            scene = load_scene(arena, floor_of(config), params)
+            scene = load_scene(arena, floor_of(config), params, visuals=False)  # rendering adds them back
         self.scene = scene
         self.model = self.scene.model
         self.data = self.scene.make_data()
