@@ -188,14 +188,22 @@ def cast_rays(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal) -> N
     distance (in units of the ray's length), its id in ``geomid`` (-1: none), the distance in
     ``dist`` (-1: none) and the surface's normal in ``normal`` (n x 3, flattened; 0 where none).
     A geom whose bounding sphere lies wholly beyond ``cutoff`` is not tested, a plane always is
-    (MuJoCo 4.1's cut-off: a hit beyond ``cutoff`` on a geom that is tested is returned)."""
+    (MuJoCo 4.1's cut-off: a hit beyond ``cutoff`` on a geom that is tested is returned).
+    :func:`cast_rays_into` with its working space made here."""
+    cast_rays_into(geoms, pnt, vec, n, cutoff, geomid, dist, normal, np.empty(12),
+                   np.empty(geoms.shape[0], dtype=np.bool_))
+
+
+@njit(cache=True)
+def cast_rays_into(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal, work, near) -> None:
+    """:func:`cast_rays` in the caller's working space: ``work`` (12 numbers) and ``near`` (a
+    flag per row of ``geoms``), so that a burst's many casts allocate nothing."""
     m = geoms.shape[0]
-    near = np.empty(m, dtype=np.bool_)
     for g in range(m):
         row = geoms[g]
         d0, d1, d2 = row.pos[0] - pnt[0], row.pos[1] - pnt[1], row.pos[2] - pnt[2]
         near[g] = row.type == PLANE or math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= cutoff + row.rbound
-    lpnt, lvec, ray, found = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    lpnt, lvec, ray, found = work[0:3], work[3:6], work[6:9], work[9:12]
     for i in range(n):
         ray[0], ray[1], ray[2] = vec[3 * i], vec[3 * i + 1], vec[3 * i + 2]
         best, hit = -1.0, -1

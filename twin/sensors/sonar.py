@@ -304,7 +304,7 @@ class SonarArray:
         # a pattern ray stands for 2 pi / n of the hemisphere: a cone of half-angle sqrt(2 / n)
         r["scatter_acceptance_rad"], r["max_time_s"] = math.sqrt(2.0 / max(1, len(scatter))), p.max_time_s
         self.kernel = Sonar(record_array(r), self.tables, BurstScratch.for_fan(len(self.rays.theta), len(scatter),
-                                                                 len(self.site_ids)), self.arena)
+                                                                 len(self.site_ids), len(self.arena)), self.arena)
         self.detectors = {name: self._detector(mode) for name, mode in MODES.items()}
         self._threshold_value = self._threshold()
         for detector in self.detectors.values():

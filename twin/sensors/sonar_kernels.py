@@ -10,7 +10,7 @@ What they read, by name:
 * :class:`BurstScratch`, a burst's working space;
 * :class:`StoreArrays`, the arrival store (the echoes still travelling);
 * the arena's geometry (:data:`twin.sensors.ray_caster.RAY_GEOM` rows), which the rays are cast
-  against by :func:`twin.sensors.ray_caster.cast_rays`;
+  against by :func:`twin.sensors.ray_caster.cast_rays_into`;
 * :data:`DETECTOR_RECORD`, a range timer's constants in one mode;
 * the firing queue (:data:`FIRING_RECORD` and its rows, :data:`FIRING_ROW`, :data:`FIRED_ROW`);
 * :class:`twin.mujoco_c.MjViews`, the model and data (the transducers' sites).
@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from controllers.compiled import njit
 from model.thesis import SONAR_COUNT
-from twin.sensors.ray_caster import cast_rays
+from twin.sensors.ray_caster import cast_rays_into
 
 SENSOR_SPACING_RAD = 2.0 * math.pi / SONAR_COUNT  # the transducers' spacing round the head
 # A bound on a second-reflection arrival's intensity is raised by this before it is compared with
@@ -76,7 +76,8 @@ class BurstScratch(NamedTuple):
     """A burst's working space: the fan's origin, its rays' world directions (flattened) and
     hits (normal, distance, geom); the hits packed (direction, normal, distance, roughness,
     weight, solid angle, share); the second reflection's origin, rays and hits; the receivers'
-    positions and axes."""
+    positions and axes; the caster's working space (ray_caster.cast_rays_into: 12 numbers and a
+    flag per arena geom)."""
 
     origin: np.ndarray
     vec: np.ndarray
@@ -97,14 +98,19 @@ class BurstScratch(NamedTuple):
     second_geomid: np.ndarray
     rx_pos: np.ndarray
     rx_axes: np.ndarray
+    cast_work: np.ndarray
+    cast_near: np.ndarray
 
     @classmethod
-    def for_fan(cls, rays: int, scatter_rays: int, transducers: int) -> "BurstScratch":
+    def for_fan(cls, rays: int, scatter_rays: int, transducers: int, geoms: int) -> "BurstScratch":
+        """Room for a fan of ``rays``, ``scatter_rays`` per rough hit, ``transducers`` and an
+        arena of ``geoms`` rows."""
         m = max(1, scatter_rays)
         z = np.zeros
         return cls(z(3), z(3 * rays), z(3 * rays), z(rays), z(rays, dtype=np.int32), z((rays, 3)), z((rays, 3)),
                    z(rays), z(rays), z(rays), z(rays), z(rays), z(3), z(3 * m), z(m), z(3 * m),
-                   z(m, dtype=np.int32), z((transducers, 3)), z((transducers, 3)))
+                   z(m, dtype=np.int32), z((transducers, 3)), z((transducers, 3)), z(12),
+                   np.zeros(geoms, dtype=np.bool_))
 
 
 class StoreArrays(NamedTuple):
@@ -345,7 +351,7 @@ def second_echoes(sonar, hits: int, receivers, fire_time: float, store, start: i
         py = origin[1] + dy * (r_in - start_offset) + 1e-4 * ny
         pz = origin[2] + dz * (r_in - start_offset) + 1e-4 * nz
         o2[0], o2[1], o2[2] = px, py, pz
-        cast_rays(sonar.arena, o2, vec, m, p.max_range_m, sec_geomid, sdist, snormal)
+        cast_rays_into(sonar.arena, o2, vec, m, p.max_range_m, sec_geomid, sdist, snormal, s.cast_work, s.cast_near)
         for i in range(m):
             g = sec_geomid[i]
             if g < 0:
@@ -519,7 +525,7 @@ def detect_kernel(times, intensity, init_time, detector):
 @njit(cache=True)
 def cast_fan(mj, sonar, site: int) -> None:
     """Cast a transducer's fan of rays (``tables.directions`` in the sensor frame, z out of the
-    face) from just outside its face against the arena (:func:`cast_rays`): fills the scratch's
+    face) from just outside its face against the arena (:func:`cast_rays_into`): fills the scratch's
     ``origin``, the world directions ``vec`` (n x 3, flattened) and the hits (geom id or -1,
     distance, normal)."""
     p, s, directions = sonar.params[0], sonar.scratch, sonar.tables.directions
@@ -531,7 +537,8 @@ def cast_fan(mj, sonar, site: int) -> None:
         for r in range(3):
             s.vec[3 * i + r] = directions[i, 0] * rot[3 * r] + directions[i, 1] * rot[3 * r + 1] + \
                 directions[i, 2] * rot[3 * r + 2]
-    cast_rays(sonar.arena, s.origin, s.vec, n, p.max_range_m, s.geomid, s.dist, s.normal)
+    cast_rays_into(sonar.arena, s.origin, s.vec, n, p.max_range_m, s.geomid, s.dist, s.normal, s.cast_work,
+                   s.cast_near)
 
 
 @njit(cache=True)
