@@ -3,7 +3,8 @@ trapezoidal move, EERUF at 200 ms) run with and without the sonar, split into
 
 * the compiled loop (``inner_loop.advance``: the physics, the motors and the sonar's bursts made
   in it, and numba's call into it) and the Python between its calls (EERUF's period starts and
-  round closes: the readings, rejection, the host's round), timed in place during the run;
+  round closes: the readings, rejection, the host's round), timed in place during the run by
+  this process's CPU time (the others' load left out);
 * one burst's compiled parts, repeated from compiled code on the run's last state (so no call
   overhead is counted): the fan's cast against the arena, the first echoes, the second
   reflection's casts and echoes, and the range timers' detection over the arrival store;
@@ -11,7 +12,8 @@ trapezoidal move, EERUF at 200 ms) run with and without the sonar, split into
 
 Each figure is the minimum over repeats (this 2-core machine is shared: the minimum is what the
 code costs, the load only adds to it); the run's own split is a median over rounds, alternating
-the sonar on and off. Prints what it measured:
+the sonar on and off (CPU time has a resolution of a few milliseconds here: runs of seconds).
+Prints what it measured:
     python benchmarks/sonar_cost.py [--seconds 5] [--rounds 3]
 """
 
@@ -79,23 +81,23 @@ def best_us(fn, repeats: int = 15) -> float:
 
 
 def run_split(seconds: float, sonar: bool) -> dict:
-    """One run of the bench's scene, its wall time split into the compiled loop and Python."""
+    """One run of the bench's scene, its CPU time split into the compiled loop and Python."""
     real = inner_loop.advance
     spent = {"advance": 0.0, "calls": 0}
 
     def timed(*args):
-        start = time.perf_counter()
+        start = time.process_time()
         reason = real(*args)
-        spent["advance"] += time.perf_counter() - start
+        spent["advance"] += time.process_time() - start
         spent["calls"] += 1
         return reason
 
     twin = _scenario(sonar=sonar)
     inner_loop.advance = timed
     try:
-        start = time.perf_counter()
+        start = time.process_time()
         twin.run_for(seconds)
-        wall = time.perf_counter() - start
+        wall = time.process_time() - start
     finally:
         inner_loop.advance = real
     return {"wall": wall, "advance": spent["advance"], "calls": spent["calls"], "bursts": twin.eeruf.fired,
@@ -162,8 +164,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per run")
     parser.add_argument("--rounds", type=int, default=3, help="runs with and without the sonar, alternated")
     args = parser.parse_args()
-    run_split(0.3, True)
-    run_split(0.3, False)  # compile (or load) and warm
+    run_split(1.0, True)  # compile (or load) and warm: long enough for rounds to close
+    run_split(1.0, False)
     runs = {True: [], False: []}
     for _ in range(args.rounds):
         for sonar in (True, False):

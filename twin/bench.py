@@ -111,6 +111,7 @@ def bench_round(seconds: float, recording_dir: Path, index: int, params: RobotPa
 
 
 DEFAULT_SECONDS = 10.0
+WARM_SECONDS = 0.7  # the warm-up round: EERUF's first round (fired 0.2-0.4 s at 200 ms) closes at about 0.46 s
 
 
 def benchmark(seconds: float = DEFAULT_SECONDS, rounds: int = 3, params: RobotParams = DEFAULT_PARAMS) -> dict:
@@ -118,7 +119,9 @@ def benchmark(seconds: float = DEFAULT_SECONDS, rounds: int = 3, params: RobotPa
     of the twin with ``params`` (the model's by default; benchmarks compare variants with it)."""
     check_arguments(seconds, rounds)
     with tempfile.TemporaryDirectory(prefix="twin-bench-") as folder:
-        bench_round(min(seconds, 0.2), Path(folder), -1, params)  # compile (or load) the compiled code, warm the caches
+        # compile (or load) the compiled code, warm the caches: long enough for a sensing round to
+        # close, so that every kernel Python calls then is loaded before the rounds are timed
+        bench_round(WARM_SECONDS, Path(folder), -1, params)
         results = [bench_round(seconds, Path(folder), k, params) for k in range(rounds)]
     twin = _scenario(sonar=False, params=params)
     summary: dict = {"simulated_s": seconds, "rounds": rounds, "timestep_s": twin.model.opt.timestep}

@@ -220,7 +220,7 @@ class ArrivalStore:
         grown = []
         for name in self.FIELDS:
             old = getattr(self.arrays, name)
-            new = np.zeros(capacity, dtype=old.dtype)
+            new = np.empty(capacity, dtype=old.dtype)  # nothing past ``size`` is read: no need to clear it
             new[:self.size] = old[:self.size]
             grown.append(new)
         self.arrays = StoreArrays(*grown, self.arrays.size)
