@@ -1,7 +1,8 @@
 """The sonar kernels' short cuts (issue 26) give the answers of the full arithmetic: the mirror
 test without its arc cosine where the angle is plainly too wide, and the second reflection's
 arrivals skipped before their directivity only where they fall under its floor; and a round's
-range timers read in one compiled call give the readings read one at a time."""
+range timers read in one compiled call give the readings read one at a time; and a range timer
+detects over the arrivals of its own window what it detects over everything stored."""
 
 import dataclasses
 import math
@@ -11,7 +12,7 @@ import pytest
 
 from model.scene import load_scene
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarParams
-from twin.sensors.sonar_kernels import _mirror_reaches
+from twin.sensors.sonar_kernels import _mirror_reaches, detect_at, detect_kernel
 
 
 def test_the_mirror_test_agrees_with_the_arc_cosine_at_every_angle():
@@ -72,3 +73,28 @@ def test_a_rounds_readings_in_one_call_are_the_readings_one_at_a_time():
         assert any(r.range_m is None for r in got) and sum(r.range_m is not None for r in got) >= 2
     with pytest.raises(ValueError, match="sonar mode"):
         batched.readings(windows, store, "medium")
+
+
+def test_detection_over_the_window_alone_is_detection_over_everything_stored():
+    scene = load_scene("rectangle-circle", "tile")
+    data = scene.make_data()
+    sonar = SonarArray(scene.model)
+    store = ArrivalStore()
+    for k in range(len(sonar.site_ids)):
+        sonar.burst_into(store, data, k, 0.025 * k)
+    a = store.arrays
+    n = store.size
+    detected = 0
+    for mode, detector in sonar.detectors.items():
+        for sensor in range(len(sonar.site_ids)):
+            mine = a.receiver[:n] == sensor
+            order = np.argsort(a.time_s[:n][mine], kind="mergesort")
+            times, power = a.time_s[:n][mine][order], a.intensity[:n][mine][order]
+            sources = a.transmitter[:n][mine][order]
+            # INIT times from well before the echoes to after them, so windows cut through them
+            for init in np.arange(-0.06, 0.24, 0.0017):
+                t, index = detect_kernel(times, power, init, detector)
+                expected = (t, int(sources[index])) if index >= 0 else (-1.0, -1)
+                assert detect_at(a, sensor, init, detector) == expected, (mode, sensor, init)
+                detected += index >= 0
+    assert detected > 100

@@ -241,9 +241,12 @@ class EERUF:
 
     def take_fired(self) -> None:
         """Take back the firings the compiled loop made: their host poses, their windows."""
-        for row in self.queue.take_log():
-            pose = (float(row["x_m"]), float(row["y_m"]), float(row["axis_rad"])) if self.note_poses else None
-            self._fired(float(row["time_s"]), int(row["sensor"]), int(row["round"]), pose)
+        log = self.queue.take_log()
+        if not len(log):
+            return
+        columns = (log[name].tolist() for name in ("time_s", "sensor", "round", "x_m", "y_m", "axis_rad"))
+        for t, sensor, round_index, x, y, axis in zip(*columns):  # read by column: a row's fields cost more
+            self._fired(t, sensor, round_index, (x, y, axis) if self.note_poses else None)
 
     def _close_windows(self, round_index: int) -> None:
         """Each range timer of the round, in the order they ran out. They are read together when

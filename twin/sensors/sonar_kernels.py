@@ -581,16 +581,21 @@ def forget_before(store, horizon_s: float) -> None:
 @njit(cache=True)
 def detect_at(store, sensor: int, init_time: float, detector):
     """:func:`detect_kernel` over the stored arrivals at receiver ``sensor`` (stably sorted by
-    time); returns (time, the transmitter whose sound dominated) or (-1.0, -1)."""
+    time); returns (time, the transmitter whose sound dominated) or (-1.0, -1). Only the arrivals
+    :func:`detect_kernel` can hear are sorted: none before the receiver opens less one ring
+    (it skips those) nor after its timer runs out (it stops there)."""
     size = store.size[0]
+    span = (detector.pulses + 4.0 * detector.q_cycles) / detector.frequency_hz
+    earliest = (init_time + detector.listen_from_s) - span  # as detect_kernel's start - span
+    latest = init_time + detector.max_time_s  # as detect_kernel's end
     mine = 0
     for i in range(size):
-        if store.receiver[i] == sensor:
+        if store.receiver[i] == sensor and earliest <= store.time_s[i] <= latest:
             mine += 1
     times, power, source = np.empty(mine), np.empty(mine), np.empty(mine, dtype=np.int64)
     k = 0
     for i in range(size):
-        if store.receiver[i] == sensor:
+        if store.receiver[i] == sensor and earliest <= store.time_s[i] <= latest:
             times[k], power[k], source[k] = store.time_s[i], store.intensity[i], store.transmitter[i]
             k += 1
     order = np.argsort(times, kind="mergesort")
