@@ -241,9 +241,12 @@ class EERUF:
 
     def take_fired(self) -> None:
         """Take back the firings the compiled loop made: their host poses, their windows."""
-        for row in self.queue.take_log():
-            pose = (float(row["x_m"]), float(row["y_m"]), float(row["axis_rad"])) if self.note_poses else None
-            self._fired(float(row["time_s"]), int(row["sensor"]), int(row["round"]), pose)
+        log = self.queue.take_log()
+        if not len(log):
+            return
+        columns = (log[name].tolist() for name in ("time_s", "sensor", "round", "x_m", "y_m", "axis_rad"))
+        for t, sensor, round_index, x, y, axis in zip(*columns):  # read by column: a row's fields cost more
+            self._fired(t, sensor, round_index, (x, y, axis) if self.note_poses else None)
 
     def _close_windows(self, round_index: int) -> None:
         """Each range timer of the round, in the order they ran out. They are read together when
@@ -252,15 +255,13 @@ class EERUF:
         their jitter drawn) in the order the timers ran out, so this is the same as reading each
         when its timer ran out, for one event a round instead of one a sensor."""
         windows = self._open_windows.pop(round_index, [])
-        if windows:
-            self._arrivals.forget_before(min(t for _, t in windows) - self.sonar.params.max_time_s)
-        for sensor, t_init in windows:
-            self._close_window(sensor, t_init, round_index)
-
-    def _close_window(self, sensor: int, t_init: float, round_index: int) -> None:
-        reading = self.sonar.reading(sensor, t_init, self._arrivals, self.params.mode)
-        reading.host_pose = self._poses.pop((sensor, t_init), None)
-        self._round_readings.setdefault(round_index, []).append(reading)
+        if not windows:
+            return
+        self._arrivals.forget_before(min(t for _, t in windows) - self.sonar.params.max_time_s)
+        readings = self._round_readings.setdefault(round_index, [])
+        for reading in self.sonar.readings(windows, self._arrivals, self.params.mode):
+            reading.host_pose = self._poses.pop((reading.sensor, reading.fire_time_s), None)
+            readings.append(reading)
 
     # --------------------------------------------------------------- rejection
 

@@ -10,7 +10,7 @@ What they read, by name:
 * :class:`BurstScratch`, a burst's working space;
 * :class:`StoreArrays`, the arrival store (the echoes still travelling);
 * the arena's geometry (:data:`twin.sensors.ray_caster.RAY_GEOM` rows), which the rays are cast
-  against by :func:`twin.sensors.ray_caster.cast_rays`;
+  against by :func:`twin.sensors.ray_caster.cast_rays_into`;
 * :data:`DETECTOR_RECORD`, a range timer's constants in one mode;
 * the firing queue (:data:`FIRING_RECORD` and its rows, :data:`FIRING_ROW`, :data:`FIRED_ROW`);
 * :class:`twin.mujoco_c.MjViews`, the model and data (the transducers' sites).
@@ -25,9 +25,13 @@ from typing import NamedTuple
 import numpy as np
 from controllers.compiled import njit
 from model.thesis import SONAR_COUNT
-from twin.sensors.ray_caster import cast_rays
+from twin.sensors.ray_caster import cast_rays_into
 
 SENSOR_SPACING_RAD = 2.0 * math.pi / SONAR_COUNT  # the transducers' spacing round the head
+# A bound on a second-reflection arrival's intensity is raised by this before it is compared with
+# the floor, so that the directivity table's interpolation (at most 1, give or take rounding)
+# can never make an arrival the bound rejected pass the floor (second_echoes).
+_BOUND_MARGIN = 1.0 + 1e-9
 
 # The sonar's parameters as the kernels read them (SonarArray's record; names as SonarParams's,
 # the angles in radians, and what SonarArray derives: the weakest second-reflection arrival kept,
@@ -72,7 +76,8 @@ class BurstScratch(NamedTuple):
     """A burst's working space: the fan's origin, its rays' world directions (flattened) and
     hits (normal, distance, geom); the hits packed (direction, normal, distance, roughness,
     weight, solid angle, share); the second reflection's origin, rays and hits; the receivers'
-    positions and axes."""
+    positions and axes; the caster's working space (ray_caster.cast_rays_into: 12 numbers and a
+    flag per arena geom)."""
 
     origin: np.ndarray
     vec: np.ndarray
@@ -93,14 +98,19 @@ class BurstScratch(NamedTuple):
     second_geomid: np.ndarray
     rx_pos: np.ndarray
     rx_axes: np.ndarray
+    cast_work: np.ndarray
+    cast_near: np.ndarray
 
     @classmethod
-    def for_fan(cls, rays: int, scatter_rays: int, transducers: int) -> "BurstScratch":
+    def for_fan(cls, rays: int, scatter_rays: int, transducers: int, geoms: int) -> "BurstScratch":
+        """Room for a fan of ``rays``, ``scatter_rays`` per rough hit, ``transducers`` and an
+        arena of ``geoms`` rows."""
         m = max(1, scatter_rays)
         z = np.zeros
         return cls(z(3), z(3 * rays), z(3 * rays), z(rays), z(rays, dtype=np.int32), z((rays, 3)), z((rays, 3)),
                    z(rays), z(rays), z(rays), z(rays), z(rays), z(3), z(3 * m), z(m), z(3 * m),
-                   z(m, dtype=np.int32), z((transducers, 3)), z((transducers, 3)))
+                   z(m, dtype=np.int32), z((transducers, 3)), z((transducers, 3)), z(12),
+                   np.zeros(geoms, dtype=np.bool_))
 
 
 class StoreArrays(NamedTuple):
@@ -160,10 +170,11 @@ def _interp(x: float, grid: np.ndarray, values: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _toward_receiver(px, py, pz, j, rx_pos, rx_axes, dir_grid, dir_values):
+def _toward(px, py, pz, j, rx_pos, rx_axes):
     """From a reflecting point to receiver ``j`` (its position and axis): the unit vector, the
-    distance and the receiver's directivity that way (0.0: the receiver cannot hear the point).
-    Called per hit and receiver: it takes arrays, not the sonar's tuples, so the call stays cheap."""
+    distance and the cosine of the angle off the receiver's axis (0.0 or less: the receiver
+    cannot hear the point). Called per hit and receiver: it takes arrays, not the sonar's
+    tuples, so the call stays cheap."""
     ux, uy, uz = rx_pos[j, 0] - px, rx_pos[j, 1] - py, rx_pos[j, 2] - pz
     r_rx = math.sqrt(ux * ux + uy * uy + uz * uz)
     if r_rx < 1e-9:
@@ -172,12 +183,19 @@ def _toward_receiver(px, py, pz, j, rx_pos, rx_axes, dir_grid, dir_values):
     c_rx = -(ux * rx_axes[j, 0] + uy * rx_axes[j, 1] + uz * rx_axes[j, 2])
     if c_rx > 1.0:
         c_rx = 1.0
+    return ux, uy, uz, r_rx, c_rx
+
+
+@njit(cache=True)
+def _directivity(c_rx: float, dir_grid, dir_values) -> float:
+    """The receiver's directivity (intensity, 1 on its axis) at the cosine ``c_rx`` off its
+    axis (:func:`_toward`); 0.0 at or beyond 90 degrees."""
     if c_rx <= 0.0:
-        return ux, uy, uz, r_rx, 0.0
+        return 0.0
     theta_rx = math.acos(c_rx)
     if theta_rx >= 0.5 * math.pi:
-        return ux, uy, uz, r_rx, 0.0
-    return ux, uy, uz, r_rx, _interp(theta_rx, dir_grid, dir_values)
+        return 0.0
+    return _interp(theta_rx, dir_grid, dir_values)
 
 
 @njit(cache=True)
@@ -190,6 +208,10 @@ def _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min)
     accept = transducer_radius / r_rx
     if accept < accept_min:
         accept = accept_min
+    # cos(a) >= 1 - a^2 / 2, so a cosine below that (with a margin far above acos's rounding)
+    # is an angle beyond the acceptance: the same answer as the arc cosine, without it
+    if c_miss < 1.0 - 0.5 * accept * accept - 1e-9:
+        return False
     return math.acos(c_miss) < accept
 
 
@@ -245,17 +267,23 @@ def first_echoes(sonar, hits: int, receivers, fire_time: float, store, start: in
             dn = dx * nx + dy * ny + dz * nz
             fx, fy, fz = dx - 2.0 * dn * nx, dy - 2.0 * dn * ny, dz - 2.0 * dn * nz
         for j in range(n_rx):
-            ux, uy, uz, r_rx, d_rx = _toward_receiver(px, py, pz, j, rx_pos, rx_axes, dir_grid, dir_values)
-            if d_rx <= 0.0:
+            ux, uy, uz, r_rx, c_rx = _toward(px, py, pz, j, rx_pos, rx_axes)
+            if c_rx <= 0.0:
                 continue
             path = r_in + r_rx
             if rough:
                 cos_out = ux * nx + uy * ny + uz * nz
                 if cos_out <= 0.0:
                     continue
+                d_rx = _directivity(c_rx, dir_grid, dir_values)
+                if d_rx <= 0.0:
+                    continue
                 inten = rough_echo(s.hit_weight[h], d_rx, cos_out, s.hit_solid[h], r_rx, albedo)
             else:
                 if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min):
+                    continue
+                d_rx = _directivity(c_rx, dir_grid, dir_values)
+                if d_rx <= 0.0:
                     continue
                 inten = s.hit_weight[h] * d_rx * reflectivity / (path * path)
             _store_arrival(store, start + count, receivers[j], fire_time + path / speed, inten, path)
@@ -323,7 +351,7 @@ def second_echoes(sonar, hits: int, receivers, fire_time: float, store, start: i
         py = origin[1] + dy * (r_in - start_offset) + 1e-4 * ny
         pz = origin[2] + dz * (r_in - start_offset) + 1e-4 * nz
         o2[0], o2[1], o2[2] = px, py, pz
-        cast_rays(sonar.arena, o2, vec, m, p.max_range_m, sec_geomid, sdist, snormal)
+        cast_rays_into(sonar.arena, o2, vec, m, p.max_range_m, sec_geomid, sdist, snormal, s.cast_work, s.cast_near)
         for i in range(m):
             g = sec_geomid[i]
             if g < 0:
@@ -350,19 +378,33 @@ def second_echoes(sonar, hits: int, receivers, fire_time: float, store, start: i
                 vn = vx * mx + vy * my + vz * mz
                 fx, fy, fz = vx - 2.0 * vn * mx, vy - 2.0 * vn * my, vz - 2.0 * vn * mz
             for j in range(n_rx):
-                ux, uy, uz, r_rx, d_rx = _toward_receiver(qx, qy, qz, j, rx_pos, rx_axes, dir_grid, dir_values)
-                if d_rx <= 0.0:
+                ux, uy, uz, r_rx, c_rx = _toward(qx, qy, qz, j, rx_pos, rx_axes)
+                if c_rx <= 0.0:
                     continue
+                # Each arrival's intensity is the bound below times the receiver's directivity
+                # (at most 1), which rounding cannot raise above the bound: an arrival whose bound
+                # (with a margin) is under the floor would be dropped below, so its directivity
+                # (an arc cosine) and the mirror test need not be worked out.
                 if rough2:
                     cos_out = ux * mx + uy * my + uz * mz
                     if cos_out <= 0.0:
                         continue
                     r_eff = r_rx if r_rx > 0.01 else 0.01
+                    if carried * albedo / math.pi * cos_out / (r_eff * r_eff) * _BOUND_MARGIN < floor:
+                        continue
+                    d_rx = _directivity(c_rx, dir_grid, dir_values)
+                    if d_rx <= 0.0:
+                        continue
                     inten = carried * d_rx * albedo / math.pi * cos_out / (r_eff * r_eff)
                 else:
+                    reach = source_distance + r2 + r_rx
+                    if source * reflectivity / (reach * reach) * _BOUND_MARGIN < floor:
+                        continue
                     if not _mirror_reaches(ux, uy, uz, fx, fy, fz, r_rx, transducer_radius, accept_min):
                         continue
-                    reach = source_distance + r2 + r_rx
+                    d_rx = _directivity(c_rx, dir_grid, dir_values)
+                    if d_rx <= 0.0:
+                        continue
                     inten = source * d_rx * reflectivity / (reach * reach)
                 if inten < floor:
                     continue
@@ -483,7 +525,7 @@ def detect_kernel(times, intensity, init_time, detector):
 @njit(cache=True)
 def cast_fan(mj, sonar, site: int) -> None:
     """Cast a transducer's fan of rays (``tables.directions`` in the sensor frame, z out of the
-    face) from just outside its face against the arena (:func:`cast_rays`): fills the scratch's
+    face) from just outside its face against the arena (:func:`cast_rays_into`): fills the scratch's
     ``origin``, the world directions ``vec`` (n x 3, flattened) and the hits (geom id or -1,
     distance, normal)."""
     p, s, directions = sonar.params[0], sonar.scratch, sonar.tables.directions
@@ -495,7 +537,8 @@ def cast_fan(mj, sonar, site: int) -> None:
         for r in range(3):
             s.vec[3 * i + r] = directions[i, 0] * rot[3 * r] + directions[i, 1] * rot[3 * r + 1] + \
                 directions[i, 2] * rot[3 * r + 2]
-    cast_rays(sonar.arena, s.origin, s.vec, n, p.max_range_m, s.geomid, s.dist, s.normal)
+    cast_rays_into(sonar.arena, s.origin, s.vec, n, p.max_range_m, s.geomid, s.dist, s.normal, s.cast_work,
+                   s.cast_near)
 
 
 @njit(cache=True)
@@ -538,16 +581,21 @@ def forget_before(store, horizon_s: float) -> None:
 @njit(cache=True)
 def detect_at(store, sensor: int, init_time: float, detector):
     """:func:`detect_kernel` over the stored arrivals at receiver ``sensor`` (stably sorted by
-    time); returns (time, the transmitter whose sound dominated) or (-1.0, -1)."""
+    time); returns (time, the transmitter whose sound dominated) or (-1.0, -1). Only the arrivals
+    :func:`detect_kernel` can hear are sorted: none before the receiver opens less one ring
+    (it skips those) nor after its timer runs out (it stops there)."""
     size = store.size[0]
+    span = (detector.pulses + 4.0 * detector.q_cycles) / detector.frequency_hz
+    earliest = (init_time + detector.listen_from_s) - span  # as detect_kernel's start - span
+    latest = init_time + detector.max_time_s  # as detect_kernel's end
     mine = 0
     for i in range(size):
-        if store.receiver[i] == sensor:
+        if store.receiver[i] == sensor and earliest <= store.time_s[i] <= latest:
             mine += 1
     times, power, source = np.empty(mine), np.empty(mine), np.empty(mine, dtype=np.int64)
     k = 0
     for i in range(size):
-        if store.receiver[i] == sensor:
+        if store.receiver[i] == sensor and earliest <= store.time_s[i] <= latest:
             times[k], power[k], source[k] = store.time_s[i], store.intensity[i], store.transmitter[i]
             k += 1
     order = np.argsort(times, kind="mergesort")
@@ -555,6 +603,16 @@ def detect_at(store, sensor: int, init_time: float, detector):
     if index < 0:
         return -1.0, -1
     return t, source[order][index]
+
+
+@njit(cache=True)
+def detect_windows(store, sensors, init_times, detector, times_out, sources_out) -> None:
+    """:func:`detect_at` for several range timers in one call (a round's, as EERUF reads them):
+    timer ``k`` of ``sensors[k]`` from ``init_times[k]``; its crossing time and source (or -1.0,
+    -1) into ``times_out[k]``, ``sources_out[k]``."""
+    for k in range(sensors.shape[0]):
+        t, source = detect_at(store, sensors[k], init_times[k], detector)
+        times_out[k], sources_out[k] = t, source
 
 
 @njit(cache=True)

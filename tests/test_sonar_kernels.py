@@ -1,0 +1,100 @@
+"""The sonar kernels' short cuts (issue 26) give the answers of the full arithmetic: the mirror
+test without its arc cosine where the angle is plainly too wide, and the second reflection's
+arrivals skipped before their directivity only where they fall under its floor; and a round's
+range timers read in one compiled call give the readings read one at a time; and a range timer
+detects over the arrivals of its own window what it detects over everything stored."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from model.scene import load_scene
+from twin.sensors.sonar import ArrivalStore, SonarArray, SonarParams
+from twin.sensors.sonar_kernels import _mirror_reaches, detect_at, detect_kernel
+
+
+def test_the_mirror_test_agrees_with_the_arc_cosine_at_every_angle():
+    rng = np.random.default_rng(7)
+    radius, accept_min = 0.0192, math.radians(1.5)
+    cases = 0
+    for r_rx in (0.005, 0.02, 0.3, 1.0, 4.0):
+        accept = max(radius / r_rx, accept_min)
+        # angles spread round the acceptance, and some within a few units of rounding of it
+        angles = np.concatenate([rng.uniform(0.0, math.pi, 400), accept + rng.uniform(-1e-12, 1e-12, 50),
+                                 accept * (1 + np.linspace(-1e-6, 1e-6, 50))])
+        for angle in angles:
+            u = np.array([1.0, 0.0, 0.0])
+            f = np.array([math.cos(angle), math.sin(angle), 0.0])
+            c = min(1.0, float(u @ f))
+            expected = math.acos(c) < accept
+            assert _mirror_reaches(*u, *f, r_rx, radius, accept_min) == expected, (r_rx, angle)
+            cases += expected
+    assert cases > 100  # both answers were asked for
+
+
+@pytest.mark.parametrize("arena", ["rectangle", "rectangle-circle"])
+def test_the_second_reflection_drops_only_what_falls_under_its_floor(arena):
+    scene = load_scene(arena, "tile")
+    data = scene.make_data()
+    sonar = SonarArray(scene.model)
+    floor = float(sonar.record["second_bounce_floor_intensity"])
+    unfloored = SonarArray(scene.model)
+    unfloored.record["second_bounce_floor_intensity"] = 0.0  # every arrival worked out in full, none dropped
+    first_only = SonarArray(scene.model, dataclasses.replace(SonarParams(), second_bounce_rays=0))
+    dropped = kept = 0
+    for transmitter in range(len(sonar.site_ids)):
+        got = sonar.burst(data, transmitter, 0.0)
+        full = unfloored.burst(data, transmitter, 0.0)
+        first = len(first_only.burst(data, transmitter, 0.0))
+        keep = (np.arange(len(full)) < first) | (full.intensity >= floor)
+        expected = full.select(keep)
+        for name in ("receiver", "time_s", "intensity", "transmitter", "path_m"):
+            assert np.array_equal(getattr(got, name), getattr(expected, name)), (transmitter, name)
+        dropped += int((~keep).sum())
+        kept += len(got) - first
+    assert dropped > 0 and kept > 0  # the floor mattered, and second arrivals were heard
+
+
+def test_a_rounds_readings_in_one_call_are_the_readings_one_at_a_time():
+    scene = load_scene("rectangle-circle", "tile")
+    data = scene.make_data()
+    batched, single = SonarArray(scene.model, seed=11), SonarArray(scene.model, seed=11)
+    store = ArrivalStore()
+    for k in range(len(batched.site_ids)):
+        batched.burst_into(store, data, k, 0.025 * k)
+    # each sensor's own window, one long after every echo (nothing heard), and a sensor read twice
+    windows = [(k, 0.025 * k) for k in range(len(batched.site_ids))] + [(2, 5.0), (5, 0.125)]
+    for mode in ("long", "short"):
+        got = batched.readings(windows, store, mode)
+        expected = [single.reading(sensor, t, store, mode) for sensor, t in windows]
+        assert got == expected
+        assert any(r.range_m is None for r in got) and sum(r.range_m is not None for r in got) >= 2
+    with pytest.raises(ValueError, match="sonar mode"):
+        batched.readings(windows, store, "medium")
+
+
+def test_detection_over_the_window_alone_is_detection_over_everything_stored():
+    scene = load_scene("rectangle-circle", "tile")
+    data = scene.make_data()
+    sonar = SonarArray(scene.model)
+    store = ArrivalStore()
+    for k in range(len(sonar.site_ids)):
+        sonar.burst_into(store, data, k, 0.025 * k)
+    a = store.arrays
+    n = store.size
+    detected = 0
+    for mode, detector in sonar.detectors.items():
+        for sensor in range(len(sonar.site_ids)):
+            mine = a.receiver[:n] == sensor
+            order = np.argsort(a.time_s[:n][mine], kind="mergesort")
+            times, power = a.time_s[:n][mine][order], a.intensity[:n][mine][order]
+            sources = a.transmitter[:n][mine][order]
+            # INIT times from well before the echoes to after them, so windows cut through them
+            for init in np.arange(-0.06, 0.24, 0.0017):
+                t, index = detect_kernel(times, power, init, detector)
+                expected = (t, int(sources[index])) if index >= 0 else (-1.0, -1)
+                assert detect_at(a, sensor, init, detector) == expected, (mode, sensor, init)
+                detected += index >= 0
+    assert detected > 100
