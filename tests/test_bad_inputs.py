@@ -16,7 +16,7 @@ from controllers.stepper import StepperMotor
 from model.params import DEFAULT_PARAMS
 from navigation.topomap import TopoMap
 from cli.main import main
-from twin.runtime import Twin
+from twin.runtime import Twin, TwinConfig
 from twin.sensors.eeruf import EERUFParams
 from twin.sensors.magnetometer import MagnetometerParams
 
@@ -141,6 +141,16 @@ def test_the_host_keeps_a_bounded_number_of_rounds():
     for k in range(KEPT_ROUNDS + 5):
         twin.host.on_round(type("Round", (), {"time_s": float(k), "ranges_m": [None] * 8, "valid": [False] * 8})())
     assert len(twin.host.rounds) == KEPT_ROUNDS and twin.host.rounds[0].time_s == 5.0
+
+
+def test_the_configuration_switches_the_hosts_memory_of_rounds_off():
+    kept = {}
+    for keep in (True, False):
+        twin = Twin(TwinConfig(keep_rounds=keep))
+        twin.eeruf.start(None)
+        twin.run_for(1.0)
+        kept[keep] = len(twin.host.rounds)
+    assert kept[True] >= 3 and kept[False] == 0
 
 
 def test_a_start_pose_outside_the_arena_is_refused():

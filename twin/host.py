@@ -143,7 +143,7 @@ class Host:
     # the last KEPT_ROUNDS sensing rounds (bounded, so a long run's memory stays flat; a round
     # listener of the twin sees every round)
     rounds: deque[SensingRound] = field(default_factory=lambda: deque(maxlen=KEPT_ROUNDS))
-    keep_rounds: bool = True
+    keep_rounds: bool = True  # TwinConfig.keep_rounds
 
     def __post_init__(self) -> None:
         record = self.odometry.record

@@ -87,6 +87,9 @@ class TwinConfig:
     # The tile's spin coefficient (m; None: the fitted one, model/fitted.json), the carpet's
     # following it (model/arenas.with_tile_spin): a sample of the fit's interval (twin bands).
     tile_spin_m: float | None = None
+    # Whether the host keeps its last KEPT_ROUNDS sensing rounds (twin/host.py): a long mapping
+    # run that reads its rounds through a subscription switches the memory off.
+    keep_rounds: bool = True
 
     def __post_init__(self) -> None:
         for name in ("tyre_friction", "tile_spin_m"):
@@ -188,7 +191,8 @@ class Twin:
         self.magnetometer = Magnetometer((arena.field_oe * math.cos(north), arena.field_oe * math.sin(north)),
                                          config.magnetometer, seed=int(seeds[0]))
         self.sonar = SonarArray(self.model, config.sonar, seed=int(seeds[1]))
-        self.host = Host(params, self.drive, self.steering, self.head_driver, self.bumpers)
+        self.host = Host(params, self.drive, self.steering, self.head_driver, self.bumpers,
+                         keep_rounds=config.keep_rounds)
         self.eeruf = EERUF(self.scheduler, self.sonar, lambda: self.data, config.eeruf, self.host.velocity,
                            self.host.sensor_axis_angle, self._on_round, self._on_reading, note_poses=True)
         self.truth = GroundTruth(self)

@@ -59,13 +59,12 @@ def run_variant(context: ExperimentContext, variant: str, seconds: float,
     arena, start, delta, mode = VARIANTS[variant]
     config = TwinConfig(arena=arena, floor="tile",
                         start_pose=None if start is None else (start[0], start[1], 0.0),
-                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
+                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode), keep_rounds=False)
     twin = context.make_twin(config, f"mapping_{variant}")
     if listen is not None:
         listen(twin)
     mapper = BehaviourMapper(twin.robot, delta, arena, seed=context.seed)
     twin.robot.install(mapper)
-    twin.host.keep_rounds = False
     truth = []
     twin.scheduler.every(0.5, lambda t: truth.append(tuple(twin.truth.xy)), "truth.path", phase_s=0.0)
     twin.eeruf.start(None)

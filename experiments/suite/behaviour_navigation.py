@@ -143,9 +143,8 @@ def _in_order_run(context: ExperimentContext, variant: str, topomap: TopoMap, k:
     arena, start, _, mode = VARIANTS[variant]
     config = TwinConfig(arena=arena, floor="tile",
                         start_pose=None if start is None else (start[0], start[1], 0.0),
-                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
+                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode), keep_rounds=False)
     twin = context.make_twin(config, f"navigation_{variant}_k{k:g}")
-    twin.host.keep_rounds = False
     order = sorted(topomap.nodes)
     visits = len(order) if visits is None else visits
     rows: list[dict] = []

@@ -153,9 +153,8 @@ def explore_twin(context: ExperimentContext, linking: bool, seconds: float) -> T
     """The same run on the 3-D twin in the same room (model/arenas.py `objects`): the same
     explorer, gains, delta and linking, the robot's own sensors and chips at §8.3's 8.5 cm/s."""
     config = TwinConfig(arena="objects", floor="tile",
-                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode="long"))
+                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode="long"), keep_rounds=False)
     twin = context.make_twin(config, "objects_twin" + ("_linking" if linking else ""))
-    twin.host.keep_rounds = False
     mapper = BehaviourMapper(twin.robot, DELTA_M, "objects", seed=context.seed, gains=GAINS)
     twin.robot.install(mapper)
     snapshots: dict[float, TopoMap] = {}

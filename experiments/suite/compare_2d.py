@@ -145,7 +145,7 @@ def run(context: ExperimentContext, seconds: float) -> Compare2DResult:
     twin_metrics, mapper, twin = behaviour_mapping.run_variant(context, "rect", seconds, listen=listen)
     sx, sy, _ = twin.scene.arena.start_pose
     tx, ty = twin.truth.xy
-    o = twin.host.odometry
+    o = twin.robot.odometry
     tm = twin_metrics
     twin_side = MappingOn(tm.nodes, tm.links, tm.triangles, tm.coverage, tm.collisions, tm.path_length_m,
                           math.hypot(o.x_m - (tx - sx), o.y_m - (ty - sy)), counts["valid"] / max(1, counts["readings"]),

@@ -101,12 +101,12 @@ def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -
     start, make_map = PATHS[path]
     params, friction = _conditions(context.params, cause)
     config = context.configure(TwinConfig(arena="rectangle", floor="tile",
-                                          start_pose=(*start, 0.0), eeruf=EERUFParams(period_s=MAPPING_PERIOD_S)))
+                                          start_pose=(*start, 0.0), eeruf=EERUFParams(period_s=MAPPING_PERIOD_S),
+                                          keep_rounds=False))
     if friction is not None:  # the tyres grip so that they cannot slip
         config = dataclasses.replace(config, tyre_friction=friction)
     twin = Twin(config, params)
     context.twins.append(twin)
-    twin.host.keep_rounds = False
     topomap = make_map()
     nodes = sorted(topomap.nodes)
     visits = rounds * len(nodes) + 1
@@ -119,10 +119,10 @@ def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -
     try:
         twin.run_until(lambda: robot.done, LIMIT_S)
     except TwinNumericalError:
-        return Drift(path, cause, len(robot.visits), twin.host.odometry.distance_m, None, None, None, None,
+        return Drift(path, cause, len(robot.visits), twin.robot.odometry.distance_m, None, None, None, None,
                      round(twin.time_s, 3))
     twin.eeruf.stop()
-    o = twin.host.odometry
+    o = twin.robot.odometry
     tx, ty = (float(v) for v in twin.truth.xy)
     position = math.hypot(o.x_m - (tx - sx), o.y_m - (ty - sy))
     heading = abs(math.degrees((o.theta_rad - (twin.truth.yaw - syaw) + math.pi) % (2 * math.pi) - math.pi))

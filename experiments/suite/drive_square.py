@@ -99,13 +99,13 @@ def run(context: ExperimentContext, side_m: float) -> DriveSquareResult:
         twin.read_magnetometer(lambda a, b: fields.append((twin.time_s, a, b)))
         twin.run_for(0.05)
         progress(twin.time_s)
-        o = twin.host.odometry
+        o = twin.robot.odometry
         xy = twin.truth.xy - start_truth
         corners.append(Corner((float(xy[0]), float(xy[1])), (o.x_m, o.y_m)))
     twin.eeruf.stop()
     progress.done()
 
-    o = twin.host.odometry
+    o = twin.robot.odometry
     truth = twin.truth.xy - start_truth
     readings = [r for rnd in rounds for r in rnd.raw]
     judged = [v for rnd in rounds[1:] for v, r in zip(rnd.valid, rnd.ranges_m) if r is not None]

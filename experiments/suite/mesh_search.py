@@ -51,7 +51,7 @@ def _config(variant: str) -> TwinConfig:
     arena, start, _, _, mode = VARIANTS[variant]
     return TwinConfig(arena=arena, floor="tile",
                       start_pose=None if start is None else (start[0], start[1], 0.0),
-                      eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
+                      eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode), keep_rounds=False)
 
 
 @dataclass
@@ -80,7 +80,6 @@ def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tup
     twin = context.make_twin(_config(variant), f"mesh_search_{variant}")
     robot = SearchBehaviour(twin.robot, spacing, clearance, twin.config.arena)
     twin.robot.install(robot)
-    twin.host.keep_rounds = False
     truth: list[tuple[float, float]] = []
     twin.scheduler.every(0.5, lambda t: truth.append(tuple(twin.truth.xy)), "truth.path", phase_s=0.0)
     twin.eeruf.start(None)
@@ -114,7 +113,6 @@ def navigate(context: ExperimentContext, variant: str, topomap: TopoMap, k: floa
     robot = NodeVisitor(twin.robot, copy.deepcopy(topomap), in_turn(sorted(topomap.nodes)), visits, lambda visit: (k, k),
                         on_visit=truth_scorer(twin, rows))
     twin.robot.install(robot)
-    twin.host.keep_rounds = False
     twin.eeruf.start(None)
     label = "with" if k > 0 else "without"
     progress = context.progress_bar(f"mesh-search-{variant}: navigation {label} correction", visits, "visits")

@@ -145,9 +145,8 @@ def run(context: ExperimentContext, disturbance: str, visits: int, disturb_after
         raise ValueError(f"unknown disturbance {disturbance!r}; known: {', '.join(DISTURBANCES)}")
     dx, dy, dtheta = DISTURBANCES[disturbance]
     config = TwinConfig(arena="rectangle", floor="tile", start_pose=(*START_XY, 0.0),
-                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode="long"))
+                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode="long"), keep_rounds=False)
     twin = context.make_twin(config, f"resync_{disturbance}")
-    twin.host.keep_rounds = False
     origin = (*(float(v) for v in twin.truth.xy), twin.truth.yaw)  # the odometry's frame, for scoring
     topomap = triangle_map()
     progress = context.progress_bar(f"resync-{disturbance}", visits, "visits")
