@@ -165,7 +165,7 @@ def replay(params: RobotParams, protocol: str, floor: str, case: str, time_s: np
         drive.append(twin.drive_chip.actual_position - drive0)
         steer.append(twin.steer_chip.actual_position - steer0)
 
-    twin.scheduler.every(twin.chip_period_s, record, "logs.replay", phase_s=twin.time_s)
+    twin.experimenter.every(twin.chip_period_s, record, "logs.replay", phase_s=twin.time_s)
     changes = np.nonzero(np.diff(command, prepend=np.nan))[0]
     for j, i in enumerate(changes):
         value = int(round(command[i]))

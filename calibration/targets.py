@@ -130,10 +130,10 @@ def measure_plant(params: RobotParams) -> tuple[float, float]:
     twin.run_for(0.1)
     twin.drive.idle()
     twin.drive_chip.write(Reg.MOTOR_COMMAND, 0x80 + 100)  # Init/Idle: the motor command port written directly
-    x0 = twin.truth.xy[0]
-    root = twin.truth.root_qpos_address
-    times, _, qpos = twin.run_traced(1.2)
-    xs = qpos[:, root] - x0
+    x0 = twin.experimenter.truth.xy[0]
+    trace = twin.experimenter.trace(1.2)
+    times = trace.times_s
+    xs = trace.x_m - x0
     t = np.asarray(times) - times[0]
     v = np.gradient(np.asarray(xs), t)
     v_ss = float(v[-150:].mean())
@@ -254,8 +254,7 @@ def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
     middles = []
     for turn in (STEER_TURN_DEG, -STEER_TURN_DEG):
         twin.steering.move_to(twin.steer_chip.command + round(turn * params.steering.counts_per_wheel_degree))
-        _, ctrl, _ = twin.run_traced(0.8)
-        torques = np.abs(ctrl[:, twin._a_steer])
+        torques = np.abs(twin.experimenter.trace(0.8).steer_torque_nm)
         moving = np.nonzero(torques > 0.005)[0]
         if len(moving) < 20:
             return 0.0

@@ -86,8 +86,8 @@ class SynchroDriveEnv(dm_env.Environment):
         self._head_target = robot.head_steps
         self.twin.eeruf.start(None)
         self.twin.run_for(self.control_period_s)  # a first sensing round before the first decision
-        self.task.begin(np.random.default_rng(int(task_seed)), tuple(float(v) for v in self.twin.truth.xy),
-                        float(self.twin.truth.yaw))
+        self.task.begin(np.random.default_rng(int(task_seed)), tuple(float(v) for v in self.twin.experimenter.truth.xy),
+                        float(self.twin.experimenter.truth.yaw))
         self._reset_next = False
         return dm_env.restart(self._observation())
 
@@ -113,7 +113,7 @@ class SynchroDriveEnv(dm_env.Environment):
         bumps_before = bin(robot.collision_bits).count("1")
         self.twin.run_for(self.control_period_s)
         new_bumps = max(0, bin(robot.collision_bits).count("1") - bumps_before)
-        score = self.task.score(tuple(float(v) for v in self.twin.truth.xy), new_bumps)
+        score = self.task.score(tuple(float(v) for v in self.twin.experimenter.truth.xy), new_bumps)
         observation = self._observation()
         if score.terminal:
             self._reset_next = True

@@ -76,7 +76,6 @@ from gymnasium import spaces
 
 from envs.dm import CONTROL_PERIOD_S, SynchroDriveEnv
 from envs.tasks import TASKS
-from twin.render import render_frame
 
 RENDER_SIZE = (480, 360)  # CHOSEN: width, height of an rgb_array frame
 IDS = {"SynchroDrive/ReachGoal-v0": "reach_goal", "SynchroDrive/Explore-v0": "explore"}
@@ -145,7 +144,7 @@ class SynchroDriveGym(gymnasium.Env):
             return None
         twin = self._env.twin
         width, height = RENDER_SIZE
-        return render_frame(twin.scene, twin.data, width=width, height=height, view="arena")
+        return twin.experimenter.render(width=width, height=height, view="arena")
 
     @property
     def twin(self):

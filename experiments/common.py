@@ -41,14 +41,14 @@ def trace_chip(twin: Twin, chip: HCTL1100, truth=None, start_s: float | None = N
             trace.truth_m.append(float(truth()))
 
     # just after the chips' own sample at the same instant (scheduled later, so run later)
-    twin.scheduler.every(twin.chip_period_s, record, f"trace.{chip.name}", phase_s=twin.time_s)
+    twin.experimenter.every(twin.chip_period_s, record, f"trace.{chip.name}", phase_s=twin.time_s)
     return trace
 
 
 def tyre_loads_n(twin: Twin, tyres: list[int], force: np.ndarray) -> np.ndarray:
     """The normal load (N) on each tyre geom of ``tyres`` from its contacts with the world's
     geoms (the floor), MuJoCo's contact forces (ground truth); ``force`` is scratch space (6)."""
-    model, data = twin.model, twin.data
+    model, data = twin.experimenter.truth.model, twin.experimenter.truth.data
     loads = np.zeros(len(tyres))
     for i in range(data.ncon):
         contact = data.contact[i]

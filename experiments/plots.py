@@ -34,8 +34,8 @@ def draw_topomap(ax, topomap, origin_xy: tuple[float, float], lw: float = 0.8, m
 def plot_paths(path: Path, twin, corners: list, rounds, title: str) -> Path:
     """Ground truth against odometry, and the accepted sonar echoes placed by the host's estimate."""
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
-    draw_arena(ax, twin.scene.arena)
-    sx, sy, _ = twin.scene.arena.start_pose
+    draw_arena(ax, twin.experimenter.arena)
+    sx, sy, _ = twin.experimenter.arena.start_pose
     truth = [[sx, sy]] + [[sx + c.truth_m[0], sy + c.truth_m[1]] for c in corners]
     odo = [[sx, sy]] + [[sx + c.odometry_m[0], sy + c.odometry_m[1]] for c in corners]
     ax.plot(*zip(*truth), "k-o", label="ground truth (corners)")

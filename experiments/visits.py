@@ -14,13 +14,13 @@ def truth_scorer(twin, rows: list[dict], origin: tuple[float, float, float] | No
     """A visit callback that scores each visit against the ground truth in the frame of the
     odometry's start, ``origin`` = (x, y, yaw) in the world (default: where the robot is now),
     never seen by the robot, and appends the row to ``rows``."""
-    sx, sy, syaw = origin if origin is not None else (*(float(v) for v in twin.truth.xy), twin.truth.yaw)
+    sx, sy, syaw = origin if origin is not None else (*(float(v) for v in twin.experimenter.truth.xy), twin.experimenter.truth.yaw)
 
     def score(v: Visit) -> None:
-        tx, ty = twin.truth.xy
+        tx, ty = twin.experimenter.truth.xy
         c, s = math.cos(-syaw), math.sin(-syaw)
         rx, ry = c * (tx - sx) - s * (ty - sy), s * (tx - sx) + c * (ty - sy)
-        true_theta = math.degrees((twin.truth.yaw - syaw + math.pi) % (2 * math.pi) - math.pi)
+        true_theta = math.degrees((twin.experimenter.truth.yaw - syaw + math.pi) % (2 * math.pi) - math.pi)
         rows.append({**asdict(v), "estimated_error_m": v.estimated_error_m,
                      "true_error_m": math.hypot(v.estimated_x_m - rx, v.estimated_y_m - ry),
                      "true_angle_error_deg": (v.estimated_theta_deg - true_theta + 180.0) % 360.0 - 180.0})

@@ -123,7 +123,7 @@ def test_observations_are_the_robots_own(task):
     # observation; an observation drawn from the truth would move with it.
     before = {name: value.copy() for name, value in env._observation().items()}
     truth = (*env.twin.truth.xy, env.twin.truth.yaw)
-    env.twin.displace_robot(0.2, -0.22, math.radians(40))
+    env.twin.experimenter.displace_robot(0.2, -0.22, math.radians(40))
     assert np.hypot(env.twin.truth.xy[0] - truth[0], env.twin.truth.xy[1] - truth[1]) > 0.29
     after = env._observation()
     assert set(after) == set(before) and all(np.array_equal(after[name], before[name]) for name in before)

@@ -30,7 +30,7 @@ def test_the_loop_clocks_the_same_chip_code_the_register_tests_check():
     every register of both chips ends the same."""
     twin = _moving_twin()
     start = twin.data.qpos.copy()
-    _, _, qpos = twin.run_traced(1.0)
+    _, _, qpos = twin.experimenter.trace(1.0)
     drive, steering = HCTL1100("drive"), HCTL1100("steering")
     MotionController(drive).initialise("3")
     MotionController(steering).initialise_stepper(align=False)

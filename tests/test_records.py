@@ -136,7 +136,7 @@ def _drive_trace(change=None, seconds: float = 0.3) -> np.ndarray:
     twin = _busy_twin()
     if change is not None:
         change(twin)
-    _, ctrl, qpos = twin.run_traced(seconds)
+    _, ctrl, qpos = twin.experimenter.trace(seconds)
     return np.hstack([ctrl, qpos])
 
 

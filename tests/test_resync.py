@@ -64,7 +64,7 @@ def test_the_robot_is_displaced_without_the_encoders_seeing_it():
     twin.run_for(0.2)
     counts = (twin.drive_chip.actual_position, twin.steer_chip.actual_position)
     x0, y0 = twin.truth.xy
-    twin.displace_robot(0.5, -0.2, math.radians(30))
+    twin.experimenter.displace_robot(0.5, -0.2, math.radians(30))
     twin.run_for(0.3)
     x, y = twin.truth.xy
     assert (x - x0, y - y0) == pytest.approx((0.5, -0.2), abs=0.005)

@@ -81,7 +81,7 @@ def bench_round(seconds: float, recording_dir: Path, index: int, params: RobotPa
     recorded_wall = _timed(lambda: (recorded.run_for(seconds), recorder.close()))
 
     traced = _scenario(params=params)
-    _, torques, _ = traced.run_traced(seconds)
+    _, torques, _ = traced.experimenter.trace(seconds)
     model = traced.model
     data = traced.scene.make_data()
     steps = len(torques)

@@ -205,8 +205,8 @@ class Recorder:
                                              phase_s=now + 1.0 / PATH_RATE_HZ, observer=True)]
         self._beams: dict[int, list[tuple]] = {}  # sensor -> (time, length, colour, radius, echo)
         self._buffered_readings = 0
-        twin.reading_listeners.append(self._on_reading)
-        twin.magnetometer_listeners.append(self._on_magnetometer)
+        twin.experimenter.readings.subscribe(self._on_reading)
+        twin.experimenter.magnetometer_counts.subscribe(self._on_magnetometer)
         self._log_poses()
 
     def _time(self) -> None:

@@ -5,7 +5,7 @@ model's motor shafts; the chips sample every second step (2.048 ms); the sonar f
 EERUF times; the magnetometer counts over its 40 ms window; the host's odometry interrupt and
 behaviour loop run when they are due. The per-step work runs in the compiled inner loop
 (twin/inner_loop.py), which returns to Python only when something is due there. Ground truth
-(:attr:`Twin.truth`) is kept apart from the host's information. A MuJoCo warning or a
+(``twin.experimenter.truth``) is kept apart from the host's information. A MuJoCo warning or a
 non-finite state stops the run with :class:`TwinNumericalError` naming the time and the cause.
 """
 
@@ -31,6 +31,7 @@ from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
 from controllers.compiled import new_record, record_array
 from twin import inner_loop as loop
+from twin.experimenter import Experimenter
 from twin.host import HEAD_STEP_RATE_STEPS_PER_S, Host
 from twin.mujoco_c import mj_views
 from twin.robot import RobotConstants, RobotInterface
@@ -125,7 +126,8 @@ def _checked_start(pose, arena) -> tuple[float, float, float]:
 
 
 class GroundTruth:
-    """What really happened, for scoring and logging only; the host never reads it."""
+    """What really happened, for scoring and logging only; the host never reads it
+    (``twin.experimenter.truth``)."""
 
     def __init__(self, twin: "Twin"):
         self._twin = twin
@@ -149,6 +151,24 @@ class GroundTruth:
     @property
     def speed(self) -> float:
         return float(np.linalg.norm(self._twin.data.qvel[0:2]))
+
+    @property
+    def patch_torque_nm(self) -> np.ndarray:
+        """The tyres' contact patches' torques about the vertical (N m, one per patched tyre)."""
+        return self._twin.tyre_patches.torque_nm
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The physics' model, for measurements the readings above do not name (a joint's
+        address, a geom's id); read it, never change it."""
+        return self._twin.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The physics' state now (joint angles, body frames, contacts), for measurements the
+        readings above do not name; read it, never change it (``displace_robot`` moves the
+        robot)."""
+        return self._twin.data
 
 
 class Twin:
@@ -196,11 +216,10 @@ class Twin:
         self.eeruf = EERUF(self.scheduler, self.sonar, lambda: self.data, config.eeruf, self.host.velocity,
                            self.host.sensor_axis_angle, self._on_round, self._on_reading, note_poses=True)
         self.truth = GroundTruth(self)
+        self.experimenter = Experimenter(self, self.truth)
         self.robot = RobotInterface(self.host, lambda: self.time_s, self.step_head, self.read_magnetometer,
                                     RobotConstants.from_params(params, config.eeruf.mode))
         self.round_listeners: list[Callable] = []
-        self.reading_listeners: list[Callable] = []
-        self.magnetometer_listeners: list[Callable[[int, int], None]] = []
 
         m = self.model
         self._a_drive, self._a_steer, self._a_head = (m.actuator(n).id for n in ("drive_motor", "steer_motor", "head_motor"))
@@ -339,32 +358,15 @@ class Twin:
             if poll_s is not None:
                 Scheduler.cancel(poll)
 
-    def run_traced(self, seconds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _run_traced(self, seconds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Run ``seconds`` recording every physics step: the times after each step (s), the
-        controls (the motor torques, steps x nu) and ``qpos`` (steps x nq)."""
-        steps = self._steps_in(seconds, "run_traced's seconds")
+        controls (the motor torques, steps x nu) and ``qpos`` (steps x nq); the experimenter's
+        ``trace`` names their columns."""
+        steps = self._steps_in(seconds, "trace's seconds")
         t0 = self.scheduler.steps
         ctrl, qpos = np.zeros((steps, self.model.nu)), np.zeros((steps, self.model.nq))
         self._advance(t0 + steps, trace=(ctrl, qpos))
         return (t0 + np.arange(1, steps + 1)) * self.model.opt.timestep, ctrl, qpos
-
-    # ------------------------------------------------------------ the experimenter
-
-    def displace_robot(self, dx_m: float = 0.0, dy_m: float = 0.0, dyaw_rad: float = 0.0) -> None:
-        """The experimenter lifts the robot, moves it by (dx, dy) and turns it by dyaw about its
-        own vertical axis, and puts it down at rest (§8.2's disturbances): every joint inside
-        the robot keeps its angle, so no encoder sees it."""
-        root = self.truth.root_qpos_address
-        dof = int(self.model.joint("root").dofadr[0])
-        q = self.data.qpos
-        q[root] += dx_m
-        q[root + 1] += dy_m
-        turned = np.zeros(4)
-        mujoco.mju_mulQuat(turned, np.array([math.cos(dyaw_rad / 2), 0.0, 0.0, math.sin(dyaw_rad / 2)]),
-                           q[root + 3:root + 7].copy())
-        q[root + 3:root + 7] = turned
-        self.data.qvel[dof:dof + 6] = 0.0
-        mujoco.mj_forward(self.model, self.data)
 
     # ------------------------------------------------------------------ head
 
@@ -389,8 +391,7 @@ class Twin:
         def finish(t: float) -> None:
             field_mid = 0.5 * (start_field + self._field_at_sensors())
             counts = self.magnetometer.counts(field_mid)
-            for listener in self.magnetometer_listeners:
-                listener(*counts)
+            self.experimenter.magnetometer_counts.publish(*counts)
             on_counts(*counts)
 
         self.scheduler.after(window, finish, "magnetometer.window")
@@ -407,5 +408,4 @@ class Twin:
             listener(sensing_round)
 
     def _on_reading(self, reading, accepted) -> None:
-        for listener in self.reading_listeners:
-            listener(reading, accepted)
+        self.experimenter.readings.publish(reading, accepted)

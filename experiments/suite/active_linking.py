@@ -75,7 +75,7 @@ def section(r: ActiveLinkingResult) -> list[str]:
            report=section)
 def run(context: ExperimentContext, variant: str, mapping_s: float) -> ActiveLinkingResult:
     mapping, mapper, twin = run_variant(context, variant, mapping_s)
-    arena = twin.scene.arena
+    arena = twin.experimenter.arena
     start = arena.start_pose[:2]
     before = copy.deepcopy(mapper.map)
     after = copy.deepcopy(mapper.map)

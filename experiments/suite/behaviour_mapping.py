@@ -66,7 +66,7 @@ def run_variant(context: ExperimentContext, variant: str, seconds: float,
     mapper = BehaviourMapper(twin.robot, delta, arena, seed=context.seed)
     twin.robot.install(mapper)
     truth = []
-    twin.scheduler.every(0.5, lambda t: truth.append(tuple(twin.truth.xy)), "truth.path", phase_s=0.0)
+    twin.experimenter.every(0.5, lambda t: truth.append(tuple(twin.experimenter.truth.xy)), "truth.path", phase_s=0.0)
     twin.eeruf.start(None)
     progress = context.progress_bar(f"behaviour-mapping-{variant}", seconds)
     twin.run_for(seconds, progress)
@@ -78,14 +78,14 @@ def run_variant(context: ExperimentContext, variant: str, seconds: float,
                             float(sum(math.dist(a, b) for a, b in zip(truth, truth[1:]))),
                             [GrowthPoint(**h) for h in mapper.history[::8]])
     _plot(context.out_dir / f"map_{variant}.png", twin, mapper, truth)
-    start_xy = twin.scene.arena.start_pose[:2]
-    plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.scene.arena, mapper.snapshots, start_xy,
+    start_xy = twin.experimenter.arena.start_pose[:2]
+    plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.experimenter.arena, mapper.snapshots, start_xy,
                     f"Behaviour-based mapping ({variant}): the map's growth (compare Figs 8.9-8.20)")
-    plot_node_fields(context.out_dir / f"field_{variant}.png", twin.scene.arena, mapper.map, start_xy,
+    plot_node_fields(context.out_dir / f"field_{variant}.png", twin.experimenter.arena, mapper.map, start_xy,
                      f"The magnetic field stored at the nodes ({variant}; compare Fig 8.14)")
     rec = context.recording_of(twin)
     if rec is not None:  # the map beside the robot in the twin's recording
-        log_map_growth(rec, "/world/map", mapper.snapshots, twin.scene.arena.start_pose[:2])
+        log_map_growth(rec, "/world/map", mapper.snapshots, twin.experimenter.arena.start_pose[:2])
     return metrics, mapper, twin
 
 
@@ -122,8 +122,8 @@ def _plot(path, twin, mapper: BehaviourMapper, truth) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
-    draw_arena(ax, twin.scene.arena)
-    sx, sy, _ = twin.scene.arena.start_pose
+    draw_arena(ax, twin.experimenter.arena)
+    sx, sy, _ = twin.experimenter.arena.start_pose
     m = mapper.map
     draw_topomap(ax, m, (sx, sy), label=f"map: {len(m.nodes)} nodes (odometric positions)")
     for node_id, (vx, vy) in mapper.vectors.items():

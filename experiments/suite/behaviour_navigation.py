@@ -86,7 +86,7 @@ def run(context: ExperimentContext, variant: str, mapping_s: float, visits_per_b
         raise ValueError(f"unknown variant {variant!r}; known: {', '.join(VARIANTS)}")
     mapping, mapper, twin = run_variant(context, variant, mapping_s)
     saved = context.out_dir / f"map_{variant}.json"
-    topomap = TopoMap.load(saved, arena=twin.scene.arena.name)
+    topomap = TopoMap.load(saved, arena=twin.experimenter.arena.name)
     made = MapMade(mapping.nodes, mapping.links, mapping.triangles, mapping.coverage, mapping.sim_time_s)
     if variant == "rect":
         runs, endings = _least_visited_blocks(context, twin, topomap, visits_per_block)
@@ -106,7 +106,7 @@ def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap,
                           block: int) -> tuple[dict[str, list[dict]], dict[str, str]]:
     """Navigation mode straight after the mapping, on the same twin: a block without correction
     (ended early by a collision, as the thesis's runs were), then ``block`` visits with it."""
-    start = twin.scene.arena.start_pose
+    start = twin.experimenter.arena.start_pose
     rows: list[dict] = []
     switch = [block]  # the visits made without correction
     robot = NodeVisitor(twin.robot, topomap, least_visited, 2 * block,
@@ -122,7 +122,7 @@ def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap,
         return robot.done or stalled(twin, robot, begun)
     twin.robot.install(robot)
     progress = context.progress_bar("behaviour-navigation-rect: least visited nodes", 2 * block, "visits")
-    twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=twin.time_s)
+    twin.experimenter.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=twin.time_s)
     twin.eeruf.start(None)
     twin.run_until(done, LIMIT_S)
     progress.done()
@@ -153,7 +153,7 @@ def _in_order_run(context: ExperimentContext, variant: str, topomap: TopoMap, k:
     twin.robot.install(robot)
     label = "with" if k > 0 else "without"
     progress = context.progress_bar(f"behaviour-navigation-{variant}: {label} correction", visits, "visits")
-    twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
+    twin.experimenter.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
     twin.eeruf.start(None)
     ended = run_navigation(twin, robot, k > 0, LIMIT_S)
     progress.done()

@@ -162,23 +162,23 @@ def explore_twin(context: ExperimentContext, linking: bool, seconds: float) -> T
     truth: list[tuple[float, float]] = []
 
     def watch(now: float) -> None:  # the experimenter's: the map at the snapshot times, the path
-        truth.append(tuple(float(v) for v in twin.truth.xy))
+        truth.append(tuple(float(v) for v in twin.experimenter.truth.xy))
         for t in SNAPSHOTS_S:
             if t not in snapshots and now >= t - 1e-9 and mapper.map.nodes:
                 snapshots[t] = copy.deepcopy(mapper.map)
 
-    twin.scheduler.every(0.25, watch, "snapshots", phase_s=0.0)
+    twin.experimenter.every(0.25, watch, "snapshots", phase_s=0.0)
     if linking:  # the robot's own software, every 50 s
-        twin.scheduler.every(LINK_EVERY_S, lambda now: added.extend((now, e) for e in active_link(mapper.map)),
+        twin.experimenter.every(LINK_EVERY_S, lambda now: added.extend((now, e) for e in active_link(mapper.map)),
                              "active_linking", phase_s=LINK_EVERY_S)
     progress = context.progress_bar("ch5 objects on the twin" + (" with active linking" if linking else ""), seconds)
-    twin.scheduler.every(1.0, progress, "progress", phase_s=0.0)
+    twin.experimenter.every(1.0, progress, "progress", phase_s=0.0)
     twin.eeruf.start(None)
     twin.run_for(seconds)
     watch(seconds)  # the last snapshot, at the end of the run
     progress.done()
     twin.eeruf.stop()
-    arena = twin.scene.arena
+    arena = twin.experimenter.arena
     out = TwinRun(**vars(_map_metrics(mapper.map)),
                   snapshots={f"{t:g}": _map_metrics(m) for t, m in sorted(snapshots.items())},
                   collisions=mapper.collisions, sim_time_s=twin.time_s,

@@ -140,11 +140,11 @@ def run(context: ExperimentContext, seconds: float) -> Compare2DResult:
 
     def listen(t) -> None:  # the experimenter's: EERUF's valid readings, the true path
         t.round_listeners.append(count)
-        t.scheduler.every(0.5, lambda now: truth.append(tuple(float(v) for v in t.truth.xy)), "truth.path", phase_s=0.0)
+        t.experimenter.every(0.5, lambda now: truth.append(tuple(float(v) for v in t.experimenter.truth.xy)), "truth.path", phase_s=0.0)
 
     twin_metrics, mapper, twin = behaviour_mapping.run_variant(context, "rect", seconds, listen=listen)
-    sx, sy, _ = twin.scene.arena.start_pose
-    tx, ty = twin.truth.xy
+    sx, sy, _ = twin.experimenter.arena.start_pose
+    tx, ty = twin.experimenter.truth.xy
     o = twin.robot.odometry
     tm = twin_metrics
     twin_side = MappingOn(tm.nodes, tm.links, tm.triangles, tm.coverage, tm.collisions, tm.path_length_m,
@@ -160,7 +160,7 @@ def _plot(path, sim: Simulator2D, explorer: Explorer, origin, twin, mapper, trut
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    arena = twin.scene.arena
+    arena = twin.experimenter.arena
     sx, sy, _ = arena.start_pose
     fig, axes = plt.subplots(1, 2, figsize=(11, 5.5))
     p = np.array(sim.path) - np.array(origin)

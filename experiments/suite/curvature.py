@@ -90,15 +90,15 @@ def drive_once(context: ExperimentContext, direction_deg: float, distance_m: flo
                                 MAX_VELOCITY_REG)
     pen, centres, headings, loads = [], [], [], []
     side = math.radians(direction_deg) - math.pi / 2  # the pen on the robot's right of its travel
-    model, data = twin.model, twin.data
+    model, data = twin.experimenter.truth.model, twin.experimenter.truth.data
     bodies = [model.body(f"wheel_{k}").id for k in WHEELS]
     axles = [model.joint(f"wheel_{k}").id for k in WHEELS]
     tyres = [model.geom(f"wheel_contact_{k}").id for k in WHEELS]
     floor_geom = model.geom("floor").id
 
     def record(t: float) -> None:
-        yaw = twin.truth.yaw
-        x, y = twin.truth.xy
+        yaw = twin.experimenter.truth.yaw
+        x, y = twin.experimenter.truth.xy
         pen.append((x + PEN_OFFSET_M * math.cos(yaw + side), y + PEN_OFFSET_M * math.sin(yaw + side)))
         centres.append([data.xpos[b, :2].copy() for b in bodies])
         travel = (math.cos(yaw + math.radians(direction_deg)), math.sin(yaw + math.radians(direction_deg)))
@@ -110,7 +110,7 @@ def drive_once(context: ExperimentContext, direction_deg: float, distance_m: flo
         headings.append(heading)
         loads.append([tyre_normal_n(model, data, g, floor_geom) for g in tyres])
 
-    twin.scheduler.every(0.05, record, "pen", phase_s=twin.time_s)
+    twin.experimenter.every(0.05, record, "pen", phase_s=twin.time_s)
     twin.run_until(lambda: not twin.drive.read_status().profile_running, 60.0, poll_s=twin.chip_period_s)
     n = len(pen)
     middle = slice(max(2, n // 5), n - max(2, n // 5))  # between the fifths that set the path's direction

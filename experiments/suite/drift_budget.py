@@ -112,8 +112,8 @@ def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -
     visits = rounds * len(nodes) + 1
     robot = NodeVisitor(twin.robot, topomap, in_turn(nodes[1:] + nodes[:1]), visits, lambda v: (0.0, 0.0),
                         max_speed_m_s=SPEED_M_S, survey=set(nodes))
-    sx, sy = (float(v) for v in twin.truth.xy)
-    syaw = twin.truth.yaw
+    sx, sy = (float(v) for v in twin.experimenter.truth.xy)
+    syaw = twin.experimenter.truth.yaw
     twin.robot.install(robot)
     twin.eeruf.start(None)
     try:
@@ -123,9 +123,9 @@ def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -
                      round(twin.time_s, 3))
     twin.eeruf.stop()
     o = twin.robot.odometry
-    tx, ty = (float(v) for v in twin.truth.xy)
+    tx, ty = (float(v) for v in twin.experimenter.truth.xy)
     position = math.hypot(o.x_m - (tx - sx), o.y_m - (ty - sy))
-    heading = abs(math.degrees((o.theta_rad - (twin.truth.yaw - syaw) + math.pi) % (2 * math.pi) - math.pi))
+    heading = abs(math.degrees((o.theta_rad - (twin.experimenter.truth.yaw - syaw) + math.pi) % (2 * math.pi) - math.pi))
     distance = max(o.distance_m, 1e-9)
     return Drift(path, cause, len(robot.visits), o.distance_m, position, heading, position / distance,
                  heading / distance)

@@ -89,7 +89,7 @@ def run(context: ExperimentContext, side_m: float) -> DriveSquareResult:
     expected_s = 4 * (side / 0.2 + 2.5)
     progress = context.progress_bar("drive-square", expected_s)
     corners = []
-    start_truth = twin.truth.xy
+    start_truth = twin.experimenter.truth.xy
     for k in range(4):
         steer_to(twin, 90.0 * k)
         target = twin.drive.read_command_position() + round(side * counts_per_m)
@@ -100,18 +100,18 @@ def run(context: ExperimentContext, side_m: float) -> DriveSquareResult:
         twin.run_for(0.05)
         progress(twin.time_s)
         o = twin.robot.odometry
-        xy = twin.truth.xy - start_truth
+        xy = twin.experimenter.truth.xy - start_truth
         corners.append(Corner((float(xy[0]), float(xy[1])), (o.x_m, o.y_m)))
     twin.eeruf.stop()
     progress.done()
 
     o = twin.robot.odometry
-    truth = twin.truth.xy - start_truth
+    truth = twin.experimenter.truth.xy - start_truth
     readings = [r for rnd in rounds for r in rnd.raw]
     judged = [v for rnd in rounds[1:] for v, r in zip(rnd.valid, rnd.ranges_m) if r is not None]
     metrics = DriveSquareResult(
         side, twin.time_s, corners, float(np.linalg.norm(truth)), float(math.hypot(o.x_m - truth[0], o.y_m - truth[1])),
-        math.degrees(twin.truth.yaw), len(rounds), len(readings),
+        math.degrees(twin.experimenter.truth.yaw), len(rounds), len(readings),
         float(np.mean([r.range_m is None for r in readings])) if readings else None,
         float(1 - np.mean(judged)) if judged else None,
         [MagnetometerReading(t, int(a), int(b)) for t, a, b in fields])

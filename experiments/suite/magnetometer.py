@@ -87,7 +87,7 @@ def _sweep_and_calibrate(context: ExperimentContext) -> tuple[MagnetometerResult
                                         start_pose=(0.0, 0.0, math.radians(PLACEMENT_YAW_DEG))), "magnetometer")
     head = twin.head_driver
     # home the head to its limit (the infrared pair at the end of its travel)
-    while not twin.encoders.head_at_limit(twin.data):
+    while not twin.encoders.head_at_limit(twin.experimenter.truth.data):
         head.step(-1)
         twin.run_for(STEP_RATE_S)
         if head.step_index < -300:
@@ -110,9 +110,9 @@ def _sweep_and_calibrate(context: ExperimentContext) -> tuple[MagnetometerResult
         counts_a.append(a)
         counts_b.append(b)
         angles.append(lower + math.radians(twin.params.head_degrees_per_step()) * head.step_index)
-        x, y = twin.truth.xy
-        world = twin.magnetometer.lab_field(x, y)
-        true_phi.append(math.atan2(world[1], world[0]) - twin.truth.head_world_angle)
+        x, y = twin.experimenter.truth.xy
+        world = twin.experimenter.field_at(x, y)
+        true_phi.append(math.atan2(world[1], world[0]) - twin.experimenter.truth.head_world_angle)
         head.energise()
         progress(twin.time_s)
     progress.done()

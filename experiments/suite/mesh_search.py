@@ -81,10 +81,10 @@ def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tup
     robot = SearchBehaviour(twin.robot, spacing, clearance, twin.config.arena)
     twin.robot.install(robot)
     truth: list[tuple[float, float]] = []
-    twin.scheduler.every(0.5, lambda t: truth.append(tuple(twin.truth.xy)), "truth.path", phase_s=0.0)
+    twin.experimenter.every(0.5, lambda t: truth.append(tuple(twin.experimenter.truth.xy)), "truth.path", phase_s=0.0)
     twin.eeruf.start(None)
     progress = context.progress_bar(f"mesh-search-{variant}: mapping", limit)
-    twin.scheduler.every(1.0, progress, "progress", phase_s=0.0)
+    twin.experimenter.every(1.0, progress, "progress", phase_s=0.0)
     twin.run_until(lambda: robot.search.complete, limit)
     progress.done()
     twin.eeruf.stop()
@@ -93,14 +93,14 @@ def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tup
     metrics = SearchedMap(len(search.map.nodes), len(search.map.links), len(search.map.triangles), search.complete,
                           sum(c.status == OBJECT_IN_THE_WAY for c in search.candidates.values()),
                           len(search.potential()), twin.time_s, spacing, clearance, search.log.collisions)
-    start_xy = twin.scene.arena.start_pose[:2]
-    plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.scene.arena, robot.snapshots, start_xy,
+    start_xy = twin.experimenter.arena.start_pose[:2]
+    plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.experimenter.arena, robot.snapshots, start_xy,
                     f"Exhaustive mesh search ({variant}): the map's growth (compare Figs 8.21-8.31)")
-    plot_node_fields(context.out_dir / f"field_{variant}.png", twin.scene.arena, search.map, start_xy,
+    plot_node_fields(context.out_dir / f"field_{variant}.png", twin.experimenter.arena, search.map, start_xy,
                      f"The magnetic field stored at the nodes ({variant}; compare Fig 8.27)")
     rec = context.recording_of(twin)
     if rec is not None:  # the map growing beside the robot in the twin's recording
-        log_map_growth(rec, "/world/map", robot.snapshots, twin.scene.arena.start_pose[:2])
+        log_map_growth(rec, "/world/map", robot.snapshots, twin.experimenter.arena.start_pose[:2])
     return metrics, search, truth, twin
 
 
@@ -116,7 +116,7 @@ def navigate(context: ExperimentContext, variant: str, topomap: TopoMap, k: floa
     twin.eeruf.start(None)
     label = "with" if k > 0 else "without"
     progress = context.progress_bar(f"mesh-search-{variant}: navigation {label} correction", visits, "visits")
-    twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
+    twin.experimenter.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
     ended = run_navigation(twin, robot, k > 0, NAVIGATION_LIMIT_S)
     progress.done()
     twin.eeruf.stop()
@@ -186,7 +186,7 @@ def _plot_map(path, twin, search: MeshSearch, truth) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
-    draw_arena(ax, twin.scene.arena)
+    draw_arena(ax, twin.experimenter.arena)
     sx, sy = truth[0] if truth else (0.0, 0.0)
     m = search.map
     draw_topomap(ax, m, (sx, sy), ms=3, label=f"map: {len(m.nodes)} nodes (odometric positions)")

@@ -5,7 +5,7 @@ magnetometer at the start, drives to the second and third vertices doing the sam
 Then it visits the nodes in turn, correcting after each visit with K_xy = K_theta = 0.5
 (navigation/onboard/visiting.py). After the 15th visit, back at the start, the experimenter lifts the
 robot and moves it 50 cm up and 50 cm right (translation), turns it 45 degrees anticlockwise
-(rotation), or both, so that no encoder sees it (Twin.displace_robot); 45 visits in all. The
+(rotation), or both, so that no encoder sees it (twin.experimenter.displace_robot); 45 visits in all. The
 corrections per visit show the map pulling the estimate back onto the world; the ground truth
 scores the end.
 """
@@ -147,11 +147,11 @@ def run(context: ExperimentContext, disturbance: str, visits: int, disturb_after
     config = TwinConfig(arena="rectangle", floor="tile", start_pose=(*START_XY, 0.0),
                         eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode="long"), keep_rounds=False)
     twin = context.make_twin(config, f"resync_{disturbance}")
-    origin = (*(float(v) for v in twin.truth.xy), twin.truth.yaw)  # the odometry's frame, for scoring
+    origin = (*(float(v) for v in twin.experimenter.truth.xy), twin.experimenter.truth.yaw)  # the odometry's frame, for scoring
     topomap = triangle_map()
     progress = context.progress_bar(f"resync-{disturbance}", visits, "visits")
     visited = [0]
-    twin.scheduler.every(1.0, lambda t: progress(visited[0]), "progress", phase_s=0.0)
+    twin.experimenter.every(1.0, lambda t: progress(visited[0]), "progress", phase_s=0.0)
     twin.eeruf.start(None)
 
     survey = NodeVisitor(twin.robot, topomap, in_turn([0, 1, 2, 0]), 4, lambda v: (0.0, 0.0),
@@ -167,7 +167,7 @@ def run(context: ExperimentContext, disturbance: str, visits: int, disturb_after
         score(visit)
         visited[0] = visit.visit
         if visit.visit == disturb_after:
-            twin.displace_robot(dx, dy, math.radians(dtheta))
+            twin.experimenter.displace_robot(dx, dy, math.radians(dtheta))
 
     robot = NodeVisitor(twin.robot, topomap, in_turn([1, 2, 0]), visits, lambda v: (K_CORRECTION, K_CORRECTION),
                         on_visit=on_visit, max_speed_m_s=SPEED_M_S)

@@ -79,8 +79,8 @@ def _step_on_twin(context: ExperimentContext, case: str, seconds: float, floor: 
     twin.run_for(0.2)
     counts_per_m = twin.params.odometry.counts_per_m
     start = twin.drive.read_position()
-    x0 = twin.truth.xy[0]
-    trace = trace_chip(twin, twin.drive_chip, truth=lambda: twin.truth.xy[0] - x0)
+    x0 = twin.experimenter.truth.xy[0]
+    trace = trace_chip(twin, twin.drive_chip, truth=lambda: twin.experimenter.truth.xy[0] - x0)
     twin.drive.move_to(start + round(STEP_M * counts_per_m))
     twin.run_for(seconds)
     a = trace.arrays()

@@ -241,12 +241,12 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
     twin.run_for(SETTLE_S)
     if not loop_on:
         twin.drive.idle()  # the experimenter unpowers the drive: Init/Idle, motor command zero
-    m, p = twin.model, twin.params
+    m, p = twin.experimenter.truth.model, twin.params
     address = {name: int(m.joint(name).qposadr[0]) for name in ("drive_shaft_1", "drive_motor", "odometry_wheel",
                                                                   "steer_1")}
     tyres = [m.geom(geom).id for geom, _, _ in PATCH_TYRES]  # the drive wheels, then the odometry wheel
-    start = {name: float(twin.data.qpos[a]) for name, a in address.items()}
-    yaw0, xy0, count0 = twin.truth.yaw, twin.truth.xy, twin.drive_chip.actual_position
+    start = {name: float(twin.experimenter.truth.data.qpos[a]) for name, a in address.items()}
+    yaw0, xy0, count0 = twin.experimenter.truth.yaw, twin.experimenter.truth.xy, twin.drive_chip.actual_position
     radius_mm = 1000 * p.odometry.rolling_radius_m
     force = np.zeros(6)
     samples: dict[str, list[float]] = {name: [] for name in ("time_s", *TRACES)}
@@ -255,27 +255,27 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
     # the drive wheels' sliding grip at the turn's start, on the twin's own floor (a run's override
     # may change it), its lever the steering axes' circle
     loads = tyre_loads_n(twin, tyres, force)[:-1]
-    grip = twin.scene.floor.friction[0] * float(loads.sum()) * p.wheel.triangle_radius_m
+    grip = twin.experimenter.floor.friction[0] * float(loads.sum()) * p.wheel.triangle_radius_m
 
     def watch(t: float) -> None:  # just after the chips' own sample at the same instant
-        q = twin.data.qpos
+        q = twin.experimenter.truth.data.qpos
         samples["time_s"].append(t - t0)
         samples["motor_command"].append(chip.motor_command)
         samples["error_counts"].append(chip.command - chip.actual_position)
-        samples["frame_yaw_deg"].append(math.degrees(math.remainder(twin.truth.yaw - yaw0, 2 * math.pi)))
-        samples["frame_shift_mm"].append(1000 * float(np.hypot(*(twin.truth.xy - xy0))))
+        samples["frame_yaw_deg"].append(math.degrees(math.remainder(twin.experimenter.truth.yaw - yaw0, 2 * math.pi)))
+        samples["frame_shift_mm"].append(1000 * float(np.hypot(*(twin.experimenter.truth.xy - xy0))))
         samples["odometry_counts"].append(chip.actual_position - count0)
         samples["odometry_mm"].append(radius_mm * (q[address["odometry_wheel"]] - start["odometry_wheel"]))
         samples["drive_motor_deg"].append(math.degrees(q[address["drive_motor"]] - start["drive_motor"]))
         samples["drive_shaft_deg"].append(math.degrees(q[address["drive_shaft_1"]] - start["drive_shaft_1"]))
         samples["steering_deg"].append(math.degrees(q[address["steer_1"]]))
         loads = tyre_loads_n(twin, tyres, force)
-        patch_torque[0] = max(patch_torque[0], abs(float(twin.tyre_patches.torque_nm.sum())))
+        patch_torque[0] = max(patch_torque[0], abs(float(twin.experimenter.truth.patch_torque_nm.sum())))
         samples["least_wheel_load_n"].append(float(loads[:-1].min()))
         samples["odometry_load_n"].append(float(loads[-1]))
 
     t0 = twin.time_s
-    twin.scheduler.every(twin.chip_period_s, watch, "turn.watch", phase_s=t0)
+    twin.experimenter.every(twin.chip_period_s, watch, "turn.watch", phase_s=t0)
     twin.steering.move_to(twin.steer_chip.command + round(TURN_DEG * p.steering.counts_per_wheel_degree))
     twin.run_for(record_s)
     trace = {name: np.asarray(values, dtype=float) for name, values in samples.items()}
