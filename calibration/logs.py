@@ -154,25 +154,25 @@ def replay(params: RobotParams, protocol: str, floor: str, case: str, time_s: np
     params = params.with_changes(drive={"supply_voltage_v": float(supply_v)})
     twin = Twin(TwinConfig(floor=floor, drive_case=case or "2"), params)
     twin.run_for(SETTLE_S)
-    drive0, steer0 = twin.drive_chip.actual_position, twin.steer_chip.actual_position
+    drive0, steer0 = twin.hardware.drive_chip.actual_position, twin.hardware.steer_chip.actual_position
     if protocol == "open-loop":
-        twin.drive.idle()
+        twin.hardware.drive.idle()
     times, drive, steer = [], [], []
     t0 = twin.time_s
 
     def record(t: float) -> None:
         times.append(t - t0)
-        drive.append(twin.drive_chip.actual_position - drive0)
-        steer.append(twin.steer_chip.actual_position - steer0)
+        drive.append(twin.hardware.drive_chip.actual_position - drive0)
+        steer.append(twin.hardware.steer_chip.actual_position - steer0)
 
     twin.experimenter.every(twin.chip_period_s, record, "logs.replay", phase_s=twin.time_s)
     changes = np.nonzero(np.diff(command, prepend=np.nan))[0]
     for j, i in enumerate(changes):
         value = int(round(command[i]))
         if protocol == "open-loop":
-            twin.drive_chip.write(Reg.MOTOR_COMMAND, (MOTOR_COMMAND_ZERO + value) & 0xFF)
+            twin.hardware.drive_chip.write(Reg.MOTOR_COMMAND, (MOTOR_COMMAND_ZERO + value) & 0xFF)
         else:
-            twin.drive.move_to(drive0 + value)
+            twin.hardware.drive.move_to(drive0 + value)
         until = time_s[changes[j + 1]] if j + 1 < len(changes) else time_s[-1] + twin.chip_period_s
         twin.run_for(max(0.0, until - (twin.time_s - t0)))
     at = np.clip(np.searchsorted(np.asarray(times), time_s, side="right") - 1, 0, len(times) - 1)

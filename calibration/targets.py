@@ -128,8 +128,8 @@ def measure_plant(params: RobotParams) -> tuple[float, float]:
     """Open loop at full PWM on tile: the robot's steady speed (m/s) and its time to 63% of it."""
     twin = Twin(TwinConfig(floor="tile"), params)
     twin.run_for(0.1)
-    twin.drive.idle()
-    twin.drive_chip.write(Reg.MOTOR_COMMAND, 0x80 + 100)  # Init/Idle: the motor command port written directly
+    twin.hardware.drive.idle()
+    twin.hardware.drive_chip.write(Reg.MOTOR_COMMAND, 0x80 + 100)  # Init/Idle: the motor command port written directly
     x0 = twin.experimenter.truth.xy[0]
     trace = twin.experimenter.trace(1.2)
     times = trace.times_s
@@ -253,7 +253,7 @@ def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
     twin.run_for(0.2)
     middles = []
     for turn in (STEER_TURN_DEG, -STEER_TURN_DEG):
-        twin.steering.move_to(twin.steer_chip.command + round(turn * params.steering.counts_per_wheel_degree))
+        twin.hardware.steering.move_to(twin.hardware.steer_chip.command + round(turn * params.steering.counts_per_wheel_degree))
         torques = np.abs(twin.experimenter.trace(0.8).steer_torque_nm)
         moving = np.nonzero(torques > 0.005)[0]
         if len(moving) < 20:

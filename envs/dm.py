@@ -84,7 +84,7 @@ class SynchroDriveEnv(dm_env.Environment):
         robot.install(self._on_round)  # the robot's software keeps the last sensor vector
         self._field = (0.0, 0.0)
         self._head_target = robot.head_steps
-        self.twin.eeruf.start(None)
+        self.twin.hardware.sensing.start(None)
         self.twin.run_for(self.control_period_s)  # a first sensing round before the first decision
         self.task.begin(np.random.default_rng(int(task_seed)), tuple(float(v) for v in self.twin.experimenter.truth.xy),
                         float(self.twin.experimenter.truth.yaw))

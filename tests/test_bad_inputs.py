@@ -147,7 +147,7 @@ def test_the_configuration_switches_the_hosts_memory_of_rounds_off():
     kept = {}
     for keep in (True, False):
         twin = Twin(TwinConfig(keep_rounds=keep))
-        twin.eeruf.start(None)
+        twin.hardware.sensing.start(None)
         twin.run_for(1.0)
         kept[keep] = len(twin.host.rounds)
     assert kept[True] >= 3 and kept[False] == 0

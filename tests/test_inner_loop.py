@@ -19,7 +19,7 @@ from twin.scheduler import Scheduler
 
 def _moving_twin(seed: int = 0) -> Twin:
     twin = Twin(TwinConfig(arena="rectangle", drive_case="3", start_pose=(-0.5, 0.0, 0.0), seed=seed))
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     twin.drive.trapezoidal_move(round(0.3 * twin.params.odometry.counts_per_m), 4, 5)
     twin.steering.move_to(450)  # 15 degrees of wheel while driving: both chips and both motors at work
     return twin

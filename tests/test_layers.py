@@ -188,7 +188,7 @@ def test_a_behaviour_runs_through_the_interface_alone():
     mapper = mapping.BehaviourMapper(twin.robot, 0.4, "rectangle")
     twin.robot.install(mapper)
     start = twin.truth.xy.copy()
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     twin.run_for(6.0)
     assert len(mapper.map.nodes) >= 3 and np.hypot(*(twin.truth.xy - start)) > 0.05
     twin.robot.install(None)

@@ -25,7 +25,7 @@ def resident_bytes() -> int:
 @pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="reads /proc (Linux)")
 def test_an_hour_of_the_twin_keeps_its_memory_flat():
     twin = Twin(TwinConfig(arena="rectangle", drive_case="3", start_pose=(-0.5, 0.0, 0.0)))
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     counts = round(0.8 * twin.params.odometry.counts_per_m)
     samples = []
     leg = 0
@@ -37,7 +37,7 @@ def test_an_hour_of_the_twin_keeps_its_memory_flat():
         twin.run_for(MINUTE_S / 6)
         if twin.time_s >= MINUTE_S * (len(samples) + 1):
             samples.append(resident_bytes())
-    assert twin.eeruf.rounds_done > 0.9 * SIMULATED_S / twin.config.eeruf.period_s
+    assert twin.hardware.sensing.rounds_done > 0.9 * SIMULATED_S / twin.config.eeruf.period_s
     assert twin.host.odometry.distance_m > 100.0
     first = samples[0]
     assert max(samples[1:]) <= (1 + GROWTH_ALLOWED) * first, [round(s / 2**20, 1) for s in samples]

@@ -132,10 +132,10 @@ def moving_rejection(compensate: bool, seconds: float = 4.0) -> float:
     twin = Twin(TwinConfig(arena="rectangle", start_pose=(-0.7, 0.0, 0.0),
                            eeruf=EERUFParams(period_s=0.2, compensate_velocity=compensate)))
     rounds = []
-    twin.round_listeners.append(rounds.append)
+    twin.hardware.sensing.rounds.subscribe(rounds.append)
     twin.drive.set_integral_velocity(4, acceleration_reg=32)  # 4 counts/sample = 0.18 m/s
     twin.run_for(1.0)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     twin.run_for(seconds)
     judged = [v for r in rounds[2:] for v, x in zip(r.valid, r.ranges_m) if x is not None]
     assert len(judged) > 50

@@ -169,7 +169,7 @@ class SynchroDrive:
             self._stream = self._recorder.rec
         self._resets += 1
         if s["sonar"]:
-            self._twin.eeruf.start(None)
+            self._twin.hardware.sensing.start(None)
         self._head_target = self._twin.head_driver.step_index
 
     def _end_episode(self, end_stream: bool) -> None:
@@ -288,7 +288,7 @@ class SynchroDrive:
         """Count for 40 ms (§6.4.7) and return the field along the head's two axes (Oe), by the
         robot's own calibration (§7.4)."""
         got: list[tuple[int, int]] = []
-        self.twin.read_magnetometer(lambda a, b: got.append((a, b)))
+        self.twin.hardware.read_magnetometer(lambda a, b: got.append((a, b)))
         self.twin.run_until(lambda: bool(got), 1.0, poll_s=0.005)
         a, b = got[0]
         return linearised_field_oe(a, "A"), linearised_field_oe(b, "B")

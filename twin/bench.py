@@ -47,7 +47,7 @@ def _replay(model_address, data_address, ctrl, torques) -> None:
 def _scenario(sonar: bool = True, params: RobotParams = DEFAULT_PARAMS) -> Twin:
     twin = Twin(TwinConfig(arena="rectangle", drive_case="3", start_pose=(-0.5, 0.0, 0.0)), params)
     if sonar:
-        twin.eeruf.start(None)
+        twin.hardware.sensing.start(None)
     twin.drive.trapezoidal_move(round(0.8 * twin.params.odometry.counts_per_m), 4, 5)
     return twin
 

@@ -32,6 +32,7 @@ from model.scene import Scene, chassis_yaw, load_scene
 from controllers.compiled import new_record, record_array
 from twin import inner_loop as loop
 from twin.experimenter import Experimenter
+from twin.hardware import Hardware, Head, Sensing
 from twin.host import HEAD_STEP_RATE_STEPS_PER_S, Host
 from twin.mujoco_c import mj_views
 from twin.robot import RobotConstants, RobotInterface
@@ -217,9 +218,10 @@ class Twin:
                            self.host.sensor_axis_angle, self._on_round, self._on_reading, note_poses=True)
         self.truth = GroundTruth(self)
         self.experimenter = Experimenter(self, self.truth)
-        self.robot = RobotInterface(self.host, lambda: self.time_s, self.step_head, self.read_magnetometer,
+        self.robot = RobotInterface(self.host, lambda: self.time_s, self.step_head, self._read_magnetometer,
                                     RobotConstants.from_params(params, config.eeruf.mode))
-        self.round_listeners: list[Callable] = []
+        self.hardware = Hardware(self, self.drive, self.steering, Sensing(self.eeruf),
+                                 Head(self.head_driver, lambda: self.encoders.head_at_limit(self.data)))
 
         m = self.model
         self._a_drive, self._a_steer, self._a_head = (m.actuator(n).id for n in ("drive_motor", "steer_motor", "head_motor"))
@@ -383,8 +385,9 @@ class Twin:
 
     # ------------------------------------------------------------- magnetometer
 
-    def read_magnetometer(self, on_counts: Callable[[int, int], None]) -> None:
-        """Start the 0.04 s counting window; ``on_counts(A, B)`` when it ends (§6.4.7)."""
+    def _read_magnetometer(self, on_counts: Callable[[int, int], None]) -> None:
+        """Start the 0.04 s counting window; ``on_counts(A, B)`` when it ends (§6.4.7): the
+        robot's ``read_magnetometer`` and the bench's."""
         window = self.config.magnetometer.window_s
         start_field = self._field_at_sensors()
 
@@ -404,8 +407,7 @@ class Twin:
 
     def _on_round(self, sensing_round) -> None:
         self.host.on_round(sensing_round)
-        for listener in self.round_listeners:
-            listener(sensing_round)
+        self.hardware.sensing.rounds.publish(sensing_round)
 
     def _on_reading(self, reading, accepted) -> None:
         self.experimenter.readings.publish(reading, accepted)

@@ -24,10 +24,10 @@ def compile_kernels() -> float:
     """Run the short drive that compiles (or loads) every kernel; returns its wall time (s)."""
     start = time.perf_counter()
     twin = Twin(TwinConfig(arena="rectangle", floor="tile", seed=0, eeruf=EERUFParams(period_s=0.2)))
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     twin.drive.set_integral_velocity(2, acceleration_reg=4)
     twin.step_head(4)
-    twin.read_magnetometer(lambda a, b: None)
+    twin.hardware.read_magnetometer(lambda a, b: None)
     twin.run_for(WARMUP_S)
     return time.perf_counter() - start
 

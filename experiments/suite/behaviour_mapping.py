@@ -67,11 +67,11 @@ def run_variant(context: ExperimentContext, variant: str, seconds: float,
     twin.robot.install(mapper)
     truth = []
     twin.experimenter.every(0.5, lambda t: truth.append(tuple(twin.experimenter.truth.xy)), "truth.path", phase_s=0.0)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     progress = context.progress_bar(f"behaviour-mapping-{variant}", seconds)
     twin.run_for(seconds, progress)
     progress.done()
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     mapper.map.save(context.out_dir / f"map_{variant}.json")
     metrics = MappingResult(len(mapper.map.nodes), len(mapper.map.links), len(mapper.map.triangles), mapper.coverage,
                             twin.time_s, delta, mapper.collisions,

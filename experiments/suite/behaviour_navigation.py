@@ -123,10 +123,10 @@ def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap,
     twin.robot.install(robot)
     progress = context.progress_bar("behaviour-navigation-rect: least visited nodes", 2 * block, "visits")
     twin.experimenter.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=twin.time_s)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     twin.run_until(done, LIMIT_S)
     progress.done()
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     unfinished = "stalled" if stalled(twin, robot, begun) else "time limit"
     second_ended = "visits" if robot.done else unfinished
     if not robot.done and len(robot.visits) < switch[0]:
@@ -154,9 +154,9 @@ def _in_order_run(context: ExperimentContext, variant: str, topomap: TopoMap, k:
     label = "with" if k > 0 else "without"
     progress = context.progress_bar(f"behaviour-navigation-{variant}: {label} correction", visits, "visits")
     twin.experimenter.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     ended = run_navigation(twin, robot, k > 0, LIMIT_S)
     progress.done()
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     return rows, ended
 

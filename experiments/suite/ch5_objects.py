@@ -173,11 +173,11 @@ def explore_twin(context: ExperimentContext, linking: bool, seconds: float) -> T
                              "active_linking", phase_s=LINK_EVERY_S)
     progress = context.progress_bar("ch5 objects on the twin" + (" with active linking" if linking else ""), seconds)
     twin.experimenter.every(1.0, progress, "progress", phase_s=0.0)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     twin.run_for(seconds)
     watch(seconds)  # the last snapshot, at the end of the run
     progress.done()
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     arena = twin.experimenter.arena
     out = TwinRun(**vars(_map_metrics(mapper.map)),
                   snapshots={f"{t:g}": _map_metrics(m) for t, m in sorted(snapshots.items())},

@@ -139,7 +139,7 @@ def run(context: ExperimentContext, seconds: float) -> Compare2DResult:
     truth: list[tuple[float, float]] = []
 
     def listen(t) -> None:  # the experimenter's: EERUF's valid readings, the true path
-        t.round_listeners.append(count)
+        t.hardware.sensing.rounds.subscribe(count)
         t.experimenter.every(0.5, lambda now: truth.append(tuple(float(v) for v in t.experimenter.truth.xy)), "truth.path", phase_s=0.0)
 
     twin_metrics, mapper, twin = behaviour_mapping.run_variant(context, "rect", seconds, listen=listen)

@@ -86,7 +86,7 @@ def drive_once(context: ExperimentContext, direction_deg: float, distance_m: flo
         twin = Twin(context.configure(config), params)
     settled = steer_to(twin, direction_deg, STEER_TIMEOUT_S)
     e = twin.params.odometry.counts_per_m
-    twin.drive.trapezoidal_move(twin.drive.read_command_position() + round(distance_m * e), ACCELERATION_REG,
+    twin.hardware.drive.trapezoidal_move(twin.hardware.drive.read_command_position() + round(distance_m * e), ACCELERATION_REG,
                                 MAX_VELOCITY_REG)
     pen, centres, headings, loads = [], [], [], []
     side = math.radians(direction_deg) - math.pi / 2  # the pen on the robot's right of its travel
@@ -111,7 +111,7 @@ def drive_once(context: ExperimentContext, direction_deg: float, distance_m: flo
         loads.append([tyre_normal_n(model, data, g, floor_geom) for g in tyres])
 
     twin.experimenter.every(0.05, record, "pen", phase_s=twin.time_s)
-    twin.run_until(lambda: not twin.drive.read_status().profile_running, 60.0, poll_s=twin.chip_period_s)
+    twin.run_until(lambda: not twin.hardware.drive.read_status().profile_running, 60.0, poll_s=twin.chip_period_s)
     n = len(pen)
     middle = slice(max(2, n // 5), n - max(2, n // 5))  # between the fifths that set the path's direction
     slips = []

@@ -115,13 +115,13 @@ def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -
     sx, sy = (float(v) for v in twin.experimenter.truth.xy)
     syaw = twin.experimenter.truth.yaw
     twin.robot.install(robot)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     try:
         twin.run_until(lambda: robot.done, LIMIT_S)
     except TwinNumericalError:
         return Drift(path, cause, len(robot.visits), twin.robot.odometry.distance_m, None, None, None, None,
                      round(twin.time_s, 3))
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     o = twin.robot.odometry
     tx, ty = (float(v) for v in twin.experimenter.truth.xy)
     position = math.hypot(o.x_m - (tx - sx), o.y_m - (ty - sy))

@@ -83,26 +83,26 @@ def run(context: ExperimentContext, side_m: float) -> DriveSquareResult:
     twin = context.make_twin(config, "drive_square")
     counts_per_m = twin.params.odometry.counts_per_m
     rounds = []
-    twin.round_listeners.append(rounds.append)
+    twin.hardware.sensing.rounds.subscribe(rounds.append)
     fields = []
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     expected_s = 4 * (side / 0.2 + 2.5)
     progress = context.progress_bar("drive-square", expected_s)
     corners = []
     start_truth = twin.experimenter.truth.xy
     for k in range(4):
         steer_to(twin, 90.0 * k)
-        target = twin.drive.read_command_position() + round(side * counts_per_m)
-        twin.drive.trapezoidal_move(target, ACCELERATION_REG, MAX_VELOCITY_REG)
-        twin.run_until(lambda: not twin.drive.read_status().profile_running, 30.0, poll_s=twin.chip_period_s)
+        target = twin.hardware.drive.read_command_position() + round(side * counts_per_m)
+        twin.hardware.drive.trapezoidal_move(target, ACCELERATION_REG, MAX_VELOCITY_REG)
+        twin.run_until(lambda: not twin.hardware.drive.read_status().profile_running, 30.0, poll_s=twin.chip_period_s)
         twin.run_for(0.5)
-        twin.read_magnetometer(lambda a, b: fields.append((twin.time_s, a, b)))
+        twin.hardware.read_magnetometer(lambda a, b: fields.append((twin.time_s, a, b)))
         twin.run_for(0.05)
         progress(twin.time_s)
         o = twin.robot.odometry
         xy = twin.experimenter.truth.xy - start_truth
         corners.append(Corner((float(xy[0]), float(xy[1])), (o.x_m, o.y_m)))
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     progress.done()
 
     o = twin.robot.odometry

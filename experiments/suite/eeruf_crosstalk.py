@@ -140,11 +140,11 @@ def moving_readings(context: ExperimentContext, period_s: float, compensate: boo
                         eeruf=EERUFParams(period_s=period_s, compensate_velocity=compensate))
     twin = Twin(context.configure(config), context.params)  # not recorded: the rig and the moving runs
     rounds = []
-    twin.round_listeners.append(rounds.append)
+    twin.hardware.sensing.rounds.subscribe(rounds.append)
     if speed_reg:
-        twin.drive.set_integral_velocity(speed_reg, acceleration_reg=32)
+        twin.hardware.drive.set_integral_velocity(speed_reg, acceleration_reg=32)
     twin.run_for(0.8)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     twin.run_for(seconds)
     return judged_readings(rounds)
 
@@ -162,8 +162,8 @@ def standing_rejection(context: ExperimentContext, surface: str, period_s: float
                                           eeruf=EERUFParams(period_s=period_s)))
     twin = Twin(config, context.params, scene=load_scene(room(surface), floor_of(config), context.params))
     rounds = []
-    twin.round_listeners.append(rounds.append)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.rounds.subscribe(rounds.append)
+    twin.hardware.sensing.start(None)
     twin.run_for(STANDING_PERIODS * period_s)
     return fraction_rejected(judged_readings(rounds))
 

@@ -85,9 +85,9 @@ def _sweep_and_calibrate(context: ExperimentContext) -> tuple[MagnetometerResult
     # degrees the head cannot reach fall between the four extremes the calibration needs.
     twin = context.make_twin(TwinConfig(arena="open", floor="tile",
                                         start_pose=(0.0, 0.0, math.radians(PLACEMENT_YAW_DEG))), "magnetometer")
-    head = twin.head_driver
+    head = twin.hardware.head
     # home the head to its limit (the infrared pair at the end of its travel)
-    while not twin.encoders.head_at_limit(twin.experimenter.truth.data):
+    while not twin.hardware.head.at_limit():
         head.step(-1)
         twin.run_for(STEP_RATE_S)
         if head.step_index < -300:
@@ -104,7 +104,7 @@ def _sweep_and_calibrate(context: ExperimentContext) -> tuple[MagnetometerResult
         head.release()  # "stepper off while reading" (§7.4)
         twin.run_for(OFF_SETTLE_S)
         got = []
-        twin.read_magnetometer(lambda a, b: got.append((a, b)))
+        twin.hardware.read_magnetometer(lambda a, b: got.append((a, b)))
         twin.run_for(0.041)
         a, b = got[0]
         counts_a.append(a)

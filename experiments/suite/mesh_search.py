@@ -82,12 +82,12 @@ def map_by_search(context: ExperimentContext, variant: str, limit: float) -> tup
     twin.robot.install(robot)
     truth: list[tuple[float, float]] = []
     twin.experimenter.every(0.5, lambda t: truth.append(tuple(twin.experimenter.truth.xy)), "truth.path", phase_s=0.0)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     progress = context.progress_bar(f"mesh-search-{variant}: mapping", limit)
     twin.experimenter.every(1.0, progress, "progress", phase_s=0.0)
     twin.run_until(lambda: robot.search.complete, limit)
     progress.done()
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     search = robot.search
     search.map.save(context.out_dir / f"map_{variant}.json")
     metrics = SearchedMap(len(search.map.nodes), len(search.map.links), len(search.map.triangles), search.complete,
@@ -113,13 +113,13 @@ def navigate(context: ExperimentContext, variant: str, topomap: TopoMap, k: floa
     robot = NodeVisitor(twin.robot, copy.deepcopy(topomap), in_turn(sorted(topomap.nodes)), visits, lambda visit: (k, k),
                         on_visit=truth_scorer(twin, rows))
     twin.robot.install(robot)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     label = "with" if k > 0 else "without"
     progress = context.progress_bar(f"mesh-search-{variant}: navigation {label} correction", visits, "visits")
     twin.experimenter.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
     ended = run_navigation(twin, robot, k > 0, NAVIGATION_LIMIT_S)
     progress.done()
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     return summarise(rows, ended), rows
 
 

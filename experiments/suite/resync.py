@@ -152,7 +152,7 @@ def run(context: ExperimentContext, disturbance: str, visits: int, disturb_after
     progress = context.progress_bar(f"resync-{disturbance}", visits, "visits")
     visited = [0]
     twin.experimenter.every(1.0, lambda t: progress(visited[0]), "progress", phase_s=0.0)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
 
     survey = NodeVisitor(twin.robot, topomap, in_turn([0, 1, 2, 0]), 4, lambda v: (0.0, 0.0),
                          max_speed_m_s=SPEED_M_S, survey={0, 1, 2})
@@ -174,7 +174,7 @@ def run(context: ExperimentContext, disturbance: str, visits: int, disturb_after
     twin.robot.install(robot)
     twin.run_until(lambda: robot.done, LIMIT_S)
     progress.done()
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     if survey.unsurveyed or not robot.done:
         raise RuntimeError(f"resync-{disturbance}: the robot made {len(robot.visits)} of {visits} visits in "
                            f"{twin.time_s:.0f} s (survey left: {sorted(survey.unsurveyed)})")

@@ -82,10 +82,10 @@ def steering_series(context: ExperimentContext, floor: str, case: str, sizes_deg
     moves = []
     for size in sizes_deg:
         for command in (size, -size):
-            yaw, counts, start = twin.experimenter.truth.yaw, twin.steer_chip.actual_position, twin.time_s
-            twin.steering.move_to(twin.steer_chip.command + round(command * per_degree))
+            yaw, counts, start = twin.experimenter.truth.yaw, twin.hardware.steer_chip.actual_position, twin.time_s
+            twin.hardware.steering.move_to(twin.hardware.steer_chip.command + round(command * per_degree))
             settled = wait_for_steering(twin, 2.0 + size / SLOWEST_STEER_DEG_S)
-            moves.append(SteeringMove(command, (twin.steer_chip.actual_position - counts) / per_degree,
+            moves.append(SteeringMove(command, (twin.hardware.steer_chip.actual_position - counts) / per_degree,
                                       math.degrees(math.remainder(twin.experimenter.truth.yaw - yaw, 2 * math.pi)),
                                       round(twin.time_s - start, 4), settled))
     turned = sum(abs(m.turned_deg) for m in moves)

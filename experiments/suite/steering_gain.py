@@ -59,10 +59,10 @@ def oscillates(span_counts: int, sign_change_fraction: float) -> bool:
 
 def trial(context: ExperimentContext, floor: str, gain: int, record_s: float):
     twin = context.make_twin(TwinConfig(arena="open", floor=floor), f"{floor}_k{gain}")
-    twin.steering.set_filter(gain, 0, 0)
+    twin.hardware.steering.set_filter(gain, 0, 0)
     twin.run_for(0.3)
-    trace = trace_chip(twin, twin.steer_chip)
-    twin.steering.move_to(twin.steer_chip.command + round(STEP_DEG * twin.params.steering.counts_per_wheel_degree))
+    trace = trace_chip(twin, twin.hardware.steer_chip)
+    twin.hardware.steering.move_to(twin.hardware.steer_chip.command + round(STEP_DEG * twin.params.steering.counts_per_wheel_degree))
     twin.run_for(record_s)
     a = trace.arrays()
     error = a["command"] - a["actual"]

@@ -78,10 +78,10 @@ def _step_on_twin(context: ExperimentContext, case: str, seconds: float, floor: 
     twin = context.make_twin(TwinConfig(arena="open", floor=floor, drive_case=case), f"case{case}")
     twin.run_for(0.2)
     counts_per_m = twin.params.odometry.counts_per_m
-    start = twin.drive.read_position()
+    start = twin.hardware.drive.read_position()
     x0 = twin.experimenter.truth.xy[0]
-    trace = trace_chip(twin, twin.drive_chip, truth=lambda: twin.experimenter.truth.xy[0] - x0)
-    twin.drive.move_to(start + round(STEP_M * counts_per_m))
+    trace = trace_chip(twin, twin.hardware.drive_chip, truth=lambda: twin.experimenter.truth.xy[0] - x0)
+    twin.hardware.drive.move_to(start + round(STEP_M * counts_per_m))
     twin.run_for(seconds)
     a = trace.arrays()
     return a["time_s"], (a["actual"] - start) / counts_per_m, a["truth_m"], a["motor_command"]

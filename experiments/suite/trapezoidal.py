@@ -44,10 +44,10 @@ def run_case(context: ExperimentContext, case: str, distance_m: float, max_veloc
     twin = context.make_twin(TwinConfig(arena="open", floor="tile", drive_case=case), f"case{case}")
     twin.run_for(0.2)
     e = twin.params.odometry.counts_per_m
-    start = twin.drive.read_position()
-    trace = trace_chip(twin, twin.drive_chip)
-    twin.drive.trapezoidal_move(start + round(distance_m * e), ACCELERATION_REG, max_velocity)
-    twin.run_until(lambda: not twin.drive.read_status().profile_running, 60.0, poll_s=twin.chip_period_s)
+    start = twin.hardware.drive.read_position()
+    trace = trace_chip(twin, twin.hardware.drive_chip)
+    twin.hardware.drive.trapezoidal_move(start + round(distance_m * e), ACCELERATION_REG, max_velocity)
+    twin.run_until(lambda: not twin.hardware.drive.read_status().profile_running, 60.0, poll_s=twin.chip_period_s)
     twin.run_for(1.0)  # the final position error is read a second after the profile ends
     a = trace.arrays()
     return a["time_s"], (a["command"] - start) / e, (a["actual"] - start) / e

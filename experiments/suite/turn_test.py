@@ -240,17 +240,17 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
         twin = context.make_twin(config, label)
     twin.run_for(SETTLE_S)
     if not loop_on:
-        twin.drive.idle()  # the experimenter unpowers the drive: Init/Idle, motor command zero
+        twin.hardware.drive.idle()  # the experimenter unpowers the drive: Init/Idle, motor command zero
     m, p = twin.experimenter.truth.model, twin.params
     address = {name: int(m.joint(name).qposadr[0]) for name in ("drive_shaft_1", "drive_motor", "odometry_wheel",
                                                                   "steer_1")}
     tyres = [m.geom(geom).id for geom, _, _ in PATCH_TYRES]  # the drive wheels, then the odometry wheel
     start = {name: float(twin.experimenter.truth.data.qpos[a]) for name, a in address.items()}
-    yaw0, xy0, count0 = twin.experimenter.truth.yaw, twin.experimenter.truth.xy, twin.drive_chip.actual_position
+    yaw0, xy0, count0 = twin.experimenter.truth.yaw, twin.experimenter.truth.xy, twin.hardware.drive_chip.actual_position
     radius_mm = 1000 * p.odometry.rolling_radius_m
     force = np.zeros(6)
     samples: dict[str, list[float]] = {name: [] for name in ("time_s", *TRACES)}
-    chip = twin.drive_chip
+    chip = twin.hardware.drive_chip
     patch_torque = [0.0]
     # the drive wheels' sliding grip at the turn's start, on the twin's own floor (a run's override
     # may change it), its lever the steering axes' circle
@@ -276,7 +276,7 @@ def turn_once(context: ExperimentContext, floor: str, case: str, record_s: float
 
     t0 = twin.time_s
     twin.experimenter.every(twin.chip_period_s, watch, "turn.watch", phase_s=t0)
-    twin.steering.move_to(twin.steer_chip.command + round(TURN_DEG * p.steering.counts_per_wheel_degree))
+    twin.hardware.steering.move_to(twin.hardware.steer_chip.command + round(TURN_DEG * p.steering.counts_per_wheel_degree))
     twin.run_for(record_s)
     trace = {name: np.asarray(values, dtype=float) for name, values in samples.items()}
     context.record_series(twin, "turn", t0 + trace["time_s"], {name: trace[name] for name in TRACES})
