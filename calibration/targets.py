@@ -337,7 +337,7 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
                      step.final_value_m, "m", 0.0, True, "the twin sticks past the command (RESULTS.md)"
                      if step.final_value_m > command else "", band=(0.0, command)),
     ]
-    sonar = SonarArray(Twin(TwinConfig()).model)
+    sonar = SonarArray(Twin(TwinConfig()).experimenter.truth.model)
     results += [
         TargetResult("sonar long-mode minimum range (§7.3)", thesis.SONAR_MIN_RANGE_LONG_M,
                      sonar.minimum_range_m("long"), "m", 0.10, False),

@@ -197,7 +197,7 @@ def _map_metrics(topomap: TopoMap) -> MapFigures:
 
 def _growth_rows(r: Ch5ObjectsResult) -> list[str]:
     """The map at each snapshot on the 2-D simulator and, where it ran, on the twin."""
-    twin = r.twin.snapshots if r.twin is not None else {}
+    on_twin = r.twin.snapshots if r.twin is not None else {}
     rows = ["| time | 2-D: nodes, links, triangles | connectivity | twin: nodes, links, triangles | connectivity |",
             "| --- | --- | --- | --- | --- |"]
 
@@ -208,7 +208,7 @@ def _growth_rows(r: Ch5ObjectsResult) -> list[str]:
         return f"{g.nodes}, {g.links}, {g.triangles} | {c}"
 
     for t in sorted(r.snapshots, key=float):
-        rows.append(f"| {t} s | {cells(r.snapshots[t])} | {cells(twin.get(t))} |")
+        rows.append(f"| {t} s | {cells(r.snapshots[t])} | {cells(on_twin.get(t))} |")
     if r.twin is not None:
         rows += ["", f"Collisions: {r.collisions} (2-D), {r.twin.collisions} (twin); the twin drove "
                  f"{r.twin.path_length_m:.1f} m at up to 8.5 cm/s, the 2-D robot at its force model's speed (up to 0.49 m/s)."]

@@ -138,9 +138,10 @@ def run(context: ExperimentContext, seconds: float) -> Compare2DResult:
 
     truth: list[tuple[float, float]] = []
 
-    def listen(t) -> None:  # the experimenter's: EERUF's valid readings, the true path
-        t.hardware.sensing.rounds.subscribe(count)
-        t.experimenter.every(0.5, lambda now: truth.append(tuple(float(v) for v in t.experimenter.truth.xy)), "truth.path", phase_s=0.0)
+    def listen(twin) -> None:  # the experimenter's: EERUF's valid readings, the true path
+        twin.hardware.sensing.rounds.subscribe(count)
+        twin.experimenter.every(0.5, lambda now: truth.append(tuple(float(v) for v in twin.experimenter.truth.xy)),
+                                "truth.path", phase_s=0.0)
 
     twin_metrics, mapper, twin = behaviour_mapping.run_variant(context, "rect", seconds, listen=listen)
     sx, sy, _ = twin.experimenter.arena.start_pose
