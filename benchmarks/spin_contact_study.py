@@ -75,14 +75,14 @@ class ContactWatch:
     """Per physics step: which tyres touch the floor, the drive wheels' normal forces and spin."""
 
     def __init__(self, twin: Twin):
-        self.twin, model = twin, twin.model
+        self.twin, model = twin, twin._model
         self.floor = model.geom("floor").id
         self.tyres = [model.geom(name).id for name in TYRES]
         self.wheels = [model.body(f"wheel_{k}").id for k in range(1, 4)]
         self.lost_steps = 0  # a drive wheel off the floor
         self.odometry_lost_steps = 0
         self.min_normal_n = math.inf
-        self.rest_z = [float(twin.data.xpos[b][2]) for b in self.wheels]
+        self.rest_z = [float(twin._data.xpos[b][2]) for b in self.wheels]
         self.hops_m: list[float] = []  # per step, the largest rise of a drive wheel above its rest height
         self.reversals = 0
         self.moving_s = 0.0
@@ -93,7 +93,7 @@ class ContactWatch:
         self._force = np.zeros(6)
 
     def sample(self) -> None:
-        model, data = self.twin.model, self.twin.data
+        model, data = self.twin._model, self.twin._data
         normal = {g: 0.0 for g in self.tyres}
         for i in range(data.ncon):
             contact = data.contact[i]
@@ -135,9 +135,9 @@ def steering_moves(params: RobotParams, floor: str) -> dict:
     try:
         for target in MOVES_DEG:
             watch.direction, previous = int(np.sign(target - previous)), target
-            before = float(twin.truth.yaw)
-            twin.steering.move_to(round(target * params.steering.counts_per_wheel_degree))
-            chip, since = twin.steer_chip, None
+            before = float(twin._truth.yaw)
+            twin._steering.move_to(round(target * params.steering.counts_per_wheel_degree))
+            chip, since = twin._steer_chip, None
             end = twin.time_s + SETTLE_TIMEOUT_S
             while twin.time_s < end:
                 twin.step()
@@ -149,7 +149,7 @@ def steering_moves(params: RobotParams, floor: str) -> dict:
                         break
                 else:
                     since = None
-            yaws.append(math.degrees(math.remainder(float(twin.truth.yaw) - before, 2 * math.pi)))
+            yaws.append(math.degrees(math.remainder(float(twin._truth.yaw) - before, 2 * math.pi)))
     except TwinNumericalError as error:
         warning = str(error)
     wall = time.perf_counter() - start
@@ -168,8 +168,8 @@ def compiled_cost_us(params: RobotParams, floor: str, seconds: float = 1.5) -> f
     for _ in range(3):
         twin = Twin(TwinConfig(arena="open", floor=floor, seed=0), params)
         twin.run_for(0.2)
-        twin.steering.move_to(round(90.0 * params.steering.counts_per_wheel_degree))
-        steps = round(seconds / twin.model.opt.timestep)
+        twin._steering.move_to(round(90.0 * params.steering.counts_per_wheel_degree))
+        steps = round(seconds / twin._model.opt.timestep)
         start = time.perf_counter()
         twin.run_for(seconds)
         best = min(best, (time.perf_counter() - start) / steps)
@@ -213,7 +213,7 @@ def discretisation_table(params: RobotParams) -> None:
     """Print the bare-assembly table (module docstring)."""
     twin = Twin(TwinConfig(arena="open", floor="tile", seed=0), params.with_changes(simulation={"spin_resistance": "patch"}))
     twin.run_for(0.2)
-    record, theta_max = twin.tyre_patches.record, params.simulation.patch_spin_compliance_rad
+    record, theta_max = twin._tyre_patches.record, params.simulation.patch_spin_compliance_rad
     print("| tyre | load | damping ratio | compiled law | compiled law, spin read a step late "
           "| unbounded by the step | unbounded, twist by Euler |")
     print("| --- | --- | --- | --- | --- | --- | --- |")

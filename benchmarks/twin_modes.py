@@ -149,12 +149,12 @@ def twin_states() -> dict[str, Twin]:
     for seconds in (0.05, 0.15):
         twin = Twin(TwinConfig(), DEFAULT_PARAMS)
         twin.run_for(1.0)
-        twin.steering.move_to(STEER_TURN_COUNTS)
+        twin._steering.move_to(STEER_TURN_COUNTS)
         twin.run_for(seconds)
         states[f"steering +{seconds} s"] = twin
     cruise = Twin(TwinConfig(), DEFAULT_PARAMS)
     cruise.run_for(0.5)
-    cruise.drive.trapezoidal_move(round(DRIVE_MOVE_M * DEFAULT_PARAMS.odometry.counts_per_m), 4, 5)
+    cruise._drive.trapezoidal_move(round(DRIVE_MOVE_M * DEFAULT_PARAMS.odometry.counts_per_m), 4, 5)
     cruise.run_for(2.0)
     states["cruise"] = cruise
     return states
@@ -179,7 +179,7 @@ def twin_transition(source: Twin, timestep_s: float, variant: Variant = Variant(
     if variant.description is not None:
         description = variant.description(description, params)
     twin = Twin(TwinConfig(), params, scene=load_scene("open", "tile", params, description))
-    model = twin.model
+    model = twin._model
     if variant.model is not None:
         variant.model(model, params)
     dofs, tendons = variant.paid_back(model, params) if variant.paid_back is not None else ({}, {})
@@ -187,21 +187,21 @@ def twin_transition(source: Twin, timestep_s: float, variant: Variant = Variant(
                  for w in range(model.tendon_adr[t], model.tendon_adr[t] + model.tendon_num[t])] for t in tendons}
     for name in RECORDS:
         record_array(getattr(twin, name).record)[0] = getattr(source, name).record
-    for stepper in (twin.steer_stepper, twin.head_stepper):
+    for stepper in (twin._steer_stepper, twin._head_stepper):
         stepper.record["step_s"] = -1.0
         stepper.decay(timestep_s)
-    twin.tyre_patches.record["timestep_s"] = timestep_s
+    twin._tyre_patches.record["timestep_s"] = timestep_s
     records = {name: record_array(getattr(twin, name).record) for name in RECORDS}
     start = {name: array.copy() for name, array in records.items()}
-    bridge = record_array(twin.bridge.record)[0]
-    steer_phases, steer_duty = int(source.steer_chip.record["phases"]), float(pwm_duty(source.steer_chip.record))
-    drive_duty, head_phases = float(pwm_duty(source.drive_chip.record)), int(source.head_driver.phases)
+    bridge = record_array(twin._bridge.record)[0]
+    steer_phases, steer_duty = int(source._steer_chip.record["phases"]), float(pwm_duty(source._steer_chip.record))
+    drive_duty, head_phases = float(pwm_duty(source._drive_chip.record)), int(source._head_driver.phases)
     address = {n: (int(model.joint(n).qposadr[0]), int(model.joint(n).dofadr[0]))
                for n in ("steer_motor", "head_motor", "drive_motor")}
     actuator = {n: int(model.actuator(n).id) for n in ("steer_motor", "head_motor", "drive_motor")}
-    relief = float(gearbox_relief(source.dc_motor.record, float(source.data.qvel[address["drive_motor"][1]])))
+    relief = float(gearbox_relief(source._dc_motor.record, float(source._data.qvel[address["drive_motor"][1]])))
     base = mujoco.MjData(model)
-    base.qpos[:], base.qvel[:] = source.data.qpos, source.data.qvel
+    base.qpos[:], base.qvel[:] = source._data.qpos, source._data.qvel
     mujoco.mj_forward(model, base)
     nv = model.nv
 

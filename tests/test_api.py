@@ -25,7 +25,7 @@ def test_drive_and_steer_in_metres_and_radians():
     assert speed == pytest.approx(round(0.2 * e * T) / (e * T)) and abs(speed - 0.2) < 0.025
     step = 1 / (256 * e * T * T)
     assert step == pytest.approx(0.0881, abs=5e-5)
-    assert robot.twin.drive_chip.accel_reg == round(0.35 / step) == 4  # what the chip was given
+    assert robot.twin.hardware.drive_chip.accel_reg == round(0.35 / step) == 4  # what the chip was given
     assert acceleration == pytest.approx(4 * step) and abs(acceleration - 0.35) <= step / 2  # within half a step
     given = robot.steer(math.pi / 2)
     # the encoder within steer's own "settled" band: the stepper yields a little against the tyres'

@@ -88,8 +88,8 @@ def twin():
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda t: t.host.reset_odometry(math.nan), "reset_odometry's x_m must be a finite number"),
-    (lambda t: t.host.reset_odometry(0.0, 0.0, math.inf), "reset_odometry's theta_rad must be a finite number"),
+    (lambda t: t.robot.reset_odometry(math.nan), "reset_odometry's x_m must be a finite number"),
+    (lambda t: t.robot.reset_odometry(0.0, 0.0, math.inf), "reset_odometry's theta_rad must be a finite number"),
     (lambda t: t.run_for(math.nan), "run_for's seconds must be a finite, non-negative number"),
     (lambda t: t.run_until(lambda: False, 1.0, poll_s=0.0), "poll_s must be a positive number"),
     (lambda t: t.step_head(1, rate_steps_per_s=-3.0), "rate must be a positive number"),
@@ -137,10 +137,10 @@ def test_the_host_keeps_a_bounded_number_of_rounds():
     from twin.host import KEPT_ROUNDS
 
     twin = Twin()
-    assert twin.host.rounds.maxlen == KEPT_ROUNDS
+    assert twin._host.rounds.maxlen == KEPT_ROUNDS
     for k in range(KEPT_ROUNDS + 5):
-        twin.host.on_round(type("Round", (), {"time_s": float(k), "ranges_m": [None] * 8, "valid": [False] * 8})())
-    assert len(twin.host.rounds) == KEPT_ROUNDS and twin.host.rounds[0].time_s == 5.0
+        twin._host.on_round(type("Round", (), {"time_s": float(k), "ranges_m": [None] * 8, "valid": [False] * 8})())
+    assert len(twin._host.rounds) == KEPT_ROUNDS and twin._host.rounds[0].time_s == 5.0
 
 
 def test_the_configuration_switches_the_hosts_memory_of_rounds_off():
@@ -149,7 +149,7 @@ def test_the_configuration_switches_the_hosts_memory_of_rounds_off():
         twin = Twin(TwinConfig(keep_rounds=keep))
         twin.hardware.sensing.start(None)
         twin.run_for(1.0)
-        kept[keep] = len(twin.host.rounds)
+        kept[keep] = len(twin._host.rounds)
     assert kept[True] >= 3 and kept[False] == 0
 
 
@@ -170,7 +170,7 @@ def test_model_export_with_a_bad_floor_writes_nothing(tmp_path, capsys):
 
 def test_mujoco_warnings_go_to_stderr_and_leave_no_log_file_in_the_working_folder(tmp_path):
     script = ("from twin.runtime import Twin, TwinConfig, TwinNumericalError\n"
-              "t = Twin(TwinConfig()); t.model.opt.timestep = 0.5\n"
+              "t = Twin(TwinConfig()); t._model.opt.timestep = 0.5\n"
               "try:\n    t.run_for(20.0)\nexcept TwinNumericalError:\n    pass\n")
     done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120,
                           env=dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=os.getcwd()))

@@ -208,11 +208,11 @@ def _drive_from_rest(params, motor_command: int, seconds: float = 0.6) -> float:
     """The robot's travel (m) with the drive chip's motor command port held at ``motor_command``."""
     twin = Twin(TwinConfig(floor="tile"), params)
     twin.run_for(0.1)
-    twin.drive.idle()
-    twin.drive_chip.write(Reg.MOTOR_COMMAND, 0x80 + motor_command)
-    x0 = twin.truth.xy[0]
+    twin.hardware.drive.idle()
+    twin.hardware.drive_chip.write(Reg.MOTOR_COMMAND, 0x80 + motor_command)
+    x0 = twin.experimenter.truth.xy[0]
     twin.run_for(seconds)
-    return twin.truth.xy[0] - x0
+    return twin.experimenter.truth.xy[0] - x0
 
 
 def test_a_torque_between_the_sliding_and_breakaway_levels_starts_the_drive_only_without_stiction():

@@ -122,9 +122,9 @@ def test_observations_are_the_robots_own(task):
     # before its sensors read again: what the robot's computer has is unchanged, so is every
     # observation; an observation drawn from the truth would move with it.
     before = {name: value.copy() for name, value in env._observation().items()}
-    truth = (*env.twin.truth.xy, env.twin.truth.yaw)
+    truth = (*env.twin.experimenter.truth.xy, env.twin.experimenter.truth.yaw)
     env.twin.experimenter.displace_robot(0.2, -0.22, math.radians(40))
-    assert np.hypot(env.twin.truth.xy[0] - truth[0], env.twin.truth.xy[1] - truth[1]) > 0.29
+    assert np.hypot(env.twin.experimenter.truth.xy[0] - truth[0], env.twin.experimenter.truth.xy[1] - truth[1]) > 0.29
     after = env._observation()
     assert set(after) == set(before) and all(np.array_equal(after[name], before[name]) for name in before)
 
@@ -138,7 +138,7 @@ def test_a_hand_written_controller_reaches_the_goal():
         step = env.step([min(0.2, 0.8 * math.hypot(dx, dy)), math.atan2(dy, dx) - theta, 0.0])
         total += step.reward
     goal = env.task.goal
-    assert step.discount == 0.0 and np.hypot(*(env.twin.truth.xy - goal)) <= GOAL_RADIUS_M and total > 1.0
+    assert step.discount == 0.0 and np.hypot(*(env.twin.experimenter.truth.xy - goal)) <= GOAL_RADIUS_M and total > 1.0
 
 
 def test_a_bad_action_or_task_is_a_clear_error():

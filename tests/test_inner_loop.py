@@ -20,8 +20,8 @@ from twin.scheduler import Scheduler
 def _moving_twin(seed: int = 0) -> Twin:
     twin = Twin(TwinConfig(arena="rectangle", drive_case="3", start_pose=(-0.5, 0.0, 0.0), seed=seed))
     twin.hardware.sensing.start(None)
-    twin.drive.trapezoidal_move(round(0.3 * twin.params.odometry.counts_per_m), 4, 5)
-    twin.steering.move_to(450)  # 15 degrees of wheel while driving: both chips and both motors at work
+    twin.hardware.drive.trapezoidal_move(round(0.3 * twin.params.odometry.counts_per_m), 4, 5)
+    twin.hardware.steering.move_to(450)  # 15 degrees of wheel while driving: both chips and both motors at work
     return twin
 
 
@@ -29,25 +29,25 @@ def test_the_loop_clocks_the_same_chip_code_the_register_tests_check():
     """Replay the encoders the loop's chips saw into fresh chips driven through the Python API:
     every register of both chips ends the same."""
     twin = _moving_twin()
-    start = twin.data.qpos.copy()
+    start = twin._data.qpos.copy()
     _, _, qpos = twin.experimenter.trace(1.0)
     drive, steering = HCTL1100("drive"), HCTL1100("steering")
     MotionController(drive).initialise("3")
     MotionController(steering).initialise_stepper(align=False)
     MotionController(drive).trapezoidal_move(round(0.3 * twin.params.odometry.counts_per_m), 4, 5)
     MotionController(steering).move_to(450)
-    q_odometry = twin.model.joint("odometry_wheel").qposadr[0]
-    q_steer = twin.model.joint("steer_motor").qposadr[0]
+    q_odometry = twin._model.joint("odometry_wheel").qposadr[0]
+    q_steer = twin._model.joint("steer_motor").qposadr[0]
     before = np.vstack([start, qpos[:-1]])  # the state each step starts from
     for k in range(0, len(qpos), twin.chip_sample_steps):
-        steering.sample(encoder_counts(before[k, q_steer], twin.encoders.steering_counts_per_rad))
-        drive.sample(encoder_counts(before[k, q_odometry], twin.encoders.odometry_counts_per_rad))
+        steering.sample(encoder_counts(before[k, q_steer], twin._encoders.steering_counts_per_rad))
+        drive.sample(encoder_counts(before[k, q_odometry], twin._encoders.odometry_counts_per_rad))
     # every field but the latch of the actual position, which the host's reads set
     for field in FIELDS:
         if field != "latched_actual":
-            assert drive.record[field] == twin.drive_chip.record[field], field
-            assert steering.record[field] == twin.steer_chip.record[field], field
-    assert twin.drive_chip.command != 0 and twin.steer_chip.actual_position != 0
+            assert drive.record[field] == twin.hardware.drive_chip.record[field], field
+            assert steering.record[field] == twin.hardware.steer_chip.record[field], field
+    assert twin.hardware.drive_chip.command != 0 and twin.hardware.steer_chip.actual_position != 0
 
 
 def test_a_recording_or_a_single_step_at_a_time_changes_nothing(tmp_path):
@@ -58,12 +58,12 @@ def test_a_recording_or_a_single_step_at_a_time_changes_nothing(tmp_path):
     recorder = Recorder(recorded, tmp_path / "r.rrd", recording_id="test")
     recorded.run_for(0.5)
     recorder.close()
-    for _ in range(round(0.5 / stepped.model.opt.timestep)):
+    for _ in range(round(0.5 / stepped._model.opt.timestep)):
         stepped.step()
     for other in (recorded, stepped):
-        assert np.array_equal(plain.data.qpos, other.data.qpos)
-        assert plain.host.odometry == other.host.odometry
-        assert [r.ranges_m for r in plain.host.rounds] == [r.ranges_m for r in other.host.rounds]
+        assert np.array_equal(plain._data.qpos, other._data.qpos)
+        assert plain.robot.odometry == other.robot.odometry
+        assert [r.ranges_m for r in plain._host.rounds] == [r.ranges_m for r in other._host.rounds]
 
 
 def test_numba_generates_for_the_generic_processor():
@@ -86,10 +86,10 @@ PINNED = {
 def _short_run_figures() -> dict:
     twin = _moving_twin(seed=7)
     twin.run_for(2.0)
-    x, y = twin.truth.xy
-    ranges = [r for rnd in twin.host.rounds for r in rnd.ranges_m if r is not None][:6]
-    return {"x_m": float(x), "y_m": float(y), "yaw_rad": float(twin.truth.yaw),
-            "odometry_x_m": twin.host.odometry.x_m, "odometry_y_m": twin.host.odometry.y_m,
+    x, y = twin.experimenter.truth.xy
+    ranges = [r for rnd in twin._host.rounds for r in rnd.ranges_m if r is not None][:6]
+    return {"x_m": float(x), "y_m": float(y), "yaw_rad": float(twin.experimenter.truth.yaw),
+            "odometry_x_m": twin.robot.odometry.x_m, "odometry_y_m": twin.robot.odometry.y_m,
             "first_ranges_m": [float(r) for r in ranges]}
 
 

@@ -158,7 +158,7 @@ def test_the_interface_reaches_neither_the_truth_nor_mujocos_state():
     MjModel, and no array that is a view of MuJoCo's state."""
     twin = Twin(TwinConfig(seed=0))
     twin.run_for(0.05)
-    physics = [twin.data.qpos, twin.data.qvel, twin.data.sensordata, twin.data.ctrl]
+    physics = [twin.experimenter.truth.data.qpos, twin.experimenter.truth.data.qvel, twin.experimenter.truth.data.sensordata, twin.experimenter.truth.data.ctrl]
     for obj in _reachable(twin.robot):
         assert not isinstance(obj, FORBIDDEN_TYPES), f"the interface reaches a {type(obj).__name__}"
         if isinstance(obj, np.ndarray):
@@ -187,9 +187,9 @@ def test_a_behaviour_runs_through_the_interface_alone():
     twin = Twin(TwinConfig(arena="rectangle", seed=0))
     mapper = mapping.BehaviourMapper(twin.robot, 0.4, "rectangle")
     twin.robot.install(mapper)
-    start = twin.truth.xy.copy()
+    start = twin.experimenter.truth.xy.copy()
     twin.hardware.sensing.start(None)
     twin.run_for(6.0)
-    assert len(mapper.map.nodes) >= 3 and np.hypot(*(twin.truth.xy - start)) > 0.05
+    assert len(mapper.map.nodes) >= 3 and np.hypot(*(twin.experimenter.truth.xy - start)) > 0.05
     twin.robot.install(None)
-    assert twin.host.behaviour is None
+    assert twin._host.behaviour is None

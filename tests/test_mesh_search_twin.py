@@ -29,12 +29,12 @@ def assert_bumps_find_objects_in_the_way(context, m) -> None:
     that truly lies within the robot's radius plus the clearance of a surface, and it marked that
     vertex object in the way."""
     twin = context.twins[0]  # the mapping run's
-    search = twin.host.behaviour.search
+    search = twin._host.behaviour.search
     reach = DEFAULT_PARAMS.chassis.body_diameter_m / 2 + m.clearance_m
     assert m.mapping_collisions == len(search.log.bumps)
     for bump in search.log.bumps:
         assert bump.phase == "vertex", bump  # not on the way between nodes, not a held bumper counted again
-        assert surface_distance(twin.scene.arena, bump.vertex) < reach, bump
+        assert surface_distance(twin.experimenter.arena, bump.vertex) < reach, bump
         statuses = {c.status for c in search.candidates.values() if (c.x_m, c.y_m) == bump.vertex}
         assert statuses == {OBJECT_IN_THE_WAY}, bump
 

@@ -46,7 +46,7 @@ def slide_torque(patches: TyrePatches, tyre: int, normal_n: float = LOAD_N) -> f
 
 
 def test_below_breakaway_the_patch_sticks_as_a_spring_of_the_stated_compliance(tile_twin):
-    patches = tile_twin.tyre_patches
+    patches = tile_twin._tyre_patches
     theta_max = PATCH.simulation.patch_spin_compliance_rad
     assert patches.compliance_rad == theta_max
     twist, torque = turn(patches, 0, 0.05 * theta_max)
@@ -58,7 +58,7 @@ def test_below_breakaway_the_patch_sticks_as_a_spring_of_the_stated_compliance(t
 
 
 def test_above_breakaway_the_patch_slides_at_mu_n_and_follows_the_load(tile_twin):
-    patches = tile_twin.tyre_patches
+    patches = tile_twin._tyre_patches
     theta_max = PATCH.simulation.patch_spin_compliance_rad
     for tyre in (0, ODOMETRY):
         for load in (LOAD_N, 2 * LOAD_N, 0.3 * LOAD_N):
@@ -83,7 +83,7 @@ def test_the_discretisation_is_stable_on_the_bare_assembly(tile_twin, tyre, load
     """The patch alone on its assembly's inertia (the odometry castor's is 6e-6 kg m^2),
     integrated as MuJoCo does (semi-implicit Euler, the torque explicit): the swing dies out at
     any load, where a plain explicit spring and damper would grow."""
-    patches = tile_twin.tyre_patches
+    patches = tile_twin._tyre_patches
     inertia, dt = float(patches.record["inertia_kg_m2"][tyre]), float(patches.record["timestep_s"])
     omega, twist, angle, peak_late = 0.5, 0.0, 0.0, 0.0
     for n in range(3000):
@@ -99,7 +99,7 @@ def test_the_discretisation_is_stable_on_the_bare_assembly(tile_twin, tyre, load
 def test_a_twist_is_held_at_rest_and_rolled_out_over_the_relaxation_length(tile_twin):
     """A stuck tyre keeps its twist while nothing moves; rolling (no spin) renews the patch, so
     the twist decays by e over the relaxation length rolled (model/params.py)."""
-    patches = tile_twin.tyre_patches
+    patches = tile_twin._tyre_patches
     dt, length = patches.record["timestep_s"], PATCH.simulation.patch_relaxation_length_m
     twist0 = 0.5 * patches.compliance_rad
     held, _ = patches.step(0, twist0, 0.0, LOAD_N)
@@ -135,48 +135,48 @@ def test_the_loop_applies_the_law_to_each_tyres_spin_and_load():
     about the vertical (MuJoCo's own, from a forward pass), the contact sensor's load and the
     tyre's rolling speed (its axle's rate times its radius)."""
     twin = Twin(TwinConfig(arena="open", floor="tile"), PATCH)
-    patches, model = twin.tyre_patches, twin.model
+    patches, model = twin._tyre_patches, twin._model
     twin.run_for(0.2)
-    twin.steering.move_to(round(90 * PATCH.steering.counts_per_wheel_degree))
+    twin.hardware.steering.move_to(round(90 * PATCH.steering.counts_per_wheel_degree))
     twin.run_for(0.3)
     velocity, compared = np.zeros(6), 0
     for _ in range(20):
-        probe = copy.copy(twin.data)
+        probe = copy.copy(twin._data)
         mujoco.mj_forward(model, probe)
         expected = []
         for tyre, (_, body, _) in enumerate(PATCH_TYRES):
             mujoco.mj_objectVelocity(model, probe, mujoco.mjtObj.mjOBJ_BODY, model.body(body).id, velocity, 0)
-            normal = -twin.data.sensordata[patches.record["normal_address"][tyre] + 2]
-            axle = twin.data.qvel[model.joint(AXLES[tyre]).dofadr[0]]
+            normal = -twin._data.sensordata[patches.record["normal_address"][tyre] + 2]
+            axle = twin._data.qvel[model.joint(AXLES[tyre]).dofadr[0]]
             rolling = axle * (PATCH.wheel.radius_m if tyre < ODOMETRY else PATCH.odometry.rolling_radius_m)
             expected.append(patches.step(tyre, patches.twist_rad[tyre], velocity[2], normal, rolling))
         twin.step()
         for tyre, (twist, torque) in enumerate(expected):
             assert patches.twist_rad[tyre] == pytest.approx(twist, rel=1e-3, abs=1e-7)
             assert patches.torque_nm[tyre] == pytest.approx(torque, rel=1e-3, abs=1e-6)
-            assert twin.data.xfrc_applied[patches.record["body"][tyre], 5] == patches.torque_nm[tyre]
+            assert twin._data.xfrc_applied[patches.record["body"][tyre], 5] == patches.torque_nm[tyre]
             compared += abs(torque) > 1e-3
     assert compared > 40  # the tyres were turning under load, not idle
 
 
 def test_elsewhere_the_loop_applies_no_patch_torque():
     twin = Twin(TwinConfig(arena="open", floor="tile"), SHAFTS)
-    assert twin.tyre_patches.count == 0
-    twin.steering.move_to(round(90 * DEFAULT_PARAMS.steering.counts_per_wheel_degree))
+    assert twin._tyre_patches.count == 0
+    twin.hardware.steering.move_to(round(90 * DEFAULT_PARAMS.steering.counts_per_wheel_degree))
     twin.run_for(0.3)
-    assert not twin.data.xfrc_applied.any()
+    assert not twin._data.xfrc_applied.any()
 
 
 @pytest.mark.parametrize("floor", list(FLOOR_TYPES))
 def test_a_steering_move_slides_the_patches_with_every_tyre_on_the_floor(floor):
     twin = Twin(TwinConfig(arena="open", floor=floor), PATCH)
-    patches = twin.tyre_patches
+    patches = twin._tyre_patches
     twin.run_for(0.2)
     assert patches.count == TYRE_COUNT and np.all(patches.stiffness_bound_margin(patches.normal_n) > 1)
     target = round(90 * PATCH.steering.counts_per_wheel_degree)
-    twin.steering.move_to(target)
+    twin.hardware.steering.move_to(target)
     least, largest_ratio = math.inf, 0.0
-    for _ in range(round(1.4 / twin.model.opt.timestep)):
+    for _ in range(round(1.4 / twin._model.opt.timestep)):
         twin.step()  # a MuJoCo warning raises here
         normal = patches.normal_n
         least = min(least, float(normal.min()))
@@ -184,7 +184,7 @@ def test_a_steering_move_slides_the_patches_with_every_tyre_on_the_floor(floor):
         largest_ratio = max(largest_ratio, float(np.max(np.abs(patches.torque_nm) / slide)))
     assert least > 1.0  # no tyre off the floor at any step
     assert 0.95 < largest_ratio <= 1.0 + 1e-12  # the tyres slid, at mu N, never beyond
-    assert twin.steer_chip.actual_position > 0.6 * target  # the wheels turned
+    assert twin.hardware.steer_chip.actual_position > 0.6 * target  # the wheels turned
 
 
 def test_the_patch_parameters_are_validated():
@@ -208,17 +208,17 @@ def test_a_static_patch_load_holds_the_torque_when_the_contact_load_changes(load
     rest ("static") each tyre's torque is unchanged, the load the static one; with the contact's
     it follows the sensor."""
     twin = Twin(TwinConfig(arena="open", floor="tile"), PATCH.with_changes(simulation={"patch_load": load}))
-    patches = twin.tyre_patches
+    patches = twin._tyre_patches
     twin.run_for(0.2)
-    twin.steering.move_to(round(90 * PATCH.steering.counts_per_wheel_degree))
+    twin.hardware.steering.move_to(round(90 * PATCH.steering.counts_per_wheel_degree))
     twin.run_for(0.3)  # the tyres turning under load
     torques, loads = [], []
     for scale in (1.0, 0.5):
         record = np.array([patches.record])  # the same state each time
-        sensordata = twin.data.sensordata.copy()
+        sensordata = twin._data.sensordata.copy()
         sensordata[record["normal_address"][0] + 2] *= scale
-        xfrc = np.zeros_like(twin.data.xfrc_applied)
-        apply_patches(record[0], twin.data.qvel, twin.data.xmat, sensordata, xfrc)
+        xfrc = np.zeros_like(twin._data.xfrc_applied)
+        apply_patches(record[0], twin._data.qvel, twin._data.xmat, sensordata, xfrc)
         torques.append(xfrc[record["body"][0], 5])
         loads.append(record["normal_n"][0].copy())
     assert np.all(np.abs(torques[0]) > 0.5 * FLOOR_TYPES["tile"].friction[1] * loads[0])  # twisted well into the law

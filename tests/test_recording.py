@@ -26,10 +26,10 @@ def recorded(tmp_path_factory):
     robot.steer(0.8)
     robot.run(0.5)
     twin = robot.twin
-    final = {"time_s": twin.time_s, "qpos": twin.data.qpos.copy(), "chassis_xpos": twin.data.xpos[
-        twin.model.body("chassis").id].copy(), "truth_xy": twin.truth.xy, "truth_yaw": twin.truth.yaw,
-        "odometry": (twin.host.odometry.x_m, twin.host.odometry.y_m), "start": twin.scene.arena.start_pose,
-        "joint_address": {name: int(twin.model.joint(name).qposadr[0]) for name in ("head", "steer_1", "root")}}
+    final = {"time_s": twin.time_s, "qpos": twin.experimenter.truth.data.qpos.copy(), "chassis_xpos": twin.experimenter.truth.data.xpos[
+        twin.experimenter.truth.model.body("chassis").id].copy(), "truth_xy": twin.experimenter.truth.xy, "truth_yaw": twin.experimenter.truth.yaw,
+        "odometry": (twin.robot.odometry.x_m, twin.robot.odometry.y_m), "start": twin.experimenter.arena.start_pose,
+        "joint_address": {name: int(twin.experimenter.truth.model.joint(name).qposadr[0]) for name in ("head", "steer_1", "root")}}
     robot.close()
     chunks = RrdReader(path).stream().to_chunks()
     return path, final, chunks

@@ -62,15 +62,15 @@ def test_the_robot_is_displaced_without_the_encoders_seeing_it():
 
     twin = Twin(TwinConfig(arena="open", seed=0))
     twin.run_for(0.2)
-    counts = (twin.drive_chip.actual_position, twin.steer_chip.actual_position)
-    x0, y0 = twin.truth.xy
+    counts = (twin.hardware.drive_chip.actual_position, twin.hardware.steer_chip.actual_position)
+    x0, y0 = twin.experimenter.truth.xy
     twin.experimenter.displace_robot(0.5, -0.2, math.radians(30))
     twin.run_for(0.3)
-    x, y = twin.truth.xy
+    x, y = twin.experimenter.truth.xy
     assert (x - x0, y - y0) == pytest.approx((0.5, -0.2), abs=0.005)
-    assert math.degrees(twin.truth.yaw) == pytest.approx(30.0, abs=0.5)
-    assert abs(twin.drive_chip.actual_position - counts[0]) <= 2 and abs(twin.steer_chip.actual_position - counts[1]) <= 2
-    assert (twin.host.odometry.x_m, twin.host.odometry.y_m) == pytest.approx((0.0, 0.0), abs=0.002)
+    assert math.degrees(twin.experimenter.truth.yaw) == pytest.approx(30.0, abs=0.5)
+    assert abs(twin.hardware.drive_chip.actual_position - counts[0]) <= 2 and abs(twin.hardware.steer_chip.actual_position - counts[1]) <= 2
+    assert (twin.robot.odometry.x_m, twin.robot.odometry.y_m) == pytest.approx((0.0, 0.0), abs=0.002)
 
 
 def test_the_drift_budget_switches_the_spin_resistances_causes_off():

@@ -159,15 +159,15 @@ def test_bumper_contact_latches_and_stops_the_drive():
 
     twin = Twin(TwinConfig(arena="rectangle", start_pose=(0.85, 0.0, 0.0)))
     counts = round(0.5 * twin.params.odometry.counts_per_m)
-    twin.drive.move_to(counts)  # towards the east wall, 18 cm beyond the bumper's reach
+    twin.hardware.drive.move_to(counts)  # towards the east wall, 18 cm beyond the bumper's reach
     twin.run_for(3.0)
-    assert twin.host.collision_bits & 0b1  # bumper 1 faces +x
-    assert twin.drive.read_status().limit_triggered
-    assert twin.drive_chip.motor_command == 0
-    x = twin.truth.xy[0]
+    assert twin.robot.collision_bits & 0b1  # bumper 1 faces +x
+    assert twin.hardware.drive.read_status().limit_triggered
+    assert twin.hardware.drive_chip.motor_command == 0
+    x = twin.experimenter.truth.xy[0]
     assert x < 1.23 - 0.19  # stopped at the wall
-    twin.host.clear_collision()
-    assert not twin.drive.read_status().limit_triggered
+    twin.robot.clear_collision()
+    assert not twin.hardware.drive.read_status().limit_triggered
 
 
 def test_the_scatter_pattern_is_cosine_weighted_over_the_hemisphere():

@@ -30,14 +30,14 @@ def test_an_hour_of_the_twin_keeps_its_memory_flat():
     samples = []
     leg = 0
     while twin.time_s < SIMULATED_S:
-        if not twin.drive.read_status().profile_running:
+        if not twin.hardware.drive.read_status().profile_running:
             leg += 1
             target = counts if leg % 2 else 0  # back and forth along x, 0.8 m
-            twin.drive.trapezoidal_move(target, 4, 5)
+            twin.hardware.drive.trapezoidal_move(target, 4, 5)
         twin.run_for(MINUTE_S / 6)
         if twin.time_s >= MINUTE_S * (len(samples) + 1):
             samples.append(resident_bytes())
     assert twin.hardware.sensing.rounds_done > 0.9 * SIMULATED_S / twin.config.eeruf.period_s
-    assert twin.host.odometry.distance_m > 100.0
+    assert twin.robot.odometry.distance_m > 100.0
     first = samples[0]
     assert max(samples[1:]) <= (1 + GROWTH_ALLOWED) * first, [round(s / 2**20, 1) for s in samples]

@@ -25,7 +25,7 @@ def steering() -> Twin:
     """The twin 0.15 s into a 30-degree turn of the wheels, at the model's 1.024 ms step."""
     twin = Twin(TwinConfig(), DEFAULT_PARAMS)
     twin.run_for(1.0)
-    twin.steering.move_to(STEER_TURN_COUNTS)
+    twin.hardware.steering.move_to(STEER_TURN_COUNTS)
     twin.run_for(0.15)
     return twin
 

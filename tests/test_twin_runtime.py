@@ -92,14 +92,14 @@ def test_recording_never_changes_the_results(square_runs):
 
 def test_a_numerical_failure_stops_with_the_time_and_the_cause():
     twin = Twin(TwinConfig())
-    twin.model.opt.timestep = 0.5  # far too long a step for this mechanism
+    twin._model.opt.timestep = 0.5  # far too long a step for this mechanism
     with pytest.raises(TwinNumericalError, match=r"MuJoCo warning mjWARN_\w+ at t = \d+\.\d+ s"):
         twin.run_for(20.0)
 
 
 def test_a_twin_made_through_the_context_carries_the_runs_seed_unless_the_experiment_gives_one(tmp_path):
     context = ExperimentContext(tmp_path, seed=7, rerun=False, progress=False)
-    sonar_draw = lambda twin: twin.sonar.rng.bit_generator.state  # noqa: E731 (the seed's use: the sonar's jitter)
+    sonar_draw = lambda twin: twin._sonar.rng.bit_generator.state  # noqa: E731 (the seed's use: the sonar's jitter)
     run_seeded = context.make_twin(TwinConfig(), "run")
     assert run_seeded.config.seed == 7
     assert sonar_draw(run_seeded) == sonar_draw(Twin(TwinConfig(seed=7))) != sonar_draw(Twin(TwinConfig()))
@@ -111,7 +111,7 @@ def test_a_twin_made_through_the_context_carries_the_runs_seed_unless_the_experi
 def test_a_failed_experiment_keeps_its_partial_outputs(tmp_path, monkeypatch):
     def explode(context, **options):
         twin = context.make_twin(TwinConfig(), "boom")
-        twin.model.opt.timestep = 0.5
+        twin._model.opt.timestep = 0.5
         twin.run_for(20.0)
 
     square = SUITE["drive-square"]
@@ -133,7 +133,7 @@ def moving_rejection(compensate: bool, seconds: float = 4.0) -> float:
                            eeruf=EERUFParams(period_s=0.2, compensate_velocity=compensate)))
     rounds = []
     twin.hardware.sensing.rounds.subscribe(rounds.append)
-    twin.drive.set_integral_velocity(4, acceleration_reg=32)  # 4 counts/sample = 0.18 m/s
+    twin.hardware.drive.set_integral_velocity(4, acceleration_reg=32)  # 4 counts/sample = 0.18 m/s
     twin.run_for(1.0)
     twin.hardware.sensing.start(None)
     twin.run_for(seconds)
@@ -177,8 +177,8 @@ def test_host_never_reads_ground_truth():
     """The host's inputs are the chips, the collision register, the head register and the sonar
     readings: it holds no reference to the physics."""
     twin = Twin(TwinConfig())
-    host_refs = vars(twin.host).values()
-    assert not any(ref is twin.data or ref is twin.model or ref is twin.truth for ref in host_refs)
+    host_refs = vars(twin._host).values()
+    assert not any(ref is twin._data or ref is twin._model or ref is twin.experimenter.truth for ref in host_refs)
     import inspect
 
     import twin.host as host_module

@@ -61,7 +61,7 @@ def test_the_field_reader_turns_the_heads_field_into_the_chassis_frame():
         if steps:
             twin.step_head(steps)
             twin.run_for(1.5)
-        reader.request(math.radians(0.75 * twin.head_driver.step_index))
+        reader.request(math.radians(0.75 * twin.hardware.head.step_index))
         twin.run_for(0.1)
         got.append(reader.latest)
     assert math.hypot(*got[0]) == pytest.approx(0.5, abs=0.05)  # the Earth's field

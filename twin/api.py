@@ -2,7 +2,7 @@
 
 :class:`SynchroDrive` makes a twin and commands it as the robot's host did, through the
 HCTL-1100s, with the conversions to the chips' registers done for you (the register API stays:
-``SynchroDrive.twin.drive`` and ``.steering`` are the host's drivers, controllers/host_api.py):
+``SynchroDrive.twin.hardware.drive`` and ``.steering`` are the host's drivers, controllers/host_api.py):
 
 >>> robot = SynchroDrive(arena="rectangle", seed=0)
 >>> robot.steer(math.pi / 2)                       # the wheels to 90 degrees, waits until settled
@@ -58,14 +58,14 @@ def steer_to(twin: Twin, wheel_deg: float, timeout_s: float = 4.0) -> bool:
     """Turn the wheels to ``wheel_deg`` (the shorter way) and run until the steering chip has held
     its position (within STEER_SETTLED_COUNTS) for STEER_SETTLED_S, judged at every chip sample.
     True when it settled within ``timeout_s``."""
-    twin.steering.move_to(wheel_counts(twin, wheel_deg))
+    twin._steering.move_to(wheel_counts(twin, wheel_deg))
     return wait_for_steering(twin, timeout_s)
 
 
 def wait_for_steering(twin: Twin, timeout_s: float) -> bool:
     """Run until the steering chip has held its command (within STEER_SETTLED_COUNTS) for
     STEER_SETTLED_S, judged at every chip sample; True when it settled within ``timeout_s``."""
-    chip = twin.steer_chip
+    chip = twin._steer_chip
     since: list[float | None] = [None]
 
     def settled() -> bool:
@@ -170,7 +170,7 @@ class SynchroDrive:
         self._resets += 1
         if s["sonar"]:
             self._twin.hardware.sensing.start(None)
-        self._head_target = self._twin.head_driver.step_index
+        self._head_target = self._twin._head_driver.step_index
 
     def _end_episode(self, end_stream: bool) -> None:
         recorder, self._recorder = self._recorder, None
@@ -219,7 +219,7 @@ class SynchroDrive:
         t, e = self.twin.chip_period_s, self._counts_per_m()
         velocity_reg = min(127, max(1, self.robot.constants.velocity_register(_number("speed_m_s", speed_m_s, True))))
         acceleration_reg = min(0x7FFF, max(1, round(_number("acceleration_m_s2", acceleration_m_s2, True) * e * t * t * 256)))
-        chip = self.twin.drive
+        chip = self.twin._drive
         chip.trapezoidal_move(chip.read_command_position() + round(distance_m * e), acceleration_reg, velocity_reg)
         if wait:
             self.twin.run_until(lambda: not chip.read_status().profile_running, PROFILE_TIMEOUT_S,
@@ -235,12 +235,12 @@ class SynchroDrive:
         velocity_reg = max(-128, min(127, self.robot.constants.velocity_register(_number("speed_m_s", speed_m_s))))
         acceleration_reg = min(0x7FFF, max(1, round(_number("acceleration_m_s2", acceleration_m_s2, True)
                                                     * e * t * t * 256)))
-        self.twin.drive.set_integral_velocity(velocity_reg, acceleration_reg)
+        self.twin._drive.set_integral_velocity(velocity_reg, acceleration_reg)
         return velocity_reg / (e * t)
 
     def stop(self) -> None:
         """Hold where the robot is (Position Control at the present position)."""
-        chip = self.twin.drive
+        chip = self.twin._drive
         chip.leave_velocity_modes()
         chip.move_to(chip.read_position())
 
@@ -252,8 +252,8 @@ class SynchroDrive:
         if wait:
             steer_to(self.twin, degrees, _number("timeout_s", timeout_s, True))
         else:
-            self.twin.steering.move_to(wheel_counts(self.twin, degrees))
-        return math.radians(self.twin.steer_chip.command / per_degree)
+            self.twin._steering.move_to(wheel_counts(self.twin, degrees))
+        return math.radians(self.twin._steer_chip.command / per_degree)
 
     def turn_head(self, head_angle_rad: float, wait: bool = True) -> float:
         """Step the head to ``head_angle_rad`` on the chassis (within its 315 degrees). Returns the
@@ -266,14 +266,14 @@ class SynchroDrive:
             self.twin.step_head(steps, HEAD_RATE_STEPS_PER_S)
             self._head_target = target
         if wait:
-            self.twin.run_until(lambda: self.twin.head_driver.step_index == target, 10.0, poll_s=0.01)
+            self.twin.run_until(lambda: self.twin._head_driver.step_index == target, 10.0, poll_s=0.01)
         return target * step
 
     # ------------------------------------------------------------------ sensing
 
     def sensors(self) -> Sensors:
         """The robot's own information now (see :class:`Sensors`)."""
-        host = self.twin.host
+        host = self.twin._host
         last = host.rounds[-1] if host.rounds else None
         ranges = np.full(SONAR_COUNT, np.nan)
         valid = np.zeros(SONAR_COUNT, dtype=bool)
@@ -295,8 +295,8 @@ class SynchroDrive:
 
     def truth(self) -> Truth:
         """Ground truth (never the robot's): see :class:`Truth`."""
-        x, y = (float(v) for v in self.twin.truth.xy)
-        return Truth((x, y), float(self.twin.truth.yaw), float(self.twin.truth.speed))
+        x, y = (float(v) for v in self.twin._truth.xy)
+        return Truth((x, y), float(self.twin._truth.yaw), float(self.twin._truth.speed))
 
     def __enter__(self) -> "SynchroDrive":
         return self

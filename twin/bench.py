@@ -48,7 +48,7 @@ def _scenario(sonar: bool = True, params: RobotParams = DEFAULT_PARAMS) -> Twin:
     twin = Twin(TwinConfig(arena="rectangle", drive_case="3", start_pose=(-0.5, 0.0, 0.0)), params)
     if sonar:
         twin.hardware.sensing.start(None)
-    twin.drive.trapezoidal_move(round(0.8 * twin.params.odometry.counts_per_m), 4, 5)
+    twin._drive.trapezoidal_move(round(0.8 * twin.params.odometry.counts_per_m), 4, 5)
     return twin
 
 
@@ -71,7 +71,7 @@ def bench_round(seconds: float, recording_dir: Path, index: int, params: RobotPa
     ``mj_step`` replaying its torques, each over ``seconds``; per-step costs and the ratios."""
     twin = _scenario(params=params)
     twin_wall = _timed(lambda: twin.run_for(seconds))
-    fired = twin.eeruf.fired
+    fired = twin._eeruf.fired
 
     quiet = _scenario(sonar=False, params=params)
     quiet_wall = _timed(lambda: quiet.run_for(seconds))
@@ -82,11 +82,11 @@ def bench_round(seconds: float, recording_dir: Path, index: int, params: RobotPa
 
     traced = _scenario(params=params)
     _, torques, _ = traced.experimenter.trace(seconds)
-    model = traced.model
-    data = traced.scene.make_data()
+    model = traced._model
+    data = traced._scene.make_data()
     steps = len(torques)
     bare_wall = _timed(lambda: _replay(model._address, data._address, data.ctrl, torques))
-    data = traced.scene.make_data()
+    data = traced._scene.make_data()
 
     def python_loop() -> None:
         for row in torques:
@@ -121,7 +121,7 @@ def benchmark(seconds: float = DEFAULT_SECONDS, rounds: int = 3, params: RobotPa
         bench_round(min(seconds, 0.2), Path(folder), -1, params)  # compile (or load) the compiled code, warm the caches
         results = [bench_round(seconds, Path(folder), k, params) for k in range(rounds)]
     twin = _scenario(sonar=False, params=params)
-    summary: dict = {"simulated_s": seconds, "rounds": rounds, "timestep_s": twin.model.opt.timestep}
+    summary: dict = {"simulated_s": seconds, "rounds": rounds, "timestep_s": twin._model.opt.timestep}
     for key in results[0]:
         values = [r[key] for r in results]
         summary[key] = statistics.median(values) if isinstance(values[0], float) else values[0]

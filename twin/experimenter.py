@@ -115,17 +115,17 @@ class Experimenter:
     @property
     def arena(self) -> Arena:
         """The arena the robot runs in (its walls, objects, field, start pose)."""
-        return self._twin.scene.arena
+        return self._twin._scene.arena
 
     @property
     def floor(self) -> FloorType:
         """The floor under the robot, with the run's tyre friction and spin coefficient."""
-        return self._twin.scene.floor
+        return self._twin._scene.floor
 
     def field_at(self, x_m: float, y_m: float) -> np.ndarray:
         """The lab's true horizontal magnetic field (Oe, world x and y) at a floor position:
         the Earth's and the lab's distortion, without the head stepper's magnets."""
-        return self._twin.magnetometer.lab_field(x_m, y_m)
+        return self._twin._magnetometer.lab_field(x_m, y_m)
 
     # ------------------------------------------------------------------ hooks
 
@@ -151,7 +151,7 @@ class Experimenter:
         object
             The scheduled event.
         """
-        return self._twin.scheduler.every(period_s, callback, name, phase_s=phase_s, observer=observer)
+        return self._twin._scheduler.every(period_s, callback, name, phase_s=phase_s, observer=observer)
 
     # ------------------------------------------------------------------ the hand
 
@@ -161,16 +161,16 @@ class Experimenter:
         angle, so no encoder sees it."""
         twin = self._twin
         root = self.truth.root_qpos_address
-        dof = int(twin.model.joint("root").dofadr[0])
-        q = twin.data.qpos
+        dof = int(twin._model.joint("root").dofadr[0])
+        q = twin._data.qpos
         q[root] += dx_m
         q[root + 1] += dy_m
         turned = np.zeros(4)
         mujoco.mju_mulQuat(turned, np.array([math.cos(dyaw_rad / 2), 0.0, 0.0, math.sin(dyaw_rad / 2)]),
                            q[root + 3:root + 7].copy())
         q[root + 3:root + 7] = turned
-        twin.data.qvel[dof:dof + 6] = 0.0
-        mujoco.mj_forward(twin.model, twin.data)
+        twin._data.qvel[dof:dof + 6] = 0.0
+        mujoco.mj_forward(twin._model, twin._data)
 
     # ------------------------------------------------------------------ records
 
@@ -179,10 +179,10 @@ class Experimenter:
         as with ``twin.run_for``)."""
         twin = self._twin
         times, ctrl, qpos = twin._run_traced(seconds)
-        m = twin.model
+        m = twin._model
         columns = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a): a for a in range(m.nu)}
         return RunTrace(times, ctrl, qpos, columns, self.truth.root_qpos_address)
 
     def render(self, width: int = 960, height: int = 720, view: str = "arena") -> np.ndarray:
         """An RGB image (height x width x 3, uint8) of the scene as it is now (twin/render.py)."""
-        return render_frame(self._twin.scene, self._twin.data, width=width, height=height, view=view)
+        return render_frame(self._twin._scene, self._twin._data, width=width, height=height, view=view)

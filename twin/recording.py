@@ -102,7 +102,7 @@ def _log_robot(rec: rr.RecordingStream, twin: Twin) -> rru.UrdfTree:
     ``rerun.urdf``: its geometry and rest-pose joint transforms, static, under ROBOT."""
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "robot.urdf"
-        path.write_text(robot_urdf(twin.scene.description, name=_URDF_NAME))
+        path.write_text(robot_urdf(twin._scene.description, name=_URDF_NAME))
         tree = rru.UrdfTree.from_file_path(path, _URDF_PREFIX, static_transform_entity_path=f"{JOINTS}/rest_pose")
     tree.log_urdf_to_recording(rec)
     return tree
@@ -169,9 +169,9 @@ class Recorder:
         self._joint_values: list[np.ndarray] = []
         self._signal_times: list[float] = []
         self._signal_rows: list[np.ndarray] = []
-        m = twin.model
+        m = twin._model
         self._chassis = m.body("chassis").id
-        self._start = twin.scene.arena.start_pose
+        self._start = twin._scene.arena.start_pose
         if stream is None:
             rec.send_blueprint(blueprint(arena_radius_m(m)))
         rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -184,7 +184,7 @@ class Recorder:
         self._joint_qpos = np.array([m.joint(j.name).qposadr[0] for j in self._joints])
         self._root_frame = tree.root_link().name
         # the transducers and the magnetometer are the head's sites: drawn in its link's frame
-        self._sonar_frames = [_site_in_body(m, m.site(int(s)).name) for s in twin.sonar.site_ids]
+        self._sonar_frames = [_site_in_body(m, m.site(int(s)).name) for s in twin._sonar.site_ids]
         for n, (frame, _, _) in enumerate(self._sonar_frames, start=1):
             for path in (f"{HEAD}/sonar/{n}", f"{HEAD}/sonar/{n}/echo"):
                 rec.log(path, rr.CoordinateFrame(frame), static=True)
@@ -199,9 +199,9 @@ class Recorder:
                     static=True)
         now = twin.time_s
         twin.log_chip_signals(SIGNAL_DECIMATION, self._take_signals)
-        self._events = [twin.scheduler.every(1.0 / POSE_RATE_HZ, self._on_pose_time, "recording.poses",
+        self._events = [twin._scheduler.every(1.0 / POSE_RATE_HZ, self._on_pose_time, "recording.poses",
                                              phase_s=now + 1.0 / POSE_RATE_HZ, observer=True),
-                        twin.scheduler.every(1.0 / PATH_RATE_HZ, lambda t: self._log_paths(), "recording.paths",
+                        twin._scheduler.every(1.0 / PATH_RATE_HZ, lambda t: self._log_paths(), "recording.paths",
                                              phase_s=now + 1.0 / PATH_RATE_HZ, observer=True)]
         self._beams: dict[int, list[tuple]] = {}  # sensor -> (time, length, colour, radius, echo)
         self._buffered_readings = 0
@@ -241,7 +241,7 @@ class Recorder:
         """Buffer the robot's pose (the chassis in the world and every URDF joint's value, from
         MuJoCo's state), extend the paths and write the trajectory table's row."""
         twin = self.twin
-        d = twin.data
+        d = twin._data
         self._pose_times.append(twin.time_s)
         self._root_poses.append(np.concatenate((d.xpos[self._chassis], d.xquat[self._chassis][[1, 2, 3, 0]])))
         self._joint_values.append(d.qpos[self._joint_qpos].copy())
@@ -251,14 +251,14 @@ class Recorder:
         if piece != self._piece and self._truth:  # a new piece starts where the last ended
             self._log_paths()  # the old piece, complete
             self._piece, self._truth, self._odometry = piece, self._truth[-1:], self._odometry[-1:]
-        x, y = (float(v) for v in twin.truth.xy)
+        x, y = (float(v) for v in twin._truth.xy)
         self._truth.append([x, y, 0.002])
         sx, sy, syaw = self._start
-        o = twin.host.odometry
+        o = twin._host.odometry
         c, s = math.cos(syaw), math.sin(syaw)
         ox, oy = sx + c * o.x_m - s * o.y_m, sy + s * o.x_m + c * o.y_m
         self._odometry.append([ox, oy, 0.004])
-        self._rows.writerow((repr(float(twin.time_s)), repr(x), repr(y), repr(float(twin.truth.yaw)),
+        self._rows.writerow((repr(float(twin.time_s)), repr(x), repr(y), repr(float(twin._truth.yaw)),
                              repr(ox), repr(oy), repr(syaw + o.theta_rad)))
 
     def _log_paths(self) -> None:

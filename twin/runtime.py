@@ -7,6 +7,12 @@ behaviour loop run when they are due. The per-step work runs in the compiled inn
 (twin/inner_loop.py), which returns to Python only when something is due there. Ground truth
 (``twin.experimenter.truth``) is kept apart from the host's information. A MuJoCo warning or a
 non-finite state stops the run with :class:`TwinNumericalError` naming the time and the cause.
+
+Above the runtime a twin is used through its three faces: ``twin.robot`` (the robot's own
+computer, twin/robot.py), ``twin.hardware`` (the bench's electronics, twin/hardware.py) and
+``twin.experimenter`` (the truth, the lab and the experimenter's hand, twin/experimenter.py),
+besides its clock (``run_for``, ``run_until``, ``time_s``, ``chip_period_s``), ``params`` and
+``config``. The components are private (tests/test_faces.py walks the layers above).
 """
 
 from __future__ import annotations
@@ -132,44 +138,44 @@ class GroundTruth:
 
     def __init__(self, twin: "Twin"):
         self._twin = twin
-        m = twin.model
+        m = twin._model
         self.root_qpos_address = int(m.joint("root").qposadr[0])
         self._head = int(m.joint("head").qposadr[0])
 
     @property
     def xy(self) -> np.ndarray:
         root = self.root_qpos_address
-        return self._twin.data.qpos[root:root + 2].copy()
+        return self._twin._data.qpos[root:root + 2].copy()
 
     @property
     def yaw(self) -> float:
-        return chassis_yaw(self._twin.data, self._twin.model)
+        return chassis_yaw(self._twin._data, self._twin._model)
 
     @property
     def head_world_angle(self) -> float:
-        return self.yaw + float(self._twin.data.qpos[self._head])
+        return self.yaw + float(self._twin._data.qpos[self._head])
 
     @property
     def speed(self) -> float:
-        return float(np.linalg.norm(self._twin.data.qvel[0:2]))
+        return float(np.linalg.norm(self._twin._data.qvel[0:2]))
 
     @property
     def patch_torque_nm(self) -> np.ndarray:
         """The tyres' contact patches' torques about the vertical (N m, one per patched tyre)."""
-        return self._twin.tyre_patches.torque_nm
+        return self._twin._tyre_patches.torque_nm
 
     @property
     def model(self) -> mujoco.MjModel:
         """The physics' model, for measurements the readings above do not name (a joint's
         address, a geom's id); read it, never change it."""
-        return self._twin.model
+        return self._twin._model
 
     @property
     def data(self) -> mujoco.MjData:
         """The physics' state now (joint angles, body frames, contacts), for measurements the
         readings above do not name; read it, never change it (``displace_robot`` moves the
         robot)."""
-        return self._twin.data
+        return self._twin._data
 
 
 class Twin:
@@ -186,54 +192,54 @@ class Twin:
             if config.start_pose is not None:
                 arena = dataclasses.replace(arena, start_pose=_checked_start(config.start_pose, arena))
             scene = load_scene(arena, floor_of(config), params)
-        self.scene = scene
-        self.model = self.scene.model
-        self.data = self.scene.make_data()
-        self.scheduler = Scheduler(self.model.opt.timestep)
+        self._scene = scene
+        self._model = self._scene.model
+        self._data = self._scene.make_data()
+        self._scheduler = Scheduler(self._model.opt.timestep)
         self.chip_period_s = params.controller.chip_period_s
-        self.chip_sample_steps = chip_sample_steps(self.model.opt.timestep, self.chip_period_s)
+        self.chip_sample_steps = chip_sample_steps(self._model.opt.timestep, self.chip_period_s)
         seeds = np.random.SeedSequence(config.seed).generate_state(4)
 
-        self.drive_chip, self.steer_chip = HCTL1100("drive"), HCTL1100("steering")
-        self.drive, self.steering = MotionController(self.drive_chip), MotionController(self.steer_chip)
-        self.drive.initialise(config.drive_case, params.controller.sample_timer)
-        self.steering.initialise_stepper(align=config.align_steering, sample_timer=params.controller.sample_timer)
-        self.dc_motor = DCMotor.from_params(params)
-        self.bridge = HBridge.from_params(params)
-        self.steer_stepper, self.head_stepper = StepperMotor(params.stepper), StepperMotor(params.stepper)
-        self.head_driver = HeadStepperDriver()
-        self.head_driver.energise()
+        self._drive_chip, self._steer_chip = HCTL1100("drive"), HCTL1100("steering")
+        self._drive, self._steering = MotionController(self._drive_chip), MotionController(self._steer_chip)
+        self._drive.initialise(config.drive_case, params.controller.sample_timer)
+        self._steering.initialise_stepper(align=config.align_steering, sample_timer=params.controller.sample_timer)
+        self._dc_motor = DCMotor.from_params(params)
+        self._bridge = HBridge.from_params(params)
+        self._steer_stepper, self._head_stepper = StepperMotor(params.stepper), StepperMotor(params.stepper)
+        self._head_driver = HeadStepperDriver()
+        self._head_driver.energise()
 
-        self.encoders = Encoders(self.model, params)
-        self.tyre_patches = TyrePatches(self.model, self.data, params, self.scene.floor)
-        self.bumpers = Bumpers(self.model)
-        arena = self.scene.arena
+        self._encoders = Encoders(self._model, params)
+        self._tyre_patches = TyrePatches(self._model, self._data, params, self._scene.floor)
+        self._bumpers = Bumpers(self._model)
+        arena = self._scene.arena
         north = math.radians(arena.magnetic_north_deg)
-        self.magnetometer = Magnetometer((arena.field_oe * math.cos(north), arena.field_oe * math.sin(north)),
+        self._magnetometer = Magnetometer((arena.field_oe * math.cos(north), arena.field_oe * math.sin(north)),
                                          config.magnetometer, seed=int(seeds[0]))
-        self.sonar = SonarArray(self.model, config.sonar, seed=int(seeds[1]))
-        self.host = Host(params, self.drive, self.steering, self.head_driver, self.bumpers,
+        self._sonar = SonarArray(self._model, config.sonar, seed=int(seeds[1]))
+        self._host = Host(params, self._drive, self._steering, self._head_driver, self._bumpers,
                          keep_rounds=config.keep_rounds)
-        self.eeruf = EERUF(self.scheduler, self.sonar, lambda: self.data, config.eeruf, self.host.velocity,
-                           self.host.sensor_axis_angle, self._on_round, self._on_reading, note_poses=True)
-        self.truth = GroundTruth(self)
-        self.experimenter = Experimenter(self, self.truth)
-        self.robot = RobotInterface(self.host, lambda: self.time_s, self.step_head, self._read_magnetometer,
+        self._eeruf = EERUF(self._scheduler, self._sonar, lambda: self._data, config.eeruf, self._host.velocity,
+                           self._host.sensor_axis_angle, self._on_round, self._on_reading, note_poses=True)
+        self._truth = GroundTruth(self)
+        self.experimenter = Experimenter(self, self._truth)
+        self.robot = RobotInterface(self._host, lambda: self.time_s, self.step_head, self._read_magnetometer,
                                     RobotConstants.from_params(params, config.eeruf.mode))
-        self.hardware = Hardware(self, self.drive, self.steering, Sensing(self.eeruf),
-                                 Head(self.head_driver, lambda: self.encoders.head_at_limit(self.data)))
+        self.hardware = Hardware(self, self._drive, self._steering, Sensing(self._eeruf),
+                                 Head(self._head_driver, lambda: self._encoders.head_at_limit(self._data)))
 
-        m = self.model
+        m = self._model
         self._a_drive, self._a_steer, self._a_head = (m.actuator(n).id for n in ("drive_motor", "steer_motor", "head_motor"))
-        self._warnings = self.data.warning
+        self._warnings = self._data.warning
         self._setup_inner_loop()
 
     def _setup_inner_loop(self) -> None:
         """The compiled loop's own record and the components' records it reads (module
         inner_loop): the components' Python objects are views over the same records, so a
-        parameter set on ``twin.dc_motor``, ``twin.bridge``, either stepper, the bumpers or the
+        parameter set on ``_dc_motor``, ``_bridge``, either stepper, the bumpers or the
         encoders is what the loop uses from its next step."""
-        m = self.model
+        m = self._model
         r = self._loop = new_record(loop.LOOP_RECORD)
         self._loop_array = record_array(r)
         r["timestep_s"], r["chip_sample_steps"] = m.opt.timestep, self.chip_sample_steps
@@ -242,34 +248,34 @@ class Twin:
                 r[f"{motor}_angle_address"] = int(m.joint(joint).qposadr[0])
             r[f"{motor}_speed_address"] = int(m.joint(joint).dofadr[0])
         r["drive_actuator"], r["steer_actuator"], r["head_actuator"] = self._a_drive, self._a_steer, self._a_head
-        for stepper in (self.steer_stepper, self.head_stepper):
+        for stepper in (self._steer_stepper, self._head_stepper):
             stepper.decay(m.opt.timestep)
         self._signal_log = np.zeros(256, dtype=loop.SIGNAL_ROW)
         self._signal_sink: Callable[[np.ndarray, np.ndarray], None] | None = None
-        self._views = mj_views(m, self.data)
+        self._views = mj_views(m, self._data)
         self._drives = loop.Drives(*(record_array(c.record) for c in (
-            self.drive_chip, self.steer_chip, self.bridge, self.dc_motor, self.steer_stepper, self.head_stepper)))
-        self._sensors = loop.Sensors(*(record_array(c.record) for c in (self.encoders, self.bumpers, self.host.odometry)))
-        self._patches = record_array(self.tyre_patches.record)
+            self._drive_chip, self._steer_chip, self._bridge, self._dc_motor, self._steer_stepper, self._head_stepper)))
+        self._sensors = loop.Sensors(*(record_array(c.record) for c in (self._encoders, self._bumpers, self._host.odometry)))
+        self._patches = record_array(self._tyre_patches.record)
         self._no_trace = loop.Trace(np.zeros((0, m.nu)), np.zeros((0, m.nq)), self._signal_log)
 
     # ------------------------------------------------------------------ clock
 
     @property
     def time_s(self) -> float:
-        return self.scheduler.time_s
+        return self._scheduler.time_s
 
     def _advance(self, stop_step: int, done: Callable[[], bool] | None = None,
                  trace: tuple[np.ndarray, np.ndarray] | None = None) -> bool:
         """Run the compiled loop up to ``stop_step``, handling in Python what it hands back;
         with ``done``, stop as soon as ``done()`` holds after Python has run (return True)."""
-        r, scheduler, host = self._loop, self.scheduler, self.host
+        r, scheduler, host = self._loop, self._scheduler, self._host
         traced = self._no_trace if trace is None else loop.Trace(*trace, self._signal_log)
         r["trace_row"], r["stop_step"] = 0, stop_step
-        eeruf, odometry = self.eeruf, host.odometry
+        eeruf, odometry = self._eeruf, host.odometry
         while True:
             r["step"], r["event_step"] = scheduler.steps, scheduler.next_due_step(loop.NEVER)
-            r["head_phases"] = self.head_driver.phases
+            r["head_phases"] = self._head_driver.phases
             head = host.head_angle()
             odometry.record["head_angle_now_rad"] = head
             eeruf.queue.set_host_pose(odometry.x_m, odometry.y_m, odometry.theta_rad, head)
@@ -307,12 +313,12 @@ class Twin:
         rows = int(self._loop["signal_rows"])
         if rows and self._signal_sink is not None:
             log = self._signal_log[:rows].copy()
-            self._signal_sink(log["step"] * self.model.opt.timestep, log)
+            self._signal_sink(log["step"] * self._model.opt.timestep, log)
         self._loop["signal_rows"] = 0
 
     def step(self) -> None:
         """One physics step (with the chips' sample and the events due at its start)."""
-        self._advance(self.scheduler.steps + 1)
+        self._advance(self._scheduler.steps + 1)
 
     def _check(self) -> None:
         counts = self._warnings.number
@@ -326,18 +332,18 @@ class Twin:
     def _steps_in(self, seconds: float, what: str) -> int:
         if not finite_number(seconds) or seconds < 0:
             raise ValueError(f"{what} must be a finite, non-negative number of seconds, got {seconds!r}")
-        return int(round(seconds / self.model.opt.timestep))
+        return int(round(seconds / self._model.opt.timestep))
 
     def run_for(self, seconds: float, progress: Callable[[float], None] | None = None) -> None:
         """Run ``seconds`` of simulated time; ``progress(t)`` about a hundred times on the way."""
         steps = self._steps_in(seconds, "run_for's seconds")
-        end = self.scheduler.steps + steps
+        end = self._scheduler.steps + steps
         if progress is None:
             self._advance(end)
             return
         report = max(1, steps // 100)
-        while self.scheduler.steps < end:
-            self._advance(min(end, self.scheduler.steps + report))
+        while self._scheduler.steps < end:
+            self._advance(min(end, self._scheduler.steps + report))
             progress(self.time_s)
 
     def run_until(self, done: Callable[[], bool], timeout_s: float, poll_s: float | None = None) -> bool:
@@ -347,13 +353,13 @@ class Twin:
         event, so that recording never changes a run) and, with ``poll_s``, at least every
         ``poll_s`` seconds: a condition on what the compiled loop alone changes (a profile's end,
         the odometry) needs ``poll_s`` (the chips' period, say)."""
-        end = self.scheduler.steps + self._steps_in(timeout_s, "run_until's timeout")
+        end = self._scheduler.steps + self._steps_in(timeout_s, "run_until's timeout")
         if done():
             return True
         if poll_s is not None:
             if not finite_number(poll_s) or poll_s <= 0:
                 raise ValueError(f"run_until's poll_s must be a positive number of seconds, got {poll_s!r}")
-            poll = self.scheduler.every(poll_s, lambda t: None, "run_until.poll", phase_s=self.time_s + poll_s)
+            poll = self._scheduler.every(poll_s, lambda t: None, "run_until.poll", phase_s=self.time_s + poll_s)
         try:
             return self._advance(end, done) or done()
         finally:
@@ -365,10 +371,10 @@ class Twin:
         controls (the motor torques, steps x nu) and ``qpos`` (steps x nq); the experimenter's
         ``trace`` names their columns."""
         steps = self._steps_in(seconds, "trace's seconds")
-        t0 = self.scheduler.steps
-        ctrl, qpos = np.zeros((steps, self.model.nu)), np.zeros((steps, self.model.nq))
+        t0 = self._scheduler.steps
+        ctrl, qpos = np.zeros((steps, self._model.nu)), np.zeros((steps, self._model.nq))
         self._advance(t0 + steps, trace=(ctrl, qpos))
-        return (t0 + np.arange(1, steps + 1)) * self.model.opt.timestep, ctrl, qpos
+        return (t0 + np.arange(1, steps + 1)) * self._model.opt.timestep, ctrl, qpos
 
     # ------------------------------------------------------------------ head
 
@@ -381,7 +387,7 @@ class Twin:
             raise ValueError(f"step_head's rate must be a positive number of steps per second, got {rate_steps_per_s!r}")
         direction = 1 if steps > 0 else -1
         for k in range(abs(steps)):
-            self.scheduler.after((k + 1) / rate_steps_per_s, lambda t: self.head_driver.step(direction), "head.step")
+            self._scheduler.after((k + 1) / rate_steps_per_s, lambda t: self._head_driver.step(direction), "head.step")
 
     # ------------------------------------------------------------- magnetometer
 
@@ -393,20 +399,20 @@ class Twin:
 
         def finish(t: float) -> None:
             field_mid = 0.5 * (start_field + self._field_at_sensors())
-            counts = self.magnetometer.counts(field_mid)
+            counts = self._magnetometer.counts(field_mid)
             self.experimenter.magnetometer_counts.publish(*counts)
             on_counts(*counts)
 
-        self.scheduler.after(window, finish, "magnetometer.window")
+        self._scheduler.after(window, finish, "magnetometer.window")
 
     def _field_at_sensors(self) -> np.ndarray:
-        x, y = self.truth.xy
-        return self.magnetometer.field_in_head(x, y, self.truth.head_world_angle, self.head_driver.step_index)
+        x, y = self._truth.xy
+        return self._magnetometer.field_in_head(x, y, self._truth.head_world_angle, self._head_driver.step_index)
 
     # ------------------------------------------------------------------ sonar
 
     def _on_round(self, sensing_round) -> None:
-        self.host.on_round(sensing_round)
+        self._host.on_round(sensing_round)
         self.hardware.sensing.rounds.publish(sensing_round)
 
     def _on_reading(self, reading, accepted) -> None:

@@ -25,7 +25,7 @@ def compile_kernels() -> float:
     start = time.perf_counter()
     twin = Twin(TwinConfig(arena="rectangle", floor="tile", seed=0, eeruf=EERUFParams(period_s=0.2)))
     twin.hardware.sensing.start(None)
-    twin.drive.set_integral_velocity(2, acceleration_reg=4)
+    twin._drive.set_integral_velocity(2, acceleration_reg=4)
     twin.step_head(4)
     twin.hardware.read_magnetometer(lambda a, b: None)
     twin.run_for(WARMUP_S)
