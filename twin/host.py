@@ -140,8 +140,8 @@ class Host:
     behaviour: Callable[[SensorVector], None] | None = None
     on_collision: Callable[[int, "Host"], None] | None = None
     collision_bits: int = 0
-    # the last KEPT_ROUNDS sensing rounds (bounded, so a long run's memory stays flat; a round
-    # listener of the twin sees every round)
+    # the last KEPT_ROUNDS sensing rounds (bounded, so a long run's memory stays flat; a
+    # subscriber to twin.hardware.sensing.rounds sees every round)
     rounds: deque[SensingRound] = field(default_factory=lambda: deque(maxlen=KEPT_ROUNDS))
     keep_rounds: bool = True  # TwinConfig.keep_rounds
 
