@@ -186,12 +186,12 @@ def twin_transition(source: Twin, timestep_s: float, variant: Variant = Variant(
     wraps = {t: [(int(model.jnt_dofadr[model.wrap_objid[w]]), float(model.wrap_prm[w]))
                  for w in range(model.tendon_adr[t], model.tendon_adr[t] + model.tendon_num[t])] for t in tendons}
     for name in RECORDS:
-        record_array(getattr(twin, name).record)[0] = getattr(source, name).record
+        record_array(getattr(twin, "_" + name).record)[0] = getattr(source, "_" + name).record
     for stepper in (twin._steer_stepper, twin._head_stepper):
         stepper.record["step_s"] = -1.0
         stepper.decay(timestep_s)
     twin._tyre_patches.record["timestep_s"] = timestep_s
-    records = {name: record_array(getattr(twin, name).record) for name in RECORDS}
+    records = {name: record_array(getattr(twin, "_" + name).record) for name in RECORDS}
     start = {name: array.copy() for name, array in records.items()}
     bridge = record_array(twin._bridge.record)[0]
     steer_phases, steer_duty = int(source._steer_chip.record["phases"]), float(pwm_duty(source._steer_chip.record))

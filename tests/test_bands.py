@@ -198,6 +198,6 @@ def test_the_tile_spin_override_reaches_the_tile_and_leaves_the_other_floors():
     assert floor_of(TwinConfig(floor="tile", tile_spin_m=0.012)).friction[1] == 0.012
     assert floor_of(TwinConfig(floor="carpet", tile_spin_m=0.006)) == FLOOR_TYPES["carpet"]
     assert floor_of(TwinConfig(floor="smooth", tile_spin_m=0.012)) == FLOOR_TYPES["smooth"]
-    assert Twin(TwinConfig(floor="tile", tile_spin_m=0.012)).scene.floor.friction[1] == pytest.approx(0.012)
+    assert Twin(TwinConfig(floor="tile", tile_spin_m=0.012)).experimenter.floor.friction[1] == pytest.approx(0.012)
     with pytest.raises(ValueError, match="tile_spin_m must be a positive number"):
         TwinConfig(tile_spin_m=-1.0)

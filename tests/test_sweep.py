@@ -297,7 +297,7 @@ def test_the_tyre_friction_override_reaches_the_floors_contacts():
     grippy = Twin(TwinConfig(floor="tile", tyre_friction=0.9))
     floor = grippy.experimenter.truth.model.geom("floor").id
     assert grippy.experimenter.truth.model.geom_friction[floor][0] == pytest.approx(0.9)
-    assert Twin(TwinConfig(floor="tile")).model.geom_friction[floor][0] == pytest.approx(0.6)
+    assert Twin(TwinConfig(floor="tile")).experimenter.truth.model.geom_friction[floor][0] == pytest.approx(0.6)
     with pytest.raises(ValueError, match="tyre_friction must be a positive number"):
         TwinConfig(tyre_friction=0.0)
 
