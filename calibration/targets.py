@@ -128,12 +128,12 @@ def measure_plant(params: RobotParams) -> tuple[float, float]:
     """Open loop at full PWM on tile: the robot's steady speed (m/s) and its time to 63% of it."""
     twin = Twin(TwinConfig(floor="tile"), params)
     twin.run_for(0.1)
-    twin.drive.idle()
-    twin.drive_chip.write(Reg.MOTOR_COMMAND, 0x80 + 100)  # Init/Idle: the motor command port written directly
-    x0 = twin.truth.xy[0]
-    root = twin.truth.root_qpos_address
-    times, _, qpos = twin.run_traced(1.2)
-    xs = qpos[:, root] - x0
+    twin.hardware.drive.idle()
+    twin.hardware.drive_chip.write(Reg.MOTOR_COMMAND, 0x80 + 100)  # Init/Idle: the motor command port written directly
+    x0 = twin.experimenter.truth.xy[0]
+    trace = twin.experimenter.trace(1.2)
+    times = trace.times_s
+    xs = trace.x_m - x0
     t = np.asarray(times) - times[0]
     v = np.gradient(np.asarray(xs), t)
     v_ss = float(v[-150:].mean())
@@ -253,9 +253,8 @@ def measure_steering_torque(params: RobotParams, floor: FloorType) -> float:
     twin.run_for(0.2)
     middles = []
     for turn in (STEER_TURN_DEG, -STEER_TURN_DEG):
-        twin.steering.move_to(twin.steer_chip.command + round(turn * params.steering.counts_per_wheel_degree))
-        _, ctrl, _ = twin.run_traced(0.8)
-        torques = np.abs(ctrl[:, twin._a_steer])
+        twin.hardware.steering.move_to(twin.hardware.steer_chip.command + round(turn * params.steering.counts_per_wheel_degree))
+        torques = np.abs(twin.experimenter.trace(0.8).steer_torque_nm)
         moving = np.nonzero(torques > 0.005)[0]
         if len(moving) < 20:
             return 0.0
@@ -338,7 +337,7 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
                      step.final_value_m, "m", 0.0, True, "the twin sticks past the command (RESULTS.md)"
                      if step.final_value_m > command else "", band=(0.0, command)),
     ]
-    sonar = SonarArray(Twin(TwinConfig()).model)
+    sonar = SonarArray(Twin(TwinConfig()).experimenter.truth.model)
     results += [
         TargetResult("sonar long-mode minimum range (§7.3)", thesis.SONAR_MIN_RANGE_LONG_M,
                      sonar.minimum_range_m("long"), "m", 0.10, False),

@@ -154,9 +154,8 @@ def explore_twin(context: ExperimentContext, linking: bool, seconds: float) -> T
     """The same run on the 3-D twin in the same room (model/arenas.py `objects`): the same
     explorer, gains, delta and linking, the robot's own sensors and chips at §8.3's 8.5 cm/s."""
     config = TwinConfig(arena="objects", floor="tile",
-                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode="long"))
+                        eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode="long"), keep_rounds=False)
     twin = context.make_twin(config, "objects_twin" + ("_linking" if linking else ""))
-    twin.host.keep_rounds = False
     mapper = BehaviourMapper(twin.robot, DELTA_M, "objects", seed=context.seed, gains=GAINS)
     twin.robot.install(mapper)
     snapshots: dict[float, TopoMap] = {}
@@ -164,23 +163,23 @@ def explore_twin(context: ExperimentContext, linking: bool, seconds: float) -> T
     truth: list[tuple[float, float]] = []
 
     def watch(now: float) -> None:  # the experimenter's: the map at the snapshot times, the path
-        truth.append(tuple(float(v) for v in twin.truth.xy))
+        truth.append(tuple(float(v) for v in twin.experimenter.truth.xy))
         for t in SNAPSHOTS_S:
             if t not in snapshots and now >= t - 1e-9 and mapper.map.nodes:
                 snapshots[t] = copy.deepcopy(mapper.map)
 
-    twin.scheduler.every(0.25, watch, "snapshots", phase_s=0.0)
+    twin.experimenter.every(0.25, watch, "snapshots", phase_s=0.0)
     if linking:  # the robot's own software, every 50 s
-        twin.scheduler.every(LINK_EVERY_S, lambda now: added.extend((now, e) for e in active_link(mapper.map)),
+        twin.experimenter.every(LINK_EVERY_S, lambda now: added.extend((now, e) for e in active_link(mapper.map)),
                              "active_linking", phase_s=LINK_EVERY_S)
     progress = context.progress_bar("ch5 objects on the twin" + (" with active linking" if linking else ""), seconds)
-    twin.scheduler.every(1.0, progress, "progress", phase_s=0.0)
-    twin.eeruf.start(None)
+    twin.experimenter.every(1.0, progress, "progress", phase_s=0.0)
+    twin.hardware.sensing.start(None)
     twin.run_for(seconds)
     watch(seconds)  # the last snapshot, at the end of the run
     progress.done()
-    twin.eeruf.stop()
-    arena = twin.scene.arena
+    twin.hardware.sensing.stop()
+    arena = twin.experimenter.arena
     out = TwinRun(**vars(_map_metrics(mapper.map)),
                   snapshots={f"{t:g}": _map_metrics(m) for t, m in sorted(snapshots.items())},
                   collisions=mapper.collisions, sim_time_s=twin.time_s,
@@ -199,7 +198,7 @@ def _map_metrics(topomap: TopoMap) -> MapFigures:
 
 def _growth_rows(r: Ch5ObjectsResult) -> list[str]:
     """The map at each snapshot on the 2-D simulator and, where it ran, on the twin."""
-    twin = r.twin.snapshots if r.twin is not None else {}
+    on_twin = r.twin.snapshots if r.twin is not None else {}
     rows = ["| time | 2-D: nodes, links, triangles | connectivity | twin: nodes, links, triangles | connectivity |",
             "| --- | --- | --- | --- | --- |"]
 
@@ -210,7 +209,7 @@ def _growth_rows(r: Ch5ObjectsResult) -> list[str]:
         return f"{g.nodes}, {g.links}, {g.triangles} | {c}"
 
     for t in sorted(r.snapshots, key=float):
-        rows.append(f"| {t} s | {cells(r.snapshots[t])} | {cells(twin.get(t))} |")
+        rows.append(f"| {t} s | {cells(r.snapshots[t])} | {cells(on_twin.get(t))} |")
     if r.twin is not None:
         rows += ["", f"Collisions: {r.collisions} (2-D), {r.twin.collisions} (twin); the twin drove "
                  f"{r.twin.path_length_m:.1f} m at up to 8.5 cm/s, the 2-D robot at its force model's speed (up to 0.49 m/s)."]

@@ -102,31 +102,31 @@ def drive_path(context: ExperimentContext, path: str, cause: str, rounds: int) -
     start, make_map = PATHS[path]
     params, friction = _conditions(context.params, cause)
     config = context.configure(TwinConfig(arena="rectangle", floor="tile",
-                                          start_pose=(*start, 0.0), eeruf=EERUFParams(period_s=MAPPING_PERIOD_S)))
+                                          start_pose=(*start, 0.0), eeruf=EERUFParams(period_s=MAPPING_PERIOD_S),
+                                          keep_rounds=False))
     if friction is not None:  # the tyres grip so that they cannot slip
         config = dataclasses.replace(config, tyre_friction=friction)
     twin = Twin(config, params)
     context.twins.append(twin)
-    twin.host.keep_rounds = False
     topomap = make_map()
     nodes = sorted(topomap.nodes)
     visits = rounds * len(nodes) + 1
     robot = NodeVisitor(twin.robot, topomap, in_turn(nodes[1:] + nodes[:1]), visits, lambda v: (0.0, 0.0),
                         max_speed_m_s=SPEED_M_S, survey=set(nodes))
-    sx, sy = (float(v) for v in twin.truth.xy)
-    syaw = twin.truth.yaw
+    sx, sy = (float(v) for v in twin.experimenter.truth.xy)
+    syaw = twin.experimenter.truth.yaw
     twin.robot.install(robot)
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     try:
         twin.run_until(lambda: robot.done, LIMIT_S)
     except TwinNumericalError:
-        return Drift(path, cause, len(robot.visits), twin.host.odometry.distance_m, None, None, None, None,
+        return Drift(path, cause, len(robot.visits), twin.robot.odometry.distance_m, None, None, None, None,
                      round(twin.time_s, 3))
-    twin.eeruf.stop()
-    o = twin.host.odometry
-    tx, ty = (float(v) for v in twin.truth.xy)
+    twin.hardware.sensing.stop()
+    o = twin.robot.odometry
+    tx, ty = (float(v) for v in twin.experimenter.truth.xy)
     position = math.hypot(o.x_m - (tx - sx), o.y_m - (ty - sy))
-    heading = abs(math.degrees((o.theta_rad - (twin.truth.yaw - syaw) + math.pi) % (2 * math.pi) - math.pi))
+    heading = abs(math.degrees((o.theta_rad - (twin.experimenter.truth.yaw - syaw) + math.pi) % (2 * math.pi) - math.pi))
     distance = max(o.distance_m, 1e-9)
     return Drift(path, cause, len(robot.visits), o.distance_m, position, heading, position / distance,
                  heading / distance)

@@ -83,35 +83,35 @@ def run(context: ExperimentContext, side_m: float) -> DriveSquareResult:
     twin = context.make_twin(config, "drive_square")
     counts_per_m = twin.params.odometry.counts_per_m
     rounds = []
-    twin.round_listeners.append(rounds.append)
+    twin.hardware.sensing.rounds.subscribe(rounds.append)
     fields = []
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     expected_s = 4 * (side / 0.2 + 2.5)
     progress = context.progress_bar("drive-square", expected_s)
     corners = []
-    start_truth = twin.truth.xy
+    start_truth = twin.experimenter.truth.xy
     for k in range(4):
         steer_to(twin, 90.0 * k)
-        target = twin.drive.read_command_position() + round(side * counts_per_m)
-        twin.drive.trapezoidal_move(target, ACCELERATION_REG, MAX_VELOCITY_REG)
-        twin.run_until(lambda: not twin.drive.read_status().profile_running, 30.0, poll_s=twin.chip_period_s)
+        target = twin.hardware.drive.read_command_position() + round(side * counts_per_m)
+        twin.hardware.drive.trapezoidal_move(target, ACCELERATION_REG, MAX_VELOCITY_REG)
+        twin.run_until(lambda: not twin.hardware.drive.read_status().profile_running, 30.0, poll_s=twin.chip_period_s)
         twin.run_for(0.5)
-        twin.read_magnetometer(lambda a, b: fields.append((twin.time_s, a, b)))
+        twin.hardware.read_magnetometer(lambda a, b: fields.append((twin.time_s, a, b)))
         twin.run_for(0.05)
         progress(twin.time_s)
-        o = twin.host.odometry
-        xy = twin.truth.xy - start_truth
+        o = twin.robot.odometry
+        xy = twin.experimenter.truth.xy - start_truth
         corners.append(Corner((float(xy[0]), float(xy[1])), (o.x_m, o.y_m)))
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     progress.done()
 
-    o = twin.host.odometry
-    truth = twin.truth.xy - start_truth
+    o = twin.robot.odometry
+    truth = twin.experimenter.truth.xy - start_truth
     readings = [r for rnd in rounds for r in rnd.raw]
     judged = [v for rnd in rounds[1:] for v, r in zip(rnd.valid, rnd.ranges_m) if r is not None]
     metrics = DriveSquareResult(
         side, twin.time_s, corners, float(np.linalg.norm(truth)), float(math.hypot(o.x_m - truth[0], o.y_m - truth[1])),
-        math.degrees(twin.truth.yaw), len(rounds), len(readings),
+        math.degrees(twin.experimenter.truth.yaw), len(rounds), len(readings),
         float(np.mean([r.range_m is None for r in readings])) if readings else None,
         float(1 - np.mean(judged)) if judged else None,
         [MagnetometerReading(t, int(a), int(b)) for t, a, b in fields])

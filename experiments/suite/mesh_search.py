@@ -66,7 +66,7 @@ def _config(variant: str, mode: str | None = None) -> TwinConfig:
     mode = mode or variant_mode
     return TwinConfig(arena=arena, floor="tile",
                       start_pose=None if start is None else (start[0], start[1], 0.0),
-                      eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode))
+                      eeruf=EERUFParams(period_s=MAPPING_PERIOD_S, mode=mode), keep_rounds=False)
 
 
 @dataclass
@@ -199,29 +199,28 @@ def map_by_search(context: ExperimentContext, variant: str, limit: float, readin
     twin = context.make_twin(_config(variant, mode), f"mesh_search_{variant}")
     robot = SearchBehaviour(twin.robot, spacing, clearance, twin.config.arena, reading)
     twin.robot.install(robot)
-    twin.host.keep_rounds = False
     truth: list[tuple[float, float]] = []
-    twin.scheduler.every(0.5, lambda t: truth.append(tuple(twin.truth.xy)), "truth.path", phase_s=0.0)
-    twin.eeruf.start(None)
+    twin.experimenter.every(0.5, lambda t: truth.append(tuple(twin.experimenter.truth.xy)), "truth.path", phase_s=0.0)
+    twin.hardware.sensing.start(None)
     progress = context.progress_bar(f"mesh-search-{variant}: mapping", limit)
-    twin.scheduler.every(1.0, progress, "progress", phase_s=0.0)
+    twin.experimenter.every(1.0, progress, "progress", phase_s=0.0)
     twin.run_until(lambda: robot.search.complete, limit)
     progress.done()
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     search = robot.search
     search.map.save(context.out_dir / f"map_{variant}.json")
     metrics = SearchedMap(len(search.map.nodes), len(search.map.links), len(search.map.triangles), search.complete,
                           sum(c.status == OBJECT_IN_THE_WAY for c in search.candidates.values()),
                           len(search.potential()), twin.time_s, spacing, clearance, search.log.collisions,
-                          *_round_the_object(twin.scene.arena, search.map, spacing))
-    start_xy = twin.scene.arena.start_pose[:2]
-    plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.scene.arena, robot.snapshots, start_xy,
+                          *_round_the_object(twin.experimenter.arena, search.map, spacing))
+    start_xy = twin.experimenter.arena.start_pose[:2]
+    plot_map_frames(context.out_dir / f"growth_{variant}.png", twin.experimenter.arena, robot.snapshots, start_xy,
                     f"Exhaustive mesh search ({variant}): the map's growth (compare Figs 8.21-8.31)")
-    plot_node_fields(context.out_dir / f"field_{variant}.png", twin.scene.arena, search.map, start_xy,
+    plot_node_fields(context.out_dir / f"field_{variant}.png", twin.experimenter.arena, search.map, start_xy,
                      f"The magnetic field stored at the nodes ({variant}; compare Fig 8.27)")
     rec = context.recording_of(twin)
     if rec is not None:  # the map growing beside the robot in the twin's recording
-        log_map_growth(rec, "/world/map", robot.snapshots, twin.scene.arena.start_pose[:2])
+        log_map_growth(rec, "/world/map", robot.snapshots, twin.experimenter.arena.start_pose[:2])
     return metrics, search, truth, twin
 
 
@@ -234,14 +233,13 @@ def navigate(context: ExperimentContext, variant: str, topomap: TopoMap, k: floa
     robot = NodeVisitor(twin.robot, copy.deepcopy(topomap), in_turn(sorted(topomap.nodes)), visits, lambda visit: (k, k),
                         on_visit=truth_scorer(twin, rows))
     twin.robot.install(robot)
-    twin.host.keep_rounds = False
-    twin.eeruf.start(None)
+    twin.hardware.sensing.start(None)
     label = "with" if k > 0 else "without"
     progress = context.progress_bar(f"mesh-search-{variant}: navigation {label} correction", visits, "visits")
-    twin.scheduler.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
+    twin.experimenter.every(1.0, lambda t: progress(len(robot.visits)), "progress", phase_s=0.0)
     ended = run_navigation(twin, robot, k > 0, NAVIGATION_LIMIT_S)
     progress.done()
-    twin.eeruf.stop()
+    twin.hardware.sensing.stop()
     return summarise(rows, ended), rows
 
 
@@ -348,7 +346,7 @@ def _plot_map(path, twin, search: MeshSearch, truth) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
-    draw_arena(ax, twin.scene.arena)
+    draw_arena(ax, twin.experimenter.arena)
     sx, sy = truth[0] if truth else (0.0, 0.0)
     m = search.map
     draw_topomap(ax, m, (sx, sy), ms=3, label=f"map: {len(m.nodes)} nodes (odometric positions)")
