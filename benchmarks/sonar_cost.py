@@ -100,28 +100,28 @@ def run_split(seconds: float, sonar: bool) -> dict:
         wall = time.process_time() - start
     finally:
         inner_loop.advance = real
-    return {"wall": wall, "advance": spent["advance"], "calls": spent["calls"], "bursts": twin.eeruf.fired,
-            "rounds": twin.eeruf.rounds_done, "twin": twin}
+    return {"wall": wall, "advance": spent["advance"], "calls": spent["calls"], "bursts": twin._eeruf.fired,
+            "rounds": twin._eeruf.rounds_done, "twin": twin}
 
 
 def burst_parts(twin, repeats: int = 200) -> dict:
     """One burst's compiled parts on ``twin``'s state, each per call (us, least over repeats)."""
-    eeruf = twin.eeruf
+    eeruf = twin._eeruf
     firing, sonar, store = eeruf.kernel_arguments()
-    views = twin.sonar.views(twin.data)
-    receivers = np.arange(len(twin.sonar.site_ids), dtype=np.int64)
+    views = twin._sonar.views(twin._data)
+    receivers = np.arange(len(twin._sonar.site_ids), dtype=np.int64)
     sensor, t = 0, twin.time_s
     store_arrays = eeruf._arrivals.arrays
     eeruf._arrivals.reserve(eeruf._arrivals_per_burst)
     store_arrays = eeruf._arrivals.arrays
-    site = int(twin.sonar.site_ids[sensor])
+    site = int(twin._sonar.site_ids[sensor])
     hits = _repeat_cast(1, views, sonar, site)
     first = _repeat_echoes(1, sonar, hits, receivers, t, store_arrays, False)
     second = _repeat_echoes(1, sonar, hits, receivers, t, store_arrays, True)
     _repeat_burst(1, views, sonar, sensor, receivers, t, store_arrays)
-    listening(firing.fire_times, t, twin.sonar.params.max_time_s)
-    detector = twin.sonar.detectors[eeruf.params.mode]
-    window = t - 0.5 * twin.sonar.params.max_time_s
+    listening(firing.fire_times, t, twin._sonar.params.max_time_s)
+    detector = twin._sonar.detectors[eeruf.params.mode]
+    window = t - 0.5 * twin._sonar.params.max_time_s
     _repeat_detect(1, store_arrays, sensor, window, detector)
     per = {
         "burst (8 receivers)": best_us(lambda: _repeat_burst(repeats, views, sonar, sensor, receivers, t,
@@ -142,20 +142,20 @@ def python_parts(twin) -> dict:
     """Per-call costs of what Python does around the loop (us, least over repeats)."""
     r = twin._loop
     r["stop_step"] = r["step"]
-    firing, sonar, store = twin.eeruf.kernel_arguments()
+    firing, sonar, store = twin._eeruf.kernel_arguments()
     args = (twin._views, twin._loop_array, twin._drives, twin._sensors, twin._patches, firing, sonar, store,
             twin._no_trace)
     n = 50
-    t_read = twin.time_s - 0.5 * twin.sonar.params.max_time_s
-    state = twin.sonar.rng.bit_generator.state
+    t_read = twin.time_s - 0.5 * twin._sonar.params.max_time_s
+    state = twin._sonar.rng.bit_generator.state
     costs = {
         "numba's entry into the loop": best_us(lambda: [inner_loop.advance(*args) for _ in range(n)]) / n,
-        "the host's pose into the firing record": best_us(lambda: [twin.eeruf.queue.set_host_pose(
+        "the host's pose into the firing record": best_us(lambda: [twin._eeruf.queue.set_host_pose(
             0.1, 0.2, 0.3, 0.4) for _ in range(n)]) / n,
-        "one range timer read from Python (SonarArray.reading)": best_us(lambda: [twin.sonar.reading(
-            3, t_read, twin.eeruf._arrivals) for _ in range(n)]) / n,
+        "one range timer read from Python (SonarArray.reading)": best_us(lambda: [twin._sonar.reading(
+            3, t_read, twin._eeruf._arrivals) for _ in range(n)]) / n,
     }
-    twin.sonar.rng.bit_generator.state = state
+    twin._sonar.rng.bit_generator.state = state
     return costs
 
 
@@ -185,7 +185,7 @@ def main() -> None:
     twin = loud[-1]["twin"]
     parts = burst_parts(twin)
     hits, first, second, stored = parts.pop("_counts")
-    print(f"one burst's compiled parts (least of repeats; {hits} of {len(twin.sonar.rays.theta)} rays hit, "
+    print(f"one burst's compiled parts (least of repeats; {hits} of {len(twin._sonar.rays.theta)} rays hit, "
           f"{first} first and {second} second arrivals, {stored} stored):")
     for name, us in parts.items():
         print(f"  {name:<36} {us:8.1f} us")

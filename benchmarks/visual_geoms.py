@@ -60,8 +60,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=4, help="alternated repeats; the least is kept")
     args = parser.parse_args()
     twin = _scenario()
-    _, torques, _ = twin.run_traced(args.seconds)
-    scene = twin.scene
+    _, torques, _ = twin._run_traced(args.seconds)
+    scene = twin._scene
     models = {"full (rendered)": load_scene(scene.arena, scene.floor, scene.params).model,
               "stepped (no visual geoms)": load_scene(scene.arena, scene.floor, scene.params, visuals=False).model}
     best: dict[str, dict[str, float]] = {name: {} for name in models}

@@ -40,14 +40,14 @@ def test_the_stepped_model_has_the_full_models_dynamics(arena):
 
 def test_the_twin_steps_without_visuals_and_renders_with_them():
     twin = Twin(TwinConfig(arena="rectangle"))
-    assert not twin.scene.visuals and (twin.model.geom_group == VISUAL_GROUP).sum() == 0
-    assert (twin.scene.render_model.geom_group == VISUAL_GROUP).sum() > 50
+    assert not twin._scene.visuals and (twin._model.geom_group == VISUAL_GROUP).sum() == 0
+    assert (twin._scene.render_model.geom_group == VISUAL_GROUP).sum() > 50
     twin.run_for(0.05)
     full = load_scene("rectangle", "tile")
     data = full.make_data()
-    data.qpos[:] = twin.data.qpos
+    data.qpos[:] = twin._data.qpos
     mujoco.mj_forward(full.model, data)
     for view in ("robot", "arena"):
-        shown = render_frame(twin.scene, twin.data, width=160, height=120, view=view)
+        shown = render_frame(twin._scene, twin._data, width=160, height=120, view=view)
         expected = render_frame(full, data, width=160, height=120, view=view)
         assert np.array_equal(shown, expected), view
