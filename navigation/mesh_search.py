@@ -327,10 +327,8 @@ class MeshSearch:
         stands on each and records the node's own (CHOSEN: the odometric correction compares a
         node's readings with those sensed on it, and the centre's are a node's circumradius,
         29 cm at 50 cm spacing, off)."""
+        self.map.record(node, x, y, ranges, self.field)
         n = self.map.nodes[node]
-        n.ranges_m = shifted_ranges(ranges, x - n.x_m, y - n.y_m)
-        if self.field is not None:
-            n.field = list(self.field)
         self.origins[node] = (n.x_m, n.y_m)
 
     def _towards(self, x: float, y: float, tx: float, ty: float, power: float) -> DriveDemand:

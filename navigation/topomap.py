@@ -2,7 +2,8 @@
 triangles, grown from the robot's own samples (its odometric position and sensor vector).
 
 * Start: three nodes on an equilateral triangle centred on the robot's start (CHOSEN: side
-  delta), linked, holding the sensor values seen at the start.
+  delta), linked, holding the sensor values seen at the start; none of them has a record of
+  its own yet (below): a survey stands on each and fires (:meth:`TopoMap.record`).
 * Each sample: the node nearest the estimated position adapts its sensor values towards the
   current ones by epsilon; nodes never move. With ``refer_to_node`` (an option, default off:
   the spec adapts towards the raw readings) the readings are first referred to the node's
@@ -16,14 +17,22 @@ triangles, grown from the robot's own samples (its odometric position and sensor
   the module reads. The coverage (navigation/coverage.py) counts only echoed directions.
 * Growth: beyond delta from the nearest node, a new node with the current values, linked to the
   nearest node and to that node's neighbour closest to the new node: a new triangle.
+* The first record: each node also keeps its data as first recorded at its own place (its
+  ranges ``recorded_m``, None where a sensor gave nothing there, and its field): what a new or
+  hand-made node is made with, or what a survey fires on it. The odometric correction reads it,
+  not the adapted data: "corrections are made towards the node's data as first recorded: an
+  error made when a node was created is frozen into the map" (spec algorithms.md, §8.2); the
+  adapted data are the map's own (coverage, linking, the network error).
 * Link on traverse: passing from node A to node B not linked, link them and complete a triangle
   with C, the neighbour of A closest to B (up to two new links).
 
-Files (save/load): JSON, ``{"format": "durham-topomap", "version": 3, "delta_m": ..., "epsilon":
+Files (save/load): JSON, ``{"format": "durham-topomap", "version": 4, "delta_m": ..., "epsilon":
 ..., "refer_to_node": bool (new in version 2; false when absent), "arena": ..., "nodes": [{"id",
 "x_m", "y_m", "ranges_m": [8], "echoed": [8 bools] (new in version 3; all true when absent),
-"field": [h_x, h_y] or null, "visits"}], "links": [[a, b], ...], "triangles": [[a, b, c], ...]}``,
-written atomically; versions 1 to 3 are read.
+"field": [h_x, h_y] or null, "recorded_m": [8 numbers or nulls], "recorded_field": [h_x, h_y] or
+null (both new in version 4; when absent, the node's ranges and field, which older versions'
+correction read), "visits"}], "links": [[a, b], ...], "triangles": [[a, b, c], ...]}``, written
+atomically; versions 1 to 4 are read.
 """
 
 from __future__ import annotations
@@ -37,7 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 FORMAT = "durham-topomap"
-VERSION = 3
+VERSION = 4
 SENSORS = 8
 MAX_MAP_BYTES = 16 * 2**20  # CHOSEN: a map of thousands of nodes is well under 1 MB; more is not a map file
 
@@ -70,6 +79,16 @@ class Node:
     visits: int = 0
     # per range: whether it stands on an echo (module doc); dataclasses.field, as `field` names a member here
     echoed: list[bool] = dataclasses.field(default_factory=lambda: [True] * SENSORS)
+    # the data as first recorded at the node's own place (module doc), the correction's reference;
+    # None per range where nothing was recorded. Left out: what the node is made with
+    recorded_m: list[float | None] | None = None
+    recorded_field: list[float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.recorded_m is None:
+            self.recorded_m = [float(r) for r in self.ranges_m]
+            if self.recorded_field is None and self.field is not None:
+                self.recorded_field = [float(h) for h in self.field]
 
     def distance_to(self, x: float, y: float) -> float:
         return math.hypot(self.x_m - x, self.y_m - y)
@@ -139,7 +158,8 @@ class TopoMap:
               echoed: list[bool] | None = None) -> None:
         """Three nodes on an equilateral triangle (side delta) centred on the start, linked, holding
         the start's readings (referred to each node with ``refer_to_node``), checked as
-        :meth:`update`'s are."""
+        :meth:`update`'s are. None has a first record: the readings were taken at the triangle's
+        centre, a circumradius from each (§8.2's triangle is surveyed: :meth:`record`)."""
         _check_sample(x, y, ranges, field_oe, "TopoMap.start")
         if self.nodes:
             raise ValueError("the map has already started")
@@ -149,6 +169,7 @@ class TopoMap:
             nx, ny = x + radius * math.cos(a), y + radius * math.sin(a)
             held = _distances(shifted_ranges(ranges, x - nx, y - ny)) if self.refer_to_node else ranges
             ids.append(self._new_node(nx, ny, held, field_oe, echoed))
+            self.nodes[ids[-1]].recorded_m, self.nodes[ids[-1]].recorded_field = [None] * SENSORS, None
         for i in range(3):
             self.link(ids[i], ids[(i + 1) % 3])
         self._close_triangles(*ids)
@@ -172,6 +193,18 @@ class TopoMap:
         position and readings are checked as :meth:`update`'s are."""
         _check_sample(x, y, ranges, field_oe, "TopoMap.add_node")
         return self._new_node(x, y, ranges, field_oe)
+
+    def record(self, node: int, x: float, y: float, ranges: list[float], field_oe: list[float] | None = None) -> None:
+        """Readings fired at rest at (x, y), within the arrival tolerance of ``node``, taken as the
+        node's own (a survey: §8.2's triangle, the start triangle of §8.3 and §8.4): its data and
+        its first record, referred to the node over the small offset to first order
+        (:func:`shifted_ranges`); the field (odometric frame) likewise, where one is given."""
+        _check_sample(x, y, ranges, field_oe, "TopoMap.record")
+        n = self.nodes[node]
+        n.ranges_m = _distances(shifted_ranges(ranges, x - n.x_m, y - n.y_m))
+        n.recorded_m = list(n.ranges_m)
+        if field_oe is not None:
+            n.field, n.recorded_field = [float(h) for h in field_oe], [float(h) for h in field_oe]
 
     def close_triangle(self, a: int, b: int, c: int) -> bool:
         """Record the triangle a-b-c if its three links are in the map; whether it is."""
@@ -264,7 +297,8 @@ class TopoMap:
         return {"format": FORMAT, "version": VERSION, "delta_m": self.delta_m, "epsilon": self.epsilon,
                 "refer_to_node": self.refer_to_node, "arena": self.arena,
                 "nodes": [{"id": n.id, "x_m": n.x_m, "y_m": n.y_m, "ranges_m": n.ranges_m, "echoed": n.echoed,
-                           "field": n.field, "visits": n.visits}
+                           "field": n.field, "recorded_m": n.recorded_m, "recorded_field": n.recorded_field,
+                           "visits": n.visits}
                           for n in sorted(self.nodes.values(), key=lambda n: n.id)],
                 "links": sorted([list(e) for e in self.links]),
                 "triangles": sorted([list(t) for t in self.triangles])}
@@ -344,16 +378,23 @@ class TopoMap:
             if (not isinstance(echoed, list) or len(echoed) != SENSORS
                     or not all(isinstance(flag, bool) for flag in echoed)):
                 raise ValueError(f"node {node_id}'s echoed must list {SENSORS} true/false flags")
-            field = n.get("field")
-            if field is not None:
-                if not isinstance(field, list) or len(field) != 2:
-                    raise ValueError(f"node {node_id}'s field must be null or [h_x, h_y]")
-                field = [_number(h, f"node {node_id}'s field") for h in field]
+            field = _field(n.get("field"), f"node {node_id}'s field")
+            if "recorded_m" in n:
+                recorded = n["recorded_m"]
+                if not isinstance(recorded, list) or len(recorded) != SENSORS:
+                    raise ValueError(f"node {node_id}'s recorded_m must list {SENSORS} ranges or nulls")
+                recorded = [None if r is None else _number(r, f"a recorded range of node {node_id}") for r in recorded]
+                if any(r is not None and r < 0 for r in recorded):
+                    raise ValueError(f"node {node_id} has a negative recorded range")
+                recorded_field = _field(n.get("recorded_field"), f"node {node_id}'s recorded_field")
+            else:  # before version 4: the correction read the node's data
+                recorded, recorded_field = list(ranges), None if field is None else list(field)
             visits = _whole(n.get("visits", 0), f"node {node_id}'s visits")
             if visits < 0:
                 raise ValueError(f"node {node_id}'s visits must be at least 0")
             m.nodes[node_id] = Node(node_id, _number(n["x_m"], f"node {node_id}'s x_m"),
-                                    _number(n["y_m"], f"node {node_id}'s y_m"), ranges, field, visits, echoed)
+                                    _number(n["y_m"], f"node {node_id}'s y_m"), ranges, field, visits, echoed,
+                                    recorded, recorded_field)
         m.links = {_edge(*(_node_id(v, "a link") for v in _tuple(e, 2, "a link"))) for e in data["links"]}
         m.triangles = {tuple(sorted(_node_id(v, "a triangle") for v in _tuple(t, 3, "a triangle")))
                        for t in data["triangles"]}
@@ -363,6 +404,14 @@ class TopoMap:
 
 def _refuse_constant(name: str):
     raise ValueError(f"{name} is not a number a map may hold")
+
+
+def _field(value, what: str) -> list[float] | None:
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) != 2:
+        raise ValueError(f"{what} must be null or [h_x, h_y]")
+    return [_number(h, what) for h in value]
 
 
 def _number(value, what: str) -> float:

@@ -167,6 +167,20 @@ def test_save_and_load_round_trip_and_refuse_bad_files(tmp_path):
     flags.write_text(json.dumps(data))
     with pytest.raises(MapFileError, match="echoed must list 8 true/false flags"):
         TopoMap.load(flags)
+    # the first record: the start triangle's unrecorded (null) ranges survive the round trip, and
+    # a file from before version 4 reads its nodes' data as their record (what the correction read)
+    assert back.nodes[0].recorded_m == [None] * 8 and back.nodes[5].recorded_m is not None
+    data = json.loads(path.read_text())
+    for n in data["nodes"]:
+        del n["recorded_m"], n["recorded_field"]
+    data["version"] = 3
+    older.write_text(json.dumps(data))
+    assert all(n.recorded_m == n.ranges_m and n.recorded_field == n.field for n in TopoMap.load(older).nodes.values())
+    data["version"] = 4
+    data["nodes"][0]["recorded_m"] = [-1.0] + [None] * 7
+    older.write_text(json.dumps(data))
+    with pytest.raises(MapFileError, match="node 0 has a negative recorded range"):
+        TopoMap.load(older)
     data = json.loads(path.read_text())
     data["links"].append([0, 999])
     dangling = tmp_path / "dangling.json"

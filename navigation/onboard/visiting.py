@@ -18,7 +18,7 @@ from navigation.astar import NoRoute, astar
 from navigation.behaviours import DriveDemand
 from navigation.correction import Pose, correct
 from navigation.onboard.behaviour import BACK_OFF_ROUNDS, MAX_SPEED_M_S, ChipBehaviour, away_from_bumper
-from navigation.topomap import TopoMap, shifted_ranges
+from navigation.topomap import TopoMap
 
 SETTLE_ROUNDS = 4  # CHOSEN: rounds (1 s) at rest on arrival before the readings are used, as the mesh search
 ARRIVAL_DELTAS = 0.12  # CHOSEN: a node on the route is reached within this fraction of the map's spacing
@@ -178,13 +178,12 @@ class NodeVisitor(ChipBehaviour):
         o = self.robot.odometry
         if self.goal in self.unsurveyed:
             self.unsurveyed.discard(self.goal)
-            n = self.map.nodes[self.goal]
-            # referred to the node from where the robot stopped (the head at zero while surveying)
-            shifted = shifted_ranges([0.0 if r is None else r for r in ranges], o.x_m - n.x_m, o.y_m - n.y_m)
-            n.ranges_m = [self.ranges.reach_m if r is None else v for r, v in zip(ranges, shifted)]
+            # referred to the node from where the robot stopped (the head at zero while surveying);
+            # a sensor with no valid reading at rest read no echo: the module's reach
             c, s = math.cos(o.theta_rad), math.sin(o.theta_rad)  # the field into the odometric frame
             f = self.field.latest
-            n.field = [c * f[0] - s * f[1], s * f[0] + c * f[1]]
+            self.map.record(self.goal, o.x_m, o.y_m, [self.ranges.reach_m if r is None else r for r in ranges],
+                            [c * f[0] - s * f[1], s * f[0] + c * f[1]])
             k_xy = k_theta = 0.0
         node = self.map.nearest(o.x_m, o.y_m)
         pose, error = correct(Pose(o.x_m, o.y_m, o.theta_rad), self.map.nodes[node], ranges, self.field.latest,
