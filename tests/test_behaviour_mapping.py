@@ -15,6 +15,10 @@ def test_behaviour_mapping_grows_a_valid_map_on_the_twin(tmp_path):
     assert metrics.triangles >= metrics.nodes - 2
     saved = TopoMap.load(tmp_path / "map_rect.json", arena="rectangle")  # checks the mesh
     assert len(saved.nodes) == metrics.nodes
+    # the start triangle was surveyed (stood on and fired) before exploring: each of its nodes
+    # has a record of its own, every sensor's (an echo, or the reach where none came), and the field
+    for n in (saved.nodes[i] for i in range(3)):
+        assert all(r is not None for r in n.recorded_m) and n.recorded_field is not None
     growth = json.loads((tmp_path / "metrics.json").read_text())["growth"]
     assert growth[-1]["coverage"] > growth[0]["coverage"]
     assert (tmp_path / "map_rect.png").stat().st_size > 10_000

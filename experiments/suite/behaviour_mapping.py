@@ -1,6 +1,7 @@
 """§8.3, Fig 8.9-8.20 (first part): mapping by behaviour-based exploration on the twin. Avoid
 plus coverage, no wander; the coverage vectors recomputed after each new node; maximum
-velocity 8.5 cm/s. The behaviours see only the robot's own information: the EERUF ranges with
+velocity 8.5 cm/s. The robot first surveys the start triangle (stands on each of its nodes and
+fires, as in §8.2's triangle), then explores. The behaviours see only the robot's own information: the EERUF ranges with
 their confidence, the host's odometry and head angle, the magnetometer (stored at each node for
 the angular correction) (navigation/).
 

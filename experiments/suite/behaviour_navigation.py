@@ -10,8 +10,9 @@ made, without and with odometric correction.
   order of creation, round and round: once with no correction, once with 0.5.
 
 Between nodes the robot drives the A* route's legs (navigation/onboard/visiting.py); on arrival it
-stands, fires the sensors, reads the magnetometer and corrects. The ground truth scores each
-visit and never reaches the robot's code.
+stands, fires the sensors, reads the magnetometer and corrects against the node's data as first
+recorded (navigation/README.md). The ground truth scores each visit and never reaches the
+robot's code.
 """
 
 from __future__ import annotations
