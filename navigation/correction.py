@@ -81,8 +81,9 @@ def correct(pose: Pose, node: Node, ranges: list[float | None], field_now: list[
     """One correction step; returns the new pose and the error estimate (e_x, e_y, e_theta).
 
     The node's data are its first record (module doc). ``field_now`` is the field in the chassis
-    frame, the node's in the odometric frame (as stored when it was recorded); ``sensor_heading_rad`` is sensor 0's direction in the odometric
-    frame (the chassis's angle plus the head's; default the chassis's, the head at zero)."""
+    frame, the node's in the odometric frame (as stored when it was recorded);
+    ``sensor_heading_rad`` is sensor 0's direction in the odometric frame (the chassis's angle
+    plus the head's; default the chassis's, the head at zero)."""
     error = np.zeros(3)
     heading = pose.theta_rad if sensor_heading_rad is None else sensor_heading_rad
     d = sensed_displacement(node.recorded_m, ranges, heading)

@@ -124,7 +124,8 @@ class BehaviourMapper(ChipBehaviour):
         distance = node.distance_to(sv.x_m, sv.y_m)
         if self.settled == 0 and distance >= ARRIVAL_DELTAS * self.map.delta_m:
             self.direction = math.atan2(node.y_m - sv.y_m, node.x_m - sv.x_m)
-            return DriveDemand(self.direction, max(MIN_POWER_FRACTION, min(1.0, distance / (SLOW_DELTAS * self.map.delta_m))))
+            power = max(MIN_POWER_FRACTION, min(1.0, distance / (SLOW_DELTAS * self.map.delta_m)))
+            return DriveDemand(self.direction, power)
         self.settled += 1
         if self.settled > SETTLE_ROUNDS:
             self.map.record(node.id, sv.x_m, sv.y_m, fired_readings(sv, ranges, self.ranges.reach_m), self.field.latest)
