@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 from navigation.astar import NoRoute, astar
 from navigation.behaviours import DriveDemand
-from navigation.topomap import SENSORS, TopoMap, shifted_ranges
+from navigation.topomap import SENSORS, TopoMap, referred_ranges
 
 TRIANGLE_PRESENT = "triangle present"
 OBJECT_IN_THE_WAY = "object in the way"
@@ -197,13 +197,6 @@ def free_space(topomap: TopoMap, a: int, b: int, x: float, y: float, clearance_m
         if free_range(topomap, n, x, y, (ox, oy), reading) <= math.hypot(x - ox, y - oy) + clearance_m:
             return False
     return True
-
-
-def referred(ranges: list[float], dx: float, dy: float) -> list[float]:
-    """Readings taken at (dx, dy) from a node referred to it (shifted_ranges), never below 0: a
-    robot that stops within the arrival radius short of a surface it touches reads 0, and a
-    node a little beyond that would otherwise hold a negative range."""
-    return [max(0.0, r) for r in shifted_ranges(ranges, dx, dy)]
 
 
 class MeshSearch:
@@ -385,7 +378,7 @@ class MeshSearch:
         self.settle = 0
         # arrival: a new node at the vertex with the ranges sensed here referred to it, and its
         # triangle
-        new = self.map.add_node(t.x_m, t.y_m, referred(self._node_ranges, x - t.x_m, y - t.y_m), self.field)
+        new = self.map.add_node(t.x_m, t.y_m, referred_ranges(self._node_ranges, x - t.x_m, y - t.y_m), self.field)
         self.origins[new] = (t.x_m, t.y_m)
         a, b = t.link
         self.map.link(a, new)
@@ -413,10 +406,8 @@ class MeshSearch:
         stands on each and records the node's own (CHOSEN: the odometric correction compares a
         node's readings with those sensed on it, and the centre's are a node's circumradius,
         29 cm at 50 cm spacing, off)."""
+        self.map.record(node, x, y, ranges, self.field)
         n = self.map.nodes[node]
-        n.ranges_m = referred(ranges, x - n.x_m, y - n.y_m)
-        if self.field is not None:
-            n.field = list(self.field)
         self.origins[node] = (n.x_m, n.y_m)
 
     def _towards(self, x: float, y: float, tx: float, ty: float, power: float) -> DriveDemand:
