@@ -63,7 +63,15 @@ def check_jobs(jobs) -> int:
     return jobs
 
 
+STOP_WAIT_S = 30.0  # CHOSEN: how long a stopped pool waits for its workers to mark their runs' folders
 _IN_TASK = False  # in a pool worker: whether a task is running (SIGTERM then stops it cleanly)
+
+
+_STOP_AFTER_TASK: int | None = None  # a stop Python dropped (its signal): the worker ends after its run
+
+
+def _deaf(number: int, frame) -> None:
+    """A run that is stopping hears no further SIGTERM (the pool may send more than one)."""
 
 
 def _stop_worker(number: int, frame) -> None:
@@ -71,9 +79,21 @@ def _stop_worker(number: int, frame) -> None:
     the pool's further SIGTERMs while it does); an idle worker ends at once, so it takes no
     queued task."""
     if _IN_TASK:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, _deaf)  # not SIG_IGN: a SIGTERM already pending would raise OSError
         raise Interrupted(number)
     os._exit(128 + number)
+
+
+def _dropped_stop(unraisable) -> None:
+    """A stop raised where an exception cannot propagate (a weak reference's callback or a
+    finaliser, which the garbage collector runs at any moment; matplotlib's figures make many):
+    Python drops it, so the run goes on to complete; the worker then ends without a word instead
+    of taking another task. Anything else is reported as Python would."""
+    global _STOP_AFTER_TASK
+    if isinstance(unraisable.exc_value, Interrupted):
+        _STOP_AFTER_TASK = unraisable.exc_value.signal_number
+        return
+    sys.__unraisablehook__(unraisable)
 
 
 def _worker_started() -> None:
@@ -81,6 +101,7 @@ def _worker_started() -> None:
     terminal sends to the whole group, is left to the parent, which stops the workers itself."""
     signal.signal(signal.SIGTERM, _stop_worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.unraisablehook = _dropped_stop
 
 
 def _in_worker(task: Callable[[], Any], keep_going: bool) -> tuple[Any, str | None, float]:
@@ -95,6 +116,9 @@ def _in_worker(task: Callable[[], Any], keep_going: bool) -> tuple[Any, str | No
         os._exit(128 + stop.signal_number)
     finally:
         _IN_TASK = False
+        if _STOP_AFTER_TASK is not None:  # its run completed (and is marked so); no further task
+            sys.stderr.flush()
+            os._exit(128 + _STOP_AFTER_TASK)
 
 
 def timed(task: Callable[[], Any], keep_going: bool) -> tuple[Any, str | None, float]:
@@ -153,6 +177,8 @@ class LocalEngine:
                 for process in workers:
                     if process.is_alive():
                         process.terminate()  # each running task marks its folder; each worker then ends
+                for process in workers:  # the command ends once its runs are marked, not before
+                    process.join(STOP_WAIT_S)
                 raise
 
     def close(self) -> None:

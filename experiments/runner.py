@@ -67,12 +67,18 @@ def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False,
     checked = check_overrides(experiment, overrides)
     out_dir = Path(out_dir)
     check_output_folder(out_dir, name, force)
-    staging = Staging(out_dir, name, seed, quick, force)
-    context = ExperimentContext(staging.path, seed=seed, quick=quick, rerun=rerun, progress=progress,
-                                params=checked.params, overrides=checked)
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOPPING_SIGNALS)  # a stop now waits for the try below
+    try:
+        staging = Staging(out_dir, name, seed, quick, force)
+        context = ExperimentContext(staging.path, seed=seed, quick=quick, rerun=rerun, progress=progress,
+                                    params=checked.params, overrides=checked)
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        raise
     spec = RunSpec(name, seed, quick, checked.given)
     started_utc, start = now_utc(), time.perf_counter()
     try:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)  # a stop held back till now stops the run here, marked
         result = experiment.run(context)
     except TwinNumericalError as error:
         recording = _close(context)
@@ -94,14 +100,23 @@ def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False,
                               recording=recording)
         raise ExperimentFailed(f"{name}: {type(error).__name__}: {error} (partial outputs kept in {kept})") \
             from error
-    metrics = {**result_to_json(result), "run": run_block(spec, checked, started_utc, time.perf_counter() - start)}
-    write_json_atomic(staging.path / "metrics.json", metrics)  # before the recorders close
-    recording = _close(context)
-    staging.finish("complete", wall_s=round(time.perf_counter() - start, 3), recording=recording)
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOPPING_SIGNALS)  # a finished run is kept: a stop waits
+    try:
+        metrics = {**result_to_json(result), "run": run_block(spec, checked, started_utc, time.perf_counter() - start)}
+        write_json_atomic(staging.path / "metrics.json", metrics)  # before the recorders close
+        recording = _close(context)
+        staging.finish("complete", wall_s=round(time.perf_counter() - start, 3), recording=recording)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
     if recording != "complete":
         print(f"twin: warning: {name}: the recording could not be written ({recording}); the metrics are kept",
               file=sys.stderr)
     return result
+
+
+# Ctrl-C and the pool's SIGTERM: held back while a run's folder is made and while a finished run
+# is written, so that a stop lands where the run can mark its folder interrupted, or after it is complete
+STOPPING_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
 def _close(context: ExperimentContext) -> str:

@@ -335,7 +335,8 @@ def test_ctrl_c_stops_a_sweep_at_once_and_starts_no_queued_run(tmp_path):
     assert process.returncode == 130 and "Traceback" not in err, err[-2000:]
     assert err.strip().splitlines()[-1] == "twin: stopped by SIGINT"
     runs = [json.loads(p.read_text()) for p in (out / "runs").glob("*/run.json")]
-    assert all(r["status"] in ("complete", "interrupted") for r in runs) and not list((out / "runs").glob(".*"))
+    assert all(r["status"] in ("complete", "interrupted") for r in runs) and not list((out / "runs").glob(".*")), \
+        ([r["status"] for r in runs], list((out / "runs").glob(".*")), err[-2000:])
     late = [r for r in runs if datetime.datetime.fromisoformat(r["started_utc"]) > signalled]
     assert not late and len(runs) < 12, runs
     assert stopped_s < 15.0, stopped_s  # a run stops within a physics step; the workers then end
