@@ -1,3 +1,5 @@
-"""The reports: the main job (`twin reproduce`), the chapters assembled from the experiments'
-own report sections, `summary.json` (every headline figure with where it came from) and the
-README's tables rendered from it."""
+"""The reports: the main job (`twin reproduce`), the report's own sections (`front_matter`, the
+model table worded once for the report and the README), the chapters assembled from the
+experiments' own report sections, `--full`'s distributions and per-visit error bands,
+`summary.json` (every headline figure with where it came from) and the README's tables laid
+out from it and from the experiments' declared comparisons with the thesis."""
