@@ -303,3 +303,22 @@ def read_bands(path: Path) -> dict[str, Any] | None:
     if document.get("bands_version") != BANDS_VERSION:
         raise BandsError(f"{path} is not a bands file of version {BANDS_VERSION}: run `twin bands`")
     return document
+
+
+def is_current(band_figure: dict[str, Any], seed_0: Any) -> bool:
+    """Whether a band's seed-0 value is ``seed_0`` (this run's): a band from other code is stale."""
+    return (isinstance(seed_0, (int, float)) and band_figure["seed_0"] is not None
+            and math.isclose(band_figure["seed_0"], seed_0, rel_tol=1e-9, abs_tol=1e-12))
+
+
+def provenance_words(bands: dict[str, Any]) -> str:
+    """Where a bands file came from, in one sentence (the report's bands section and the README's
+    Chapter 7 table)."""
+    run, met = bands["run"], bands.get("case_1_target_met")
+    commit = (bands["provenance"].get("git_commit") or "no git")[:10] + (
+        " (with local changes)" if bands["provenance"].get("git_dirty") else "")
+    return (f"The 5th to 95th percentile of each prediction over {run['samples']} parameter sets drawn from the fit's "
+            f"confidence region (calibration/bands.py; the committed set among them), each experiment at seed 0: "
+            f"`twin bands` at commit {commit}, {bands['written_utc'][:10]}, {run['runs']} runs in {run['wall_s']:.0f} s "
+            f"with {run['jobs']} at a time (`results/bands.json`)"
+            + (f"; {met['samples']} of the {met['of']} sets meet the case-1 target." if met else "."))

@@ -28,8 +28,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import partial
-from typing import Callable
 from pathlib import Path
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -359,6 +359,22 @@ def check_all(params: RobotParams = DEFAULT_PARAMS, fit: bool = True, engine=Non
                                 None if short_error is None else short_error - thesis.SONAR_MIN_RANGE_SHORT_M, "m",
                                 0.0, False, band=(worst, 0.0)))
     return results, fitted_values, fits
+
+
+def summary_entry(r: TargetResult) -> dict:
+    """A target's entry in `twin reproduce`'s summary.json (what :func:`comparison_row` words)."""
+    return {"target": r.target, "achieved": r.achieved, "unit": r.unit, "met": r.met, "fitted": r.fitted}
+
+
+COMPARISON_HEADER = ("target", "thesis", "twin", "")
+
+
+def comparison_row(name: str, entry: Mapping[str, Any]) -> tuple[str, str, str, str]:
+    """A target beside the thesis, from its :func:`summary_entry`: the row of the report's
+    calibration section and of the README's table. A checked (not fitted) row says "predicted"."""
+    achieved = "-" if entry["achieved"] is None else f"{entry['achieved']:.4g}"
+    return (name, f"{entry['target']:.4g} {entry['unit']}", f"{achieved} {entry['unit']}",
+            ("met" if entry["met"] else "**not met**") + ("" if entry["fitted"] else " (predicted)"))
 
 
 def format_results(results: list[TargetResult], fitted: dict, intervals: dict | None = None) -> str:

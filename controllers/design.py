@@ -258,8 +258,7 @@ def format_design(report: dict) -> str:
                      f"{poles:<36}{zeta:>6}{wn:>7}{d['overshoot_pct']:>7.2f}{peak:>7}{d['settling_time_s']:>8.3f}"
                      f"{d['rise_time_s']:>7.3f}")
     lines.append("")
-    lines.append("Thesis (§7.2): case 1 poles -3.33+/-6.46j, 19.6% overshoot, t_p 0.486 s, t_s 0.90 s; case 2 poles "
-                 "-6.49+/-4.59j, zeta 0.816, wn 7.95, t_s 0.46 s, 1.18% overshoot; case 3 poles -3.927, -4.512, t_r 0.81 s.")
+    lines.append("Thesis (§7.2): " + "; ".join(f"case {case}: {thesis_words(case)}" for case in report["cases"]) + ".")
     lines.append("The thesis's overshoot and settling times are the second-order formulas of the dominant pair "
                  "(ignoring the lead's zero): " + "; ".join(
                      f"case {c}: {d['second_order_formulas']['overshoot_pct']:.2f}% , "
@@ -270,3 +269,33 @@ def format_design(report: dict) -> str:
                  f"0-100% rise time: {f1['peak_time_s']:.3f} - {f1['rise_time_0_100_s']:.3f} = "
                  f"{f1['peak_time_s'] - f1['rise_time_0_100_s']:.3f} s.")
     return "\n".join(lines)
+
+
+def _printed_poles(poles) -> str:
+    """Poles as the thesis prints them: each conjugate pair once, by its upper half."""
+    return ", ".join(f"{re:g}{im:+g}j" if im else f"{re:g}" for re, im in poles if im >= 0)
+
+
+def thesis_words(case: str) -> str:
+    """The thesis's printed design predictions for ``case`` (model/thesis.py), in words."""
+    t = THESIS_PREDICTIONS[case]
+    return "; ".join([f"K_c {t['K_c']:g}", f"poles {_printed_poles(t['poles'])}"]
+                     + [f"{k} {t[k]:g}" for k in PREDICTED_FIGURES if k in t])
+
+
+PREDICTED_FIGURES = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_time_s")  # those §7.2 prints
+
+
+def comparison_rows(report: dict) -> list[tuple[str, str, str]]:
+    """Each case beside the thesis's printed predictions: (case with its K, A, B; the thesis's
+    words; the exact step's), the rows of the report's design section and the README's table."""
+    rows = []
+    for case, c in report["cases"].items():
+        t = THESIS_PREDICTIONS[case]
+        poles = ", ".join(f"{re:.3f}{im:+.3f}j" if im else f"{re:.3f}" for re, im in c["poles"]
+                          if abs(re) < 1000 and im >= 0)
+        twin = [f"overshoot_pct {c['overshoot_pct']:.2f}"] + [f"{k} {c[k]:.3g}" for k in PREDICTED_FIGURES[1:]
+                                                              if k in t and c.get(k) is not None]
+        rows.append((f"{case} ({c['K']}, {c['A']}, {c['B']})", thesis_words(case),
+                     f"K_c {c['K_c']:.4f}; poles {poles}; " + "; ".join(twin)))
+    return rows

@@ -85,6 +85,35 @@ class Comparison:
         return self.test, self.thesis, self.twin(figures)
 
 
+@dataclass(frozen=True)
+class SideBySide:
+    """One experiment's runs side by side (the 2-D simulator beside the twin): the table that
+    opens its report section and is the README's table of the same name.
+
+    Parameters
+    ----------
+    corner : Callable[[FigureReader], str]
+        The header's first cell, worded from the figures ("after the same 240 s").
+    sides : tuple of (str, str)
+        Each column's heading and the path prefix of its figures ("sim2d").
+    rows : tuple of (str, Callable)
+        Each row's label and a function that words one side from a reader of that side's figures
+        (``side("nodes")`` reads ``PREFIX.nodes``).
+    """
+
+    corner: Callable[[FigureReader], str]
+    sides: tuple[tuple[str, str], ...]
+    rows: tuple[tuple[str, Callable[[Callable[[str], Any]], str]], ...]
+
+    def table(self, figures: FigureReader) -> tuple[tuple[str, ...], list[tuple[str, ...]]]:
+        """The header and the rows, worded from ``figures``."""
+        def side(prefix: str) -> Callable[[str], Any]:
+            return lambda path: figures(f"{prefix}.{path}")
+
+        header = (self.corner(figures), *(heading for heading, _ in self.sides))
+        return header, [(label, *(words(side(prefix)) for _, prefix in self.sides)) for label, words in self.rows]
+
+
 class MissingFigureError(KeyError):
     """A figure its experiment's type has but these figures lack (a quick run's shorter protocol)."""
 
@@ -132,3 +161,10 @@ def pct(x: float | None) -> str:
 def cm(x: float | None, digits: int = 1) -> str:
     """Metres in centimetres ("-" for none)."""
     return "-" if x is None else f"{100 * x:.{digits}f} cm"
+
+
+def markdown_table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> list[str]:
+    """A Markdown table's lines: the header, the rule, one line a row (the one layout of the
+    report's tables and the README's)."""
+    return ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |",
+            *("| " + " | ".join(row) + " |" for row in rows)]

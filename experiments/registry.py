@@ -27,7 +27,7 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
-from experiments.figures import Comparison, FigureReader, MissingFigureError
+from experiments.figures import Comparison, FigureReader, MissingFigureError, SideBySide, markdown_table
 from model.arenas import UnknownNameError
 
 CHAPTERS = {4: "Chapter 4: the growing cell structure (2-D simulator)",
@@ -57,6 +57,7 @@ class Experiment:
     quick: Mapping[str, Any] = field(default_factory=dict)  # a short run for tests and previews
     place: str = ""  # where its section stands in its chapter: the thesis's section number, as a sort key
     comparisons: tuple[Comparison, ...] = ()  # its rows beside the thesis (experiments/figures.py)
+    side_by_side: SideBySide | None = None  # its runs side by side (experiments/figures.py)
 
     def options(self, quick: bool) -> dict[str, Any]:
         """The keyword arguments ``run`` is called with."""
@@ -70,17 +71,21 @@ class Experiment:
         return result
 
     def section(self, result: Any) -> list[str]:
-        """Its report section: the rows beside the thesis (the README's words), then its own lines."""
-        if not self.comparisons:
-            return self.report(result)
+        """Its report section: its runs side by side and its rows beside the thesis (the README's
+        words), then its own lines."""
         reader = self.reader(flat_figures(result))
-        try:
-            rows = [c.row(reader) for c in self.comparisons]
-        except MissingFigureError:
-            return ["Beside the thesis: the comparison needs the thesis's protocol (this run is shorter).", "",
-                    *self.report(result)]
-        return ["| beside the thesis | thesis | twin |", "| --- | --- | --- |",
-                *(f"| {test} | {thesis} | {twin} |" for test, thesis, twin in rows), "", *self.report(result)]
+        lines = []
+        if self.side_by_side is not None:
+            header, rows = self.side_by_side.table(reader)
+            lines += [*markdown_table(header, rows), ""]
+        if self.comparisons:
+            try:
+                rows = [c.row(reader) for c in self.comparisons]
+            except MissingFigureError:
+                lines += ["Beside the thesis: the comparison needs the thesis's protocol (this run is shorter).", ""]
+            else:
+                lines += [*markdown_table(("beside the thesis", "thesis", "twin"), rows), ""]
+        return lines + self.report(result)
 
     def reader(self, figures: Mapping[str, Any]) -> FigureReader:
         """A reader of its ``figures`` (a summary's block or flat_figures of its result) by path."""
@@ -98,10 +103,12 @@ class Suite:
     def add(self, name: str, *, chapter: int | None, place: str, title: str, summary: str,
             report: Callable[[Any], list[str]],
             variant: Mapping[str, Any] | None = None, full: Mapping[str, Any] | None = None,
-            quick: Mapping[str, Any] | None = None, comparisons: tuple[Comparison, ...] = ()):
+            quick: Mapping[str, Any] | None = None, comparisons: tuple[Comparison, ...] = (),
+            side_by_side: SideBySide | None = None):
         """Register the decorated ``run(context, **options) -> Result`` under ``name``; ``place``
         orders the sections of a chapter (the thesis's section number, "8.3.2" after "8.3.1");
-        ``comparisons`` are its rows beside the thesis, in its report and the README."""
+        ``comparisons`` are its rows beside the thesis, ``side_by_side`` its runs side by side, each
+        in its report and the README."""
         if chapter not in CHAPTERS:
             raise ValueError(f"{name}: chapter {chapter!r} is not one of {sorted(CHAPTERS, key=str)}")
 
@@ -115,7 +122,7 @@ class Suite:
                 raise TypeError(f"{name}: a result may not have a field named 'run' (metrics.json's provenance)")
             self._experiments[name] = Experiment(name, chapter, title, summary, run_function, result_type, report,
                                                  dict(variant or {}), dict(full or {}), dict(quick or {}), place,
-                                                 tuple(comparisons))
+                                                 tuple(comparisons), side_by_side)
             return run_function
 
         return register

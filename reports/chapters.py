@@ -4,10 +4,10 @@ of its typed result."""
 
 from __future__ import annotations
 
-import math
-
-from calibration.targets import TargetResult, format_results
+from calibration.bands import is_current, provenance_words
+from calibration.targets import COMPARISON_HEADER, TargetResult, comparison_row, format_results, summary_entry
 from experiments.registry import CHAPTERS, SUITE, flat_figures
+from experiments.figures import markdown_table
 from experiments.runner import Results
 
 
@@ -33,7 +33,9 @@ def calibration_check_section(results: list[TargetResult], fitted: dict) -> list
     return ["### The calibration targets (`twin calibrate --check-only`)", "",
             "One parameter set for every experiment; the fitted rows were fitted once (calibration/RESULTS.md), the "
             "checked rows are its predictions. " + ("Not met: " + "; ".join(missed) + "." if missed else "All met."),
-            "", "```", format_results(results, fitted), "```", ""]
+            "", *markdown_table(COMPARISON_HEADER, [comparison_row(r.name, summary_entry(r)) for r in results]), "",
+            "Each target's tolerance and error, and the fitted values:", "",
+            "```", format_results(results, fitted), "```", ""]
 
 
 def bands_section(bands: dict | None, results: Results) -> list[str]:
@@ -43,23 +45,14 @@ def bands_section(bands: dict | None, results: Results) -> list[str]:
     lines = ["### The predictions over the fit's confidence region (`twin bands`)", ""]
     if bands is None:
         return lines + ["No results/bands.json: `twin bands` writes it.", ""]
-    run = bands["run"]
-    met = bands.get("case_1_target_met")
-    lines += [f"{run['samples']} parameter sets drawn from the fit's confidence region (calibration/bands.py; the "
-              f"committed set among them), each experiment at seed 0: {run['runs']} runs at commit "
-              f"{(bands['provenance'].get('git_commit') or 'no git')[:10]}, {bands['written_utc'][:10]}."
-              + (f" {met['samples']} of the {met['of']} sets meet the case-1 target." if met else "")
-              + " Figures that do not vary over the sets are left out.", "",
+    lines += [provenance_words(bands) + " Figures that do not vary over the sets are left out.", "",
               "| experiment | figure | seed 0 | 5th to 95th percentile | min to max |", "| --- | --- | --- | --- | --- |"]
     for name, figures in bands["bands"].items():
         here = flat_figures(results.metrics(name))
         for figure, b in figures.items():
             if b["min"] == b["max"]:
                 continue
-            seed_0 = here.get(figure)
-            same = isinstance(seed_0, (int, float)) and b["seed_0"] is not None and \
-                math.isclose(seed_0, b["seed_0"], rel_tol=1e-9, abs_tol=1e-12)
-            shown = f"{b['seed_0']:.4g}" if same else "stale"
+            shown = f"{b['seed_0']:.4g}" if is_current(b, here.get(figure)) else "stale"
             lines.append(f"| {name} | {figure} | {shown} | {b['p5']:.4g} to {b['p95']:.4g} | "
                          f"{b['min']:.4g} to {b['max']:.4g} |")
     return lines + [""]

@@ -19,6 +19,7 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from experiments.engine import LocalEngine
+from experiments.figures import markdown_table
 from experiments.registry import SUITE
 from experiments.sweep import SweepPlan, check_plan, numeric_metrics, range_position, run_sweep
 from reports.visit_bands import plot_visit_bands, visit_bands
@@ -178,12 +179,7 @@ def distributions_section(figures: dict[str, dict]) -> list[str]:
                   f"{found['seeded_complete']} of {found['seeded_runs']} seeded runs and "
                   f"{found['hypercube_complete']} of {found['hypercube_runs']} hypercube runs complete; "
                   f"folder `distributions/{name}/`.", "",
-                  "| figure | seed 0 | median | interquartile range | min | max | moved most by (rho, p) |",
-                  "| --- | --- | --- | --- | --- | --- | --- |"]
-        for metric, v in found["figures"].items():
-            seed0 = "-" if v["seed_0"] is None else f"{v['seed_0']:.4g}"
-            lines.append(f"| {metric} | {seed0} | {v['median']:.4g} | {v['q25']:.4g} to {v['q75']:.4g} | "
-                         f"{v['min']:.4g} | {v['max']:.4g} | {moved_most_text(v)} |")
+                  *markdown_table(FIGURE_HEADER, [figure_row(metric, v) for metric, v in found["figures"].items()])]
         if found.get("collisions"):
             lines += [""] + [f"- {metric}: {collision_text(c)}; seed 0: {seed_0_visit_text(c)}"
                              for metric, c in found["collisions"].items()]
@@ -191,6 +187,51 @@ def distributions_section(figures: dict[str, dict]) -> list[str]:
         if found.get("visit_bands"):
             lines += [f"![{name}: the error at each visit over seeds](distributions/{name}/visit_bands.png)", ""]
     return lines
+
+
+FIGURE_HEADER = ("figure", "seed 0", "median", "interquartile range", "min to max", "moved most by (rho, p)")
+
+
+def figure_value(name: str, value: float | None) -> str:
+    """A distributed figure in words: distances in cm, coverage to 2 places ("-" for none)."""
+    if value is None:
+        return "-"
+    if name.endswith("_m"):
+        return f"{100 * value:.1f} cm"
+    return f"{value:.2f}" if name == "coverage" else f"{value:.4g}"
+
+
+def figure_row(name: str, figure: dict) -> tuple[str, ...]:
+    """One figure's row (FIGURE_HEADER) in the report's section and the README's table."""
+    show = lambda x: figure_value(name, x)  # noqa: E731
+    return (name, show(figure["seed_0"]), show(figure["median"]), f"{show(figure['q25'])} to {show(figure['q75'])}",
+            f"{show(figure['min'])} to {show(figure['max'])}", moved_most_text(figure))
+
+
+def collision_row(name: str, collisions: dict) -> tuple[str, ...]:
+    """The first collision's visit as a row of the same table."""
+    return name, seed_0_visit_text(collisions), collision_text(collisions), "-", "-", "-"
+
+
+def experiment_label(name: str, found: dict) -> str:
+    """An experiment's label with how many of its runs completed."""
+    return (f"{name} ({found['seeded_complete']}/{found['seeded_runs']} seeds, "
+            f"{found['hypercube_complete']}/{found['hypercube_runs']} points)")
+
+
+def _hours(seconds: float) -> str:
+    hours, minutes = divmod(round(seconds / 60), 60)
+    return f"{hours} h {minutes:02d} min"
+
+
+def runs_line(full: dict) -> str:
+    """Where a distributions.json came from: its commit, its size, the runs' commits and clocks."""
+    p, run = full["provenance"], full["run"]
+    commit = (p.get("git_commit") or "no git")[:10] + (" (with local changes)" if p.get("git_dirty") else "")
+    return (f"From `twin reproduce --full` at commit {commit}, {full['written_utc'][:10]}: {run['seeds']} seeds "
+            f"and {run['hypercube_samples']} hypercube points per experiment, {run['runs']} runs (made at "
+            f"{', '.join(run['runs_commits'])}) whose own clocks add up to {_hours(run['runs_wall_s'])}, about "
+            f"{_hours(run['runs_wall_s'] / run['jobs'])} with {run['jobs']} at a time (`results/distributions.json`).")
 
 
 def moved_most_text(figure: dict) -> str:

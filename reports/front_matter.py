@@ -4,6 +4,8 @@ job (reports/reproduce.py) only orders them; the words are here."""
 
 from __future__ import annotations
 
+from controllers.design import comparison_rows, format_design
+from experiments.figures import markdown_table
 from model.params import RobotParams
 from model.summary import format_summary
 from reports.model_table import model_table
@@ -26,10 +28,19 @@ def arenas_section(images: list[tuple[str, str, str]]) -> list[str]:
     return lines
 
 
-def design_section(design_text: str, root_locus_file: str) -> list[str]:
-    """The drive loop's linear design model (controllers/design.py's text) and its root locus."""
-    return ["## The drive loop's linear design model (§7.2)", "", "```", design_text, "```", "",
-            f"![root locus]({root_locus_file})", ""]
+def design_section(design: dict, root_locus_file: str) -> list[str]:
+    """The drive loop's linear design model (controllers/design.py): each case beside the thesis's
+    printed predictions (the README's rows), the full table and the root locus."""
+    return ["## The drive loop's linear design model (§7.2)", "", *design_table(design), "", "```",
+            format_design(design), "```", "", f"![root locus]({root_locus_file})", ""]
+
+
+def design_table(design: dict) -> list[str]:
+    """The design's cases beside the thesis (controllers.design.comparison_rows), as a table."""
+    return markdown_table(DESIGN_HEADER, comparison_rows(design))
+
+
+DESIGN_HEADER = ("case (K, A, B)", "thesis (printed)", "twin (exact step of the same loop)")
 
 
 def closing_sections(model: dict) -> list[str]:

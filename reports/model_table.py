@@ -6,9 +6,9 @@ The twin's column comes from the model's summary (model/summary.py's ``scene_sum
 
 from __future__ import annotations
 
+from experiments.figures import markdown_table
 from model import thesis
 from model.params import RobotParams
-from reports.markdown import table
 
 MODEL_HEADER = ("figure", "thesis", "twin")
 
@@ -34,4 +34,4 @@ def model_rows(model: dict, params: RobotParams) -> list[tuple[str, str, str]]:
 
 def model_table(model: dict, params: RobotParams) -> list[str]:
     """The table's Markdown lines."""
-    return table(MODEL_HEADER, model_rows(model, params))
+    return markdown_table(MODEL_HEADER, model_rows(model, params))

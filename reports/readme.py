@@ -1,11 +1,15 @@
-"""The README's result tables, rendered from a `twin reproduce` run's ``summary.json``.
+"""The README's result tables, rendered from a `twin reproduce` run's ``summary.json``: their
+layout only.
 
 Every number in these tables comes from the summary (the committed copy is
 ``results/summary.json``), the Chapter 8 distributions from `twin reproduce --full`'s
-``results/distributions.json``, the Chapter 7 bands from `twin bands`'s ``results/bands.json``; the
-thesis's column comes from model/thesis.py. The Chapter 4, 5, 7 and 8 tables' rows are the
-experiments' own comparisons with the thesis, declared beside ``@SUITE.add`` (experiments/figures.py),
-the same rows their report sections open with: this module holds the tables' layout.
+``results/distributions.json``, the Chapter 7 bands from `twin bands`'s ``results/bands.json``.
+Every row is worded where its figures are made, and the report's sections use the same words:
+the Chapter 4, 5, 7 and 8 rows by the experiments' comparisons with the thesis, declared beside
+``@SUITE.add`` (experiments/figures.py), the 2-D simulator beside the twin by that experiment's
+side-by-side declaration, the design's cases by controllers/design.py, the calibration targets by
+calibration/targets.py, the bands' provenance by calibration/bands.py, the distributions by
+reports/distributions.py and the model by reports/model_table.py.
 In the README each table stands between ``<!-- table: NAME -->`` and ``<!-- end table -->``.
 
     python -m reports.readme            # rewrite the README's tables from results/*.json
@@ -24,19 +28,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import sys
 from pathlib import Path
 from typing import Callable
 
-from calibration.bands import read_bands
-from experiments.figures import Comparison, check_figure_path, cm, pct
+from calibration.bands import is_current, provenance_words, read_bands
+from calibration.targets import COMPARISON_HEADER, comparison_row
+from experiments.figures import Comparison, check_figure_path, markdown_table
 from experiments.registry import SUITE
-from model import thesis
 from model.params import DEFAULT_PARAMS
-from reports.distributions import collision_text, moved_most_text, seed_0_visit_text
-from reports.markdown import table as _table
+from reports.distributions import FIGURE_HEADER, collision_row, experiment_label, figure_row, runs_line
+from reports.front_matter import design_table as _design_table
 from reports.model_table import model_table as _model_table
 
 README = Path("README.md")  # relative to the checkout it is run in
@@ -96,30 +99,12 @@ def model_table(f: Figures) -> list[str]:
 
 
 def design_table(f: Figures) -> list[str]:
-    rows = []
-    for case, c in f.summary["design"]["cases"].items():
-        t = thesis.DESIGN_PREDICTIONS[case]
-        poles = ", ".join(f"{re:.3f}{im:+.3f}j" if im else f"{re:.3f}" for re, im in c["poles"]
-                          if abs(re) < 1000 and im >= 0)
-        printed = ", ".join(f"{re:g}{im:+g}j" if im else f"{re:g}" for re, im in t["poles"] if im >= 0)
-        figures = [f"{k} {t[k]:g}" for k in ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_time_s")
-                   if k in t]
-        twin = [f"overshoot_pct {c['overshoot_pct']:.2f}"] + [f"{k} {c[k]:.3g}" for k in
-                                                              ("settling_time_s", "rise_time_s", "peak_time_s")
-                                                              if k in t and c.get(k) is not None]
-        rows.append((f"{case} ({c['K']}, {c['A']}, {c['B']})",
-                     f"K_c {t['K_c']:g}; poles {printed}; " + "; ".join(figures),
-                     f"K_c {c['K_c']:.4f}; poles {poles}; " + "; ".join(twin)))
-    return _table(("case (K, A, B)", "thesis (printed)", "twin (exact step of the same loop)"), rows)
+    return _design_table(f.summary["design"])
 
 
 def calibration_table(f: Figures) -> list[str]:
-    rows = []
-    for name, r in (f.summary.get("calibration") or {}).items():
-        achieved = "-" if r["achieved"] is None else f"{r['achieved']:.4g}"
-        rows.append((name, f"{r['target']:.4g} {r['unit']}", f"{achieved} {r['unit']}",
-                     ("met" if r["met"] else "**not met**") + ("" if r["fitted"] else " (predicted)")))
-    return _table(("target", "thesis", "twin", ""), rows)
+    return markdown_table(COMPARISON_HEADER, [comparison_row(name, entry)
+                                      for name, entry in (f.summary.get("calibration") or {}).items()])
 
 
 BAND_MISSING, BAND_STALE = "missing", "stale"
@@ -138,9 +123,7 @@ def _band_cell(f: Figures, experiment: str, parts: tuple) -> str:
             b = f.band(experiment, path)
             if b is None:
                 return BAND_MISSING
-            seed_0 = f.e(experiment, path)
-            if b["seed_0"] is None or seed_0 is None or not math.isclose(b["seed_0"], seed_0, rel_tol=1e-9,
-                                                                         abs_tol=1e-12):
+            if not is_current(b, f.e(experiment, path)):
                 return BAND_STALE
             low, high = show(b["p5"]), show(b["p95"])
             ranges.append(low if low == high else f"{low} to {high}")
@@ -164,43 +147,31 @@ def experiment_rows(f: Figures, name: str) -> list[tuple[Comparison, tuple[str, 
 
 def bands_line(f: Figures) -> list[str]:
     """Where the Chapter 7 table's bands come from (nothing without bands.json: its cells say so)."""
-    if f.bands is None:
-        return []
-    p, run = f.bands["provenance"], f.bands["run"]
-    commit = (p.get("git_commit") or "no git")[:10] + (" (with local changes)" if p.get("git_dirty") else "")
-    met = f.bands.get("case_1_target_met")
-    return [f"Bands: the 5th to 95th percentile of each prediction over {run['samples']} parameter sets drawn from the "
-            f"fit's confidence region (calibration/RESULTS.json; the committed set among them), from `twin bands` at "
-            f"commit {commit}, {f.bands['written_utc'][:10]}, {run['runs']} runs in {run['wall_s']:.0f} s with "
-            f"{run['jobs']} at a time (`results/bands.json`)"
-            + (f"; {met['samples']} of the {met['of']} sets meet the case-1 target." if met else "."), ""]
+    return [] if f.bands is None else [provenance_words(f.bands), ""]
 
 
 def chapter_7_table(f: Figures) -> list[str]:
     rows = [(*row, _band_cell(f, name, c.band) if c.band else "-") for name, c, row in comparisons(f, 7)]
-    return bands_line(f) + _table(("test", "thesis", "twin (seed 0)", "band over the fit's confidence region (`twin bands`)"),
+    return bands_line(f) + markdown_table(("test", "thesis", "twin (seed 0)", "band over the fit's confidence region (`twin bands`)"),
                                   rows)
 
 
 def chapters_4_5_table(f: Figures) -> list[str]:
-    return _table(("simulation", "thesis", "2-D simulator"), [row for _, _, row in comparisons(f, 4, 5)])
+    return markdown_table(("simulation", "thesis", "2-D simulator"), [row for _, _, row in comparisons(f, 4, 5)])
 
 
-def compare_table(f: Figures) -> list[str]:
-    def cells(side: str) -> tuple[str, ...]:
-        g = lambda key: f.e("compare-2d-twin", f"{side}.{key}")  # noqa: E731
-        return (f"{g('nodes')}, {g('links')}, {g('coverage'):.2f}", f"{g('path_length_m'):.1f} m",
-                cm(g("final_odometric_error_m")), pct(g("valid_reading_fraction")))
+def side_by_side_table(name: str) -> Callable[[Figures], list[str]]:
+    """The README's table of experiment ``name``'s runs side by side (its declaration)."""
+    def render(f: Figures) -> list[str]:
+        experiment = SUITE[name]
+        header, rows = experiment.side_by_side.table(experiment.reader(f.summary["experiments"].get(name, {})))
+        return markdown_table(header, rows)
 
-    a, b = cells("sim2d"), cells("twin")
-    labels = ("nodes, links, coverage", "path driven", "odometric error at the end", "readings valid (EERUF)")
-    seconds = f.e("compare-2d-twin", "sim2d.sim_time_s")
-    return _table((f"after {seconds:.0f} s", "2-D simulator", "3-D twin"),
-                  [(label, x, y) for label, x, y in zip(labels, a, b)])
+    return render
 
 
 def chapter_8_table(f: Figures) -> list[str]:
-    return _table(("experiment", "thesis", "twin"), [row for _, _, row in comparisons(f, 8)])
+    return markdown_table(("experiment", "thesis", "twin"), [row for _, _, row in comparisons(f, 8)])
 
 
 # the figures of each Chapter 8 experiment the README's distribution table shows (the report has all)
@@ -210,53 +181,23 @@ DISTRIBUTED_FIGURES = ("nodes", "coverage", "collisions", "mapping_collisions", 
                        "with_correction.max_estimated_error_m", "with_correction.max_true_error_m")
 
 
-def _figure_value(name: str, value: float) -> str:
-    """A distributed figure as the README shows it: distances in cm, coverage to 2 places."""
-    if name.endswith("_m"):
-        return f"{100 * value:.1f} cm"
-    return f"{value:.2f}" if name == "coverage" else f"{value:g}"
-
-
 def _suite_order(name: str) -> tuple[int, str]:
     """Chapter 8's experiments in the suite's order (the file's keys are sorted)."""
     names = SUITE.names(8)
     return (names.index(name), name) if name in names else (len(names), name)
 
 
-def _hours(seconds: float) -> str:
-    hours, minutes = divmod(round(seconds / 60), 60)
-    return f"{hours} h {minutes:02d} min"
-
-
 def chapter_8_distributions_table(f: Figures) -> list[str]:
-    header = ("experiment", "figure", "seed 0", "median", "interquartile range", "min to max", "moved most by (rho)")
+    header = ("experiment", *FIGURE_HEADER)
     if f.full is None:
-        return _table(header, [("-", "no results/distributions.json: `twin reproduce --full` writes it",
-                                "-", "-", "-", "-", "-")])
-    p, run = f.full["provenance"], f.full["run"]
-    commit = (p.get("git_commit") or "no git")[:10] + (" (with local changes)" if p.get("git_dirty") else "")
-    lines = [f"From `twin reproduce --full` at commit {commit}, {f.full['written_utc'][:10]}: {run['seeds']} seeds "
-             f"and {run['hypercube_samples']} hypercube points per experiment, {run['runs']} runs (made at "
-             f"{', '.join(run['runs_commits'])}) whose own clocks "
-             f"add up to {_hours(run['runs_wall_s'])}, about {_hours(run['runs_wall_s'] / run['jobs'])} with "
-             f"{run['jobs']} at a time (`results/distributions.json`).", ""]
+        return markdown_table(header, [("-", "no results/distributions.json: `twin reproduce --full` writes it",
+                                        "-", "-", "-", "-", "-")])
     rows = []
-    found = f.full["distributions"]
-    for name, d in sorted(found.items(), key=lambda item: _suite_order(item[0])):
-        label = (f"{name} ({d['seeded_complete']}/{d['seeded_runs']} seeds, "
-                 f"{d['hypercube_complete']}/{d['hypercube_runs']} points)")
-        for figure in DISTRIBUTED_FIGURES:
-            v = d["figures"].get(figure)
-            if v is None:
-                continue
-            show = lambda x: "-" if x is None else _figure_value(figure, x)  # noqa: E731
-            rows.append((label, figure, show(v["seed_0"]), show(v["median"]), f"{show(v['q25'])} to {show(v['q75'])}",
-                         f"{show(v['min'])} to {show(v['max'])}", moved_most_text(v)))
-            label = ""
-        for figure, c in d.get("collisions", {}).items():
-            rows.append((label, figure, seed_0_visit_text(c), collision_text(c), "-", "-", "-"))
-            label = ""
-    return lines + _table(header, rows)
+    for name, d in sorted(f.full["distributions"].items(), key=lambda item: _suite_order(item[0])):
+        found = [figure_row(figure, d["figures"][figure]) for figure in DISTRIBUTED_FIGURES if figure in d["figures"]]
+        found += [collision_row(figure, c) for figure, c in d.get("collisions", {}).items()]
+        rows += [(experiment_label(name, d) if k == 0 else "", *row) for k, row in enumerate(found)]
+    return [runs_line(f.full), ""] + markdown_table(header, rows)
 
 
 TABLES: dict[str, Callable[[Figures], list[str]]] = {
@@ -266,7 +207,7 @@ TABLES: dict[str, Callable[[Figures], list[str]]] = {
     "calibration": calibration_table,
     "chapter-7": chapter_7_table,
     "chapters-4-5": chapters_4_5_table,
-    "compare-2d-twin": compare_table,
+    "compare-2d-twin": side_by_side_table("compare-2d-twin"),
     "chapter-8": chapter_8_table,
     "chapter-8-distributions": chapter_8_distributions_table,
 }

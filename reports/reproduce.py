@@ -22,7 +22,7 @@ from pathlib import Path
 
 from calibration.bands import read_bands
 from calibration.targets import check_all
-from controllers.design import design_report, format_design, root_locus_figure
+from controllers.design import design_report, root_locus_figure
 from experiments.engine import default_jobs
 from experiments.output import FolderLock, check_not_committed, check_writable
 from experiments.runner import Results
@@ -130,7 +130,7 @@ def _reproduce(out_dir: Path, progress: bool, chapters: tuple[int, ...], quick: 
     _progress(progress, "design model of the drive loop")
     design = design_report()
     root_locus_figure("2").savefig(out_dir / "root_locus_case2.png", dpi=110)
-    lines += design_section(format_design(design), "root_locus_case2.png")
+    lines += design_section(design, "root_locus_case2.png")
 
     results = Results(out_dir, seed=0, quick=quick, progress=progress)
     _progress(progress, f"the experiments, {jobs} at a time")

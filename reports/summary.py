@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from calibration.targets import TargetResult
+from calibration.targets import TargetResult, summary_entry
 from experiments.output import now_utc
 from experiments.provenance import provenance
 from experiments.registry import flat_figures
@@ -27,9 +27,7 @@ def build_summary(results: Results, names: list[str], model: dict, design: dict,
         "run": {"seed": results.seed, "quick": quick, "jobs": jobs, "wall_s": round(wall_s, 1), "experiments": names},
         "model": model,
         "design": design,
-        "calibration": None if calibration is None else {
-            r.name: {"target": r.target, "achieved": r.achieved, "unit": r.unit, "met": r.met, "fitted": r.fitted}
-            for r in calibration[0]},
+        "calibration": None if calibration is None else {r.name: summary_entry(r) for r in calibration[0]},
         "experiments": {name: flat_figures(results.metrics(name)) for name in names},
     }
 

@@ -146,7 +146,7 @@ def test_the_readme_s_chapter_7_table_shows_each_dependent_prediction_s_band_bes
     summary = json.loads(readme.SUMMARY.read_text())
     e = summary["experiments"]
     lines = readme.chapter_7_table(readme.Figures(summary, bands=_bands_for(summary)))
-    assert lines[0].startswith("Bands: the 5th to 95th percentile of each prediction over 8 parameter sets")
+    assert lines[0].startswith("The 5th to 95th percentile of each prediction over 8 parameter sets")
     assert "commit 0123456789, 2026-12-18" in lines[0] and "7 of the 8 sets meet the case-1 target" in lines[0]
     rows = {line.split(" | ")[0].lstrip("| "): line.split(" | ")[-1].rstrip(" |") for line in lines[4:]}
     r2, r3 = e["step-response"]["cases.2.rise_time_s"], e["step-response"]["cases.3.rise_time_s"]

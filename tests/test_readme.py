@@ -160,3 +160,45 @@ def test_a_renamed_result_field_fails_the_readme_at_once(summary, monkeypatch):
     check_figure_path(SUITE["drift-budget-triangle"].result_type, "runs.triangle: all causes.position_error_per_m")
     with pytest.raises(FigurePathError):
         check_figure_path(SUITE["turn-test"].result_type, "loop_off.tile.no_such_figure")
+
+
+def _unflattened(figures: dict) -> dict:
+    """A summary block's dotted paths as the nested JSON of a metrics file."""
+    nested: dict = {}
+    for path, value in figures.items():
+        *parents, leaf = path.split(".")
+        node = nested
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return nested
+
+
+def test_the_report_and_the_readme_word_design_calibration_and_the_side_by_side_once(summary):
+    """The design, calibration and 2-D-beside-twin tables of the README stand line for line in the
+    report's sections: each is worded once (controllers.design.comparison_rows,
+    calibration.targets.comparison_row, the experiment's SideBySide declaration)."""
+    from calibration.targets import TargetResult, summary_entry
+    from experiments.registry import SUITE, result_from_json
+    from reports.chapters import calibration_check_section
+    from reports.front_matter import design_section
+
+    def inside(table: list[str], section: list[str]) -> bool:
+        start = section.index(table[0])
+        return section[start:start + len(table)] == table
+
+    f = readme.Figures(summary)
+    assert inside(readme.design_table(f), design_section(summary["design"], "root_locus.png"))
+
+    results = [TargetResult("step: overshoot", 24.0, 25.5, "%", 0.1, True),
+               TargetResult("sonar: minimum range", 0.4, 0.5, "m", 0.05, False)]
+    table = readme.calibration_table(readme.Figures({"calibration": {r.name: summary_entry(r) for r in results}}))
+    assert table[2:] == ["| step: overshoot | 24 % | 25.5 % | met |",
+                         "| sonar: minimum range | 0.4 m | 0.5 m | **not met** (predicted) |"]
+    assert inside(table, calibration_check_section(results, {}))
+
+    experiment = SUITE["compare-2d-twin"]
+    result = result_from_json(experiment.result_type, _unflattened(summary["experiments"]["compare-2d-twin"]))
+    table = readme.TABLES["compare-2d-twin"](f)
+    assert table[0] == "| after the same 240 s | 2-D simulator | 3-D twin |"
+    assert experiment.section(result)[:len(table)] == table

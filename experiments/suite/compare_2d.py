@@ -16,6 +16,7 @@ import numpy as np
 
 from experiments.suite import behaviour_mapping
 from experiments.context import ExperimentContext
+from experiments.figures import SideBySide, cm, pct
 from experiments.plots import draw_arena, draw_topomap
 from experiments.registry import SUITE
 from model.arenas import Arena, get_arena
@@ -111,26 +112,28 @@ def run_2d(context: ExperimentContext, seconds: float) -> tuple[MappingOn, Explo
 
 
 def section(r: Compare2DResult) -> list[str]:
-    """The same mapping on the 2-D simulator and the twin."""
-    a, b = r.sim2d, r.twin
-    rows = [("nodes, links, triangles", lambda d: f"{d.nodes}, {d.links}, {d.triangles}"),
-            ("coverage", lambda d: f"{d.coverage:.2f}"),
-            ("path driven", lambda d: f"{d.path_length_m:.1f} m"),
-            ("collisions", lambda d: str(d.collisions)),
-            ("odometric error at the end", lambda d: f"{100 * d.final_odometric_error_m:.1f} cm"),
-            ("readings valid (EERUF)", lambda d: f"{100 * d.valid_reading_fraction:.0f}%")]
-    return [f"| after the same {a.sim_time_s:.0f} s | 2-D simulator | 3-D twin |", "| --- | --- | --- |",
-            *[f"| {label} | {f(a)} | {f(b)} |" for label, f in rows],
-            "", "What the twin's physics changes: the chips stop the drive while the wheels turn more than 30 degrees",
+    """What the twin's physics changes (the side-by-side table opens the section: SIDE_BY_SIDE)."""
+    return ["What the twin's physics changes: the chips stop the drive while the wheels turn more than 30 degrees",
             "and accelerate at the profile's rate, so the twin drives a fraction of the 2-D robot's path in the same",
             "time; its odometry drifts (misaligned steering belts, wheel slip) where the 2-D estimate is exact; EERUF",
             "rejects some readings and the behaviours carry the last valid ones.", "",
             "![compare](compare-2d-twin/compare.png)"]
 
 
+SIDE_BY_SIDE = SideBySide(
+    corner=lambda f: f"after the same {f('sim2d.sim_time_s'):.0f} s",
+    sides=(("2-D simulator", "sim2d"), ("3-D twin", "twin")),
+    rows=(("nodes, links, triangles", lambda side: f"{side('nodes')}, {side('links')}, {side('triangles')}"),
+          ("coverage", lambda side: f"{side('coverage'):.2f}"),
+          ("path driven", lambda side: f"{side('path_length_m'):.1f} m"),
+          ("collisions", lambda side: str(side("collisions"))),
+          ("odometric error at the end", lambda side: cm(side("final_odometric_error_m"))),
+          ("readings valid (EERUF)", lambda side: pct(side("valid_reading_fraction")))))
+
+
 @SUITE.add("compare-2d-twin", chapter=5, place="5.6", title="The same mapping run on the 2-D simulator and on the twin",
            summary="the §8.3 rectangle mapped by the same code on the 2-D simulator and on the twin, side by side",
-           full={"seconds": SECONDS}, quick={"seconds": QUICK_SECONDS}, report=section)
+           full={"seconds": SECONDS}, quick={"seconds": QUICK_SECONDS}, report=section, side_by_side=SIDE_BY_SIDE)
 def run(context: ExperimentContext, seconds: float) -> Compare2DResult:
     flat, explorer, sim, origin = run_2d(context, seconds)
     counts = {"readings": 0, "valid": 0}
