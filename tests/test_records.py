@@ -232,7 +232,8 @@ def test_the_chip_signals_the_loop_logs_are_the_chips_own():
     twin = Twin()
     twin.hardware.steering.move_to(-300)  # a negative counter: the signed position matters
     rows = []
-    twin.log_chip_signals(1, lambda times, log: rows.append(log))
+    twin.hardware.chip_signals.subscribe(lambda times, log: rows.append(log))
+    twin.log_chip_signals(1)
     twin.run_for(0.2)
     twin.flush_chip_signals()
     last = np.concatenate(rows)[-1]

@@ -3,8 +3,8 @@ see and do, never the robot.
 
 The ground truth, the arena and its floor, the lab's magnetic field, hooks at the
 experimenter's own times, a run traced at every physics step with named columns, the
-disturbance of §8.2 (lifting the robot elsewhere unseen by its encoders), the events a
-recording subscribes to, and a picture of the scene. The robot's software gets
+disturbance of §8.2 (lifting the robot elsewhere unseen by its encoders), the twin's event
+bus with the topics a recording subscribes to, and a picture of the scene. The robot's software gets
 ``twin.robot`` (twin/robot.py) and never this; the bench's electronics are
 ``twin.hardware`` (twin/hardware.py).
 """
@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from model.arenas import Arena, FloorType
-from twin.events import Subscription
+from twin.events import MAGNETOMETER_COUNTS, READINGS, EventBus, Subscription
 from twin.render import render_frame
 
 if TYPE_CHECKING:
@@ -96,19 +96,25 @@ class Experimenter:
     ----------
     truth : GroundTruth
         What really happened (pose, head angle, speed, the physics), for scoring and logging.
+    bus : EventBus
+        Every topic of the twin (twin/events.py): the built-in ones and those of the components
+        a configuration adds (``twin.experimenter.bus["head_gyro"].subscribe(...)``).
     readings : Subscription
-        Each sonar reading with EERUF's verdict: ``listener(reading, accepted)``.
+        Each sonar reading with EERUF's verdict: ``listener(reading, accepted)`` (the bus's
+        READINGS topic).
     magnetometer_counts : Subscription
-        Each magnetometer count as its 40 ms window closes: ``listener(a, b)``.
+        Each magnetometer count as its 40 ms window closes: ``listener(a, b)`` (the bus's
+        MAGNETOMETER_COUNTS topic).
     """
 
-    __slots__ = ("_twin", "truth", "readings", "magnetometer_counts")
+    __slots__ = ("_twin", "truth", "bus", "readings", "magnetometer_counts")
 
-    def __init__(self, twin: "Twin", truth: "GroundTruth"):
+    def __init__(self, twin: "Twin", truth: "GroundTruth", bus: EventBus):
         self._twin = twin
         self.truth = truth
-        self.readings = Subscription("the sonar's readings")
-        self.magnetometer_counts = Subscription("the magnetometer's counts")
+        self.bus = bus
+        self.readings: Subscription = bus[READINGS]
+        self.magnetometer_counts: Subscription = bus[MAGNETOMETER_COUNTS]
 
     # ------------------------------------------------------------------ the lab
 

@@ -4,7 +4,9 @@ on the real electronics.
 The two HCTL-1100s at register level and through the host's driver API (the chapter-7
 experiments and the calibration run no robot software and command them as a bench would),
 EERUF's sensing switched on and off with its rounds to subscribe to, the head stepper's
-output register with the infrared pair at its limit, and the magnetometer's counters. The
+output register with the infrared pair at its limit, the magnetometer's counters, and the
+chips' signals to subscribe to (both subscriptions are channels of the twin's bus,
+twin/events.py). The
 robot's software gets ``twin.robot`` (twin/robot.py); the truth is ``twin.experimenter``'s
 (twin/experimenter.py).
 """
@@ -16,7 +18,7 @@ from typing import TYPE_CHECKING, Callable
 from controllers.head_stepper import HeadStepperDriver
 from controllers.hctl1100 import HCTL1100
 from controllers.host_api import MotionController
-from twin.events import Subscription
+from twin.events import CHIP_SIGNALS, ROUNDS, EventBus, Subscription
 
 if TYPE_CHECKING:
     from twin.runtime import Twin
@@ -30,14 +32,15 @@ class Sensing:
     Attributes
     ----------
     rounds : Subscription
-        Each completed sensing round: ``listener(sensing_round)``, after the host has had it.
+        Each completed sensing round: ``listener(sensing_round)``, after the host has had it
+        (the bus's ROUNDS topic, twin/events.py).
     """
 
     __slots__ = ("_eeruf", "rounds")
 
-    def __init__(self, eeruf: "EERUF"):
+    def __init__(self, eeruf: "EERUF", bus: EventBus):
         self._eeruf = eeruf
-        self.rounds = Subscription("EERUF's sensing rounds")
+        self.rounds: Subscription = bus[ROUNDS]
 
     def start(self, rounds: int | None = None) -> None:
         """Start a sensing run of ``rounds`` rounds (None: until :meth:`stop`); a run already
@@ -113,17 +116,21 @@ class Hardware:
         EERUF's sensing runs and their rounds.
     head : Head
         The head stepper's register and its limit sensor.
+    chip_signals : Subscription
+        Both chips' signals while a recording asks the twin to note them:
+        ``listener(times_s, rows)``, a batch at a time (the bus's CHIP_SIGNALS topic).
     """
 
-    __slots__ = ("_twin", "drive", "steering", "drive_chip", "steer_chip", "sensing", "head")
+    __slots__ = ("_twin", "drive", "steering", "drive_chip", "steer_chip", "sensing", "head", "chip_signals")
 
     def __init__(self, twin: "Twin", drive: MotionController, steering: MotionController, sensing: Sensing,
-                 head: Head):
+                 head: Head, bus: EventBus):
         self._twin = twin
         self.drive, self.steering = drive, steering
         self.drive_chip: HCTL1100 = drive.chip
         self.steer_chip: HCTL1100 = steering.chip
         self.sensing, self.head = sensing, head
+        self.chip_signals: Subscription = bus[CHIP_SIGNALS]
 
     def read_magnetometer(self, on_counts: Callable[[int, int], None]) -> None:
         """Start the magnetometer's 0.04 s counting window; ``on_counts(a, b)`` when it closes

@@ -12,7 +12,11 @@ in columns, SONAR_BATCH readings at a time); ``/world/paths/truth/<k>`` and
 linear, not quadratic, time); ``/signals/<chip>/<signal>`` the chips' command, position, error,
 motor command and PWM, and ``/signals/magnetometer/A|B`` its counts, as time series (the chips'
 sent in columns, a batch at a time); an experiment's own series (:meth:`Recorder.send_series`)
-under ``/signals/<its name>``. Simulated time is the ``sim_time`` timeline.
+under ``/signals/<its name>``; every topic of the twin's bus that names a ``series``
+(twin/events.py: a component's, such as a sensor a configuration adds) as one scalar series per
+field, ``<series>/<field>``, with no code here per topic. Simulated time is the ``sim_time``
+timeline. The recorder hears the twin through the faces' channels of its bus (the chips'
+signals, the readings, the magnetometer's counts) and stops listening when it closes.
 
 Beside the recording, a plain table of the truth's and the odometry's poses at POSE_RATE_HZ
 (:func:`trajectories_path`; columns TRAJECTORY_COLUMNS), readable without Rerun.
@@ -47,6 +51,7 @@ POSE_BATCH = 250  # poses (10 s) buffered likewise
 PATH_PIECE_S = 10.0  # the paths are logged in pieces of this much simulated time
 PATH_RATE_HZ = 2.0  # the present piece re-logged this often (its points kept at POSE_RATE_HZ)
 SONAR_BATCH = 512  # readings buffered before they are sent as columns (each send has a fixed cost)
+SERIES_BATCH = 512  # a series topic's events buffered likewise
 NO_ECHO_BEAM_M = 0.3  # a reading with no echo is drawn as a grey line this long from the transducer
 SIGNALS = ("command", "position", "error", "motor_command", "pwm")
 SIGNAL_COLOURS = {"command": (40, 120, 255), "position": (255, 140, 0), "error": (200, 0, 0),
@@ -123,10 +128,11 @@ def arena_radius_m(model: mujoco.MjModel) -> float:
     return max(reach, default=OPEN_VIEW_RADIUS_M)
 
 
-def blueprint(view_radius_m: float) -> rrb.Blueprint:
+def blueprint(view_radius_m: float, series: tuple[str, ...] = ()) -> rrb.Blueprint:
     """The layout the recording opens on: the 3-D view from above the arena's south side,
     looking down on its centre over the walls (the URDF's collision geometry hidden), beside
-    the drive chip, the steering chip and the magnetometer's counts."""
+    the drive chip, the steering chip, the magnetometer's counts and a view of each of the
+    ``series`` entity paths (the bus's topics that name one)."""
     eye = rrb.EyeControls3D(position=[0.0, -view_radius_m, 1.6 * view_radius_m], look_target=[0.0, 0.0, 0.0],
                             eye_up=[0.0, 0.0, 1.0])
     return rrb.Blueprint(
@@ -135,7 +141,8 @@ def blueprint(view_radius_m: float) -> rrb.Blueprint:
                               overrides={f"{ROBOT}/collision_geometries": rrb.EntityBehavior(visible=False)}),
             rrb.Vertical(rrb.TimeSeriesView(origin="/signals/drive", name="drive chip"),
                          rrb.TimeSeriesView(origin="/signals/steering", name="steering chip"),
-                         rrb.TimeSeriesView(origin="/signals/magnetometer", name="magnetometer counts")),
+                         rrb.TimeSeriesView(origin="/signals/magnetometer", name="magnetometer counts"),
+                         *(rrb.TimeSeriesView(origin=path, name=path.rstrip("/").rsplit("/", 1)[-1]) for path in series)),
             column_shares=[3, 2],
         ),
         collapse_panels=True,
@@ -172,8 +179,9 @@ class Recorder:
         m = twin._model
         self._chassis = m.body("chassis").id
         self._start = twin._scene.arena.start_pose
+        series = [topic for topic in twin.experimenter.bus.topics if topic.series is not None]
         if stream is None:
-            rec.send_blueprint(blueprint(arena_radius_m(m)))
+            rec.send_blueprint(blueprint(arena_radius_m(m), tuple(topic.series for topic in series)))
         rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for g in range(m.ngeom):
             if m.geom_bodyid[g] == 0 and m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE:
@@ -198,15 +206,23 @@ class Recorder:
             rec.log(f"/signals/magnetometer/{sensor}", rr.SeriesLines(colors=[colour], names=f"sensor {sensor}"),
                     static=True)
         now = twin.time_s
-        twin.log_chip_signals(SIGNAL_DECIMATION, self._take_signals)
+        for topic in series:
+            for name in topic.fields:
+                rec.log(f"{topic.series}/{name}", rr.SeriesLines(names=name), static=True)
+        self._series = {topic.name: ([], [[] for _ in topic.fields]) for topic in series}  # times, each field's
+        twin.log_chip_signals(SIGNAL_DECIMATION)
         self._events = [twin._scheduler.every(1.0 / POSE_RATE_HZ, self._on_pose_time, "recording.poses",
                                              phase_s=now + 1.0 / POSE_RATE_HZ, observer=True),
                         twin._scheduler.every(1.0 / PATH_RATE_HZ, lambda t: self._log_paths(), "recording.paths",
                                              phase_s=now + 1.0 / PATH_RATE_HZ, observer=True)]
         self._beams: dict[int, list[tuple]] = {}  # sensor -> (time, length, colour, radius, echo)
         self._buffered_readings = 0
-        twin.experimenter.readings.subscribe(self._on_reading)
-        twin.experimenter.magnetometer_counts.subscribe(self._on_magnetometer)
+        self._listening = [(twin.hardware.chip_signals, self._take_signals),
+                           (twin.experimenter.readings, self._on_reading),
+                           (twin.experimenter.magnetometer_counts, self._on_magnetometer)]
+        self._listening += [(twin.experimenter.bus[name], self._series_listener(name)) for name in self._series]
+        for channel, listener in self._listening:
+            channel.subscribe(listener)
         self._log_poses()
 
     def _time(self) -> None:
@@ -294,6 +310,32 @@ class Recorder:
         self.rec.send_columns(f"/signals/{name}", indexes=[rr.TimeColumn("sim_time", duration=np.asarray(times_s, float))],
                               columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
 
+    def _series_listener(self, name: str):
+        """The listener that buffers topic ``name``'s events (sent as columns every SERIES_BATCH)."""
+        times, columns = self._series[name]
+
+        def listen(*values) -> None:
+            times.append(self.twin.time_s)
+            for column, value in zip(columns, values, strict=True):
+                column.append(float(value))
+            if len(times) >= SERIES_BATCH:
+                self._send_series(name)
+
+        return listen
+
+    def _send_series(self, name: str) -> None:
+        """A series topic's buffered events, one scalar column per field under its entity path."""
+        times, columns = self._series[name]
+        if not times:
+            return
+        topic = self.twin.experimenter.bus[name].topic
+        index = [rr.TimeColumn("sim_time", duration=np.asarray(times))]
+        for field, column in zip(topic.fields, columns):
+            self.rec.send_columns(f"{topic.series}/{field}", indexes=index,
+                                  columns=rr.Scalars.columns(scalars=np.asarray(column, dtype=float)))
+            column.clear()
+        times.clear()
+
     def _on_reading(self, reading, accepted) -> None:
         """Buffer the reading's beam (green accepted, red rejected, grey first reading or no
         echo) and echo point; sent as columns every SONAR_BATCH readings."""
@@ -348,9 +390,13 @@ class Recorder:
         for event in self._events:
             Scheduler.cancel(event)
         self.twin.flush_chip_signals()
-        self.twin.log_chip_signals(0, None)
+        self.twin.log_chip_signals(0)
+        for channel, listener in self._listening:
+            channel.unsubscribe(listener)
         self._send_signals()
         self._send_readings()
+        for name in self._series:
+            self._send_series(name)
         self._log_poses()
         self._send_poses()
         self._log_paths()

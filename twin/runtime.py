@@ -8,6 +8,11 @@ behaviour loop run when they are due. The per-step work runs in the compiled inn
 (``twin.experimenter.truth``) is kept apart from the host's information. A MuJoCo warning or a
 non-finite state stops the run with :class:`TwinNumericalError` naming the time and the cause.
 
+A twin is assembled from the components ``TwinConfig.components`` names (twin/components.py:
+the built-in parts of twin/parts.py, then the configuration's ``extra_components``), which publish
+on the twin's event bus (twin/events.py); the twin hands the compiled loop the built-in parts'
+records.
+
 Above the runtime a twin is used through its three faces: ``twin.robot`` (the robot's own
 computer, twin/robot.py), ``twin.hardware`` (the bench's electronics, twin/hardware.py) and
 ``twin.experimenter`` (the truth, the lab and the experimenter's hand, twin/experimenter.py),
@@ -27,28 +32,23 @@ import mujoco
 import numpy as np
 
 from model.checks import finite_number, whole_number
-from controllers.head_stepper import HeadStepperDriver
-from controllers.hctl1100 import HCTL1100
-from controllers.host_api import MotionController
-from controllers.motors import DCMotor, HBridge
-from controllers.stepper import StepperMotor
 from model.arenas import FloorType, get_arena, get_floor, with_tile_spin
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
 from controllers.compiled import new_record, record_array
 from twin import inner_loop as loop
+from twin.components import Assembly, Component, ComponentFactory
+from twin.events import CHIP_SIGNALS, MAGNETOMETER_COUNTS, EventBus
 from twin.experimenter import Experimenter
 from twin.hardware import Hardware, Head, Sensing
-from twin.host import HEAD_STEP_RATE_STEPS_PER_S, Host
+from twin.host import HEAD_STEP_RATE_STEPS_PER_S
 from twin.mujoco_c import mj_views
+from twin.parts import BUILT_IN
 from twin.robot import RobotConstants, RobotInterface
 from twin.scheduler import Scheduler
-from twin.sensors.bumpers import Bumpers
-from twin.sensors.eeruf import EERUF, EERUFParams
-from twin.sensors.encoders import Encoders
-from twin.sensors.magnetometer import Magnetometer, MagnetometerParams
-from twin.sensors.sonar import SonarArray, SonarParams
-from twin.tyre_patch import TyrePatches
+from twin.sensors.eeruf import EERUFParams
+from twin.sensors.magnetometer import MagnetometerParams
+from twin.sensors.sonar import SonarParams
 
 CHIP_PERIOD_S = DEFAULT_PARAMS.controller.chip_period_s  # 2.048 ms (§7.2), the default parameter set's
 
@@ -98,12 +98,26 @@ class TwinConfig:
     # Whether the host keeps its last KEPT_ROUNDS sensing rounds (twin/host.py): a long mapping
     # run that reads its rounds through a subscription switches the memory off.
     keep_rounds: bool = True
+    # The user's components (twin/components.py), bound after the built-in ones in this order:
+    # factories called once per twin (a Component class, a functools.partial of one), e.g. a
+    # sensor that publishes on the bus and is recorded, without editing Twin.
+    extra_components: tuple[ComponentFactory, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("tyre_friction", "tile_spin_m"):
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number (or None), got {value!r}")
+        extra = self.extra_components
+        if not isinstance(extra, tuple) or not all(callable(factory) for factory in extra):
+            raise ValueError(f"extra_components must be a tuple of component factories (Component classes or "
+                             f"functools.partial of them), got {extra!r}")
+
+    @property
+    def components(self) -> tuple[ComponentFactory, ...]:
+        """Every component a twin of this configuration is built from, in order: the robot's
+        built-in parts (twin/parts.py), then :attr:`extra_components`."""
+        return BUILT_IN + self.extra_components
 
 
 def floor_of(config: TwinConfig) -> FloorType:
@@ -198,36 +212,25 @@ class Twin:
         self._scheduler = Scheduler(self._model.opt.timestep)
         self.chip_period_s = params.controller.chip_period_s
         self.chip_sample_steps = chip_sample_steps(self._model.opt.timestep, self.chip_period_s)
-        seeds = np.random.SeedSequence(config.seed).generate_state(4)
-
-        self._drive_chip, self._steer_chip = HCTL1100("drive"), HCTL1100("steering")
-        self._drive, self._steering = MotionController(self._drive_chip), MotionController(self._steer_chip)
-        self._drive.initialise(config.drive_case, params.controller.sample_timer)
-        self._steering.initialise_stepper(align=config.align_steering, sample_timer=params.controller.sample_timer)
-        self._dc_motor = DCMotor.from_params(params)
-        self._bridge = HBridge.from_params(params)
-        self._steer_stepper, self._head_stepper = StepperMotor(params.stepper), StepperMotor(params.stepper)
-        self._head_driver = HeadStepperDriver()
-        self._head_driver.energise()
-
-        self._encoders = Encoders(self._model, params)
-        self._tyre_patches = TyrePatches(self._model, self._data, params, self._scene.floor)
-        self._bumpers = Bumpers(self._model)
-        arena = self._scene.arena
-        north = math.radians(arena.magnetic_north_deg)
-        self._magnetometer = Magnetometer((arena.field_oe * math.cos(north), arena.field_oe * math.sin(north)),
-                                         config.magnetometer, seed=int(seeds[0]))
-        self._sonar = SonarArray(self._model, config.sonar, seed=int(seeds[1]))
-        self._host = Host(params, self._drive, self._steering, self._head_driver, self._bumpers,
-                         keep_rounds=config.keep_rounds)
-        self._eeruf = EERUF(self._scheduler, self._sonar, lambda: self._data, config.eeruf, self._host.velocity,
-                           self._host.sensor_axis_angle, self._on_round, self._on_reading, note_poses=True)
+        self._bus = EventBus()
+        for topic in (MAGNETOMETER_COUNTS, CHIP_SIGNALS):  # the twin's own: its window, its loop's log
+            self._bus.declare(topic)
+        assembly = Assembly(self._scene, self._data, params, config, self._scheduler, self._bus)
+        for factory in config.components:
+            assembly.add(factory)
+        self._components: dict[str, Component] = assembly.components
+        (self._drive_chip, self._steer_chip, self._drive, self._steering, self._dc_motor, self._bridge,
+         self._steer_stepper, self._head_stepper, self._head_driver, self._encoders, self._tyre_patches,
+         self._bumpers, self._magnetometer, self._sonar, self._host, self._eeruf) = (assembly[name] for name in (
+            "drive_chip", "steer_chip", "drive", "steering", "dc_motor", "bridge", "steer_stepper", "head_stepper",
+            "head_driver", "encoders", "tyre_patches", "bumpers", "magnetometer", "sonar", "host", "eeruf"))
         self._truth = GroundTruth(self)
-        self.experimenter = Experimenter(self, self._truth)
+        self.experimenter = Experimenter(self, self._truth, self._bus)
         self.robot = RobotInterface(self._host, lambda: self.time_s, self.step_head, self._read_magnetometer,
                                     RobotConstants.from_params(params, config.eeruf.mode))
-        self.hardware = Hardware(self, self._drive, self._steering, Sensing(self._eeruf),
-                                 Head(self._head_driver, lambda: self._encoders.head_at_limit(self._data)))
+        self.hardware = Hardware(self, self._drive, self._steering, Sensing(self._eeruf, self._bus),
+                                 Head(self._head_driver, lambda: self._encoders.head_at_limit(self._data)),
+                                 self._bus)
 
         m = self._model
         self._a_drive, self._a_steer, self._a_head = (m.actuator(n).id for n in ("drive_motor", "steer_motor", "head_motor"))
@@ -236,7 +239,8 @@ class Twin:
 
     def _setup_inner_loop(self) -> None:
         """The compiled loop's own record and the components' records it reads (module
-        inner_loop): the components' Python objects are views over the same records, so a
+        inner_loop; each named tuple's fields are the parts' names): the components' Python
+        objects are views over the same records, so a
         parameter set on ``_dc_motor``, ``_bridge``, either stepper, the bumpers or the
         encoders is what the loop uses from its next step."""
         m = self._model
@@ -251,12 +255,11 @@ class Twin:
         for stepper in (self._steer_stepper, self._head_stepper):
             stepper.decay(m.opt.timestep)
         self._signal_log = np.zeros(256, dtype=loop.SIGNAL_ROW)
-        self._signal_sink: Callable[[np.ndarray, np.ndarray], None] | None = None
         self._views = mj_views(m, self._data)
-        self._drives = loop.Drives(*(record_array(c.record) for c in (
-            self._drive_chip, self._steer_chip, self._bridge, self._dc_motor, self._steer_stepper, self._head_stepper)))
-        self._sensors = loop.Sensors(*(record_array(c.record) for c in (self._encoders, self._bumpers, self._host.odometry)))
-        self._patches = record_array(self._tyre_patches.record)
+        records = {name: component.record for name, component in self._components.items()}
+        self._drives = loop.Drives(*(record_array(records[name]) for name in loop.Drives._fields))
+        self._sensors = loop.Sensors(*(record_array(records[name]) for name in loop.Sensors._fields))
+        self._patches = record_array(records["tyre_patches"])
         self._no_trace = loop.Trace(np.zeros((0, m.nu)), np.zeros((0, m.nq)), self._signal_log)
 
     # ------------------------------------------------------------------ clock
@@ -301,19 +304,20 @@ class Twin:
             if done is not None and acted and done():  # never judged at an observer's times
                 return True
 
-    def log_chip_signals(self, every_samples: int, sink: Callable[[np.ndarray, np.ndarray], None] | None) -> None:
+    def log_chip_signals(self, every_samples: int) -> None:
         """Have the compiled loop note both chips' command, position (the signed counter), motor
-        command and PWM duty every ``every_samples`` chip samples (0: stop); ``sink(times_s,
-        rows)`` receives them (rows of :data:`twin.inner_loop.SIGNAL_ROW`) when the log fills and
-        at :meth:`flush_chip_signals`."""
+        command and PWM duty every ``every_samples`` chip samples (0: stop); they are published
+        on the bus's CHIP_SIGNALS topic (``twin.hardware.chip_signals``: the times (s) and rows of
+        :data:`twin.inner_loop.SIGNAL_ROW`) when the log fills and at :meth:`flush_chip_signals`."""
         self._loop["signal_every"], self._loop["signal_count"] = every_samples, 0
-        self._signal_sink = sink
 
     def flush_chip_signals(self) -> None:
+        """Publish the signals noted since the last publication."""
         rows = int(self._loop["signal_rows"])
-        if rows and self._signal_sink is not None:
+        channel = self._bus[CHIP_SIGNALS]
+        if rows and len(channel):
             log = self._signal_log[:rows].copy()
-            self._signal_sink(log["step"] * self._model.opt.timestep, log)
+            channel.publish(log["step"] * self._model.opt.timestep, log)
         self._loop["signal_rows"] = 0
 
     def step(self) -> None:
@@ -400,7 +404,7 @@ class Twin:
         def finish(t: float) -> None:
             field_mid = 0.5 * (start_field + self._field_at_sensors())
             counts = self._magnetometer.counts(field_mid)
-            self.experimenter.magnetometer_counts.publish(*counts)
+            self._bus[MAGNETOMETER_COUNTS].publish(*counts)
             on_counts(*counts)
 
         self._scheduler.after(window, finish, "magnetometer.window")
@@ -408,12 +412,3 @@ class Twin:
     def _field_at_sensors(self) -> np.ndarray:
         x, y = self._truth.xy
         return self._magnetometer.field_in_head(x, y, self._truth.head_world_angle, self._head_driver.step_index)
-
-    # ------------------------------------------------------------------ sonar
-
-    def _on_round(self, sensing_round) -> None:
-        self._host.on_round(sensing_round)
-        self.hardware.sensing.rounds.publish(sensing_round)
-
-    def _on_reading(self, reading, accepted) -> None:
-        self.experimenter.readings.publish(reading, accepted)
