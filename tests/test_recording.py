@@ -10,7 +10,8 @@ import pytest
 from rerun.chunk import RrdReader
 
 from twin.api import SynchroDrive
-from twin.recording import HEAD, JOINTS, ROBOT, TRAJECTORY_COLUMNS, trajectories_path
+from twin.recording import HEAD, JOINTS, ROBOT, SIGNAL_DECIMATION, TRAJECTORY_COLUMNS, trajectories_path
+from twin.runtime import CHIP_PERIOD_S
 
 HEAD_ANGLE_RAD = 1.2
 
@@ -92,6 +93,18 @@ def test_sonar_and_magnetometer_sit_in_the_heads_frame(recorded):
     assert start == pytest.approx([0.194, 0.0, 0.0437], abs=1e-4)
     direction = end - start
     assert direction[0] > 0.2 and abs(direction[1]) < 1e-6 and abs(direction[2]) < 1e-6
+
+
+def test_the_chips_signals_reach_the_recording_through_the_bus(recorded):
+    """The compiled loop's log of both chips, published on the bus's chip-signal topic, is every
+    SIGNAL_DECIMATION-th chip sample to the end of the run."""
+    _, final, chunks = recorded
+    for entity in ("/signals/drive/position", "/signals/steering/command"):
+        times = sorted(t for c in chunks if c.entity_path == entity and not c.is_static
+                       for t in c.to_record_batch().column("sim_time").cast(pa.int64()).to_pylist())
+        period = SIGNAL_DECIMATION * CHIP_PERIOD_S
+        assert len(times) == pytest.approx(final["time_s"] / period, abs=2)
+        assert times[-1] / 1e9 == pytest.approx(final["time_s"], abs=period)
 
 
 def test_the_trajectory_table_holds_truth_and_odometry_at_every_pose(recorded):
