@@ -18,7 +18,7 @@ import mujoco
 
 from model.fitted import FITTED
 from model.geometry import yaw_quat, z_to_horizontal_quat
-from model.mjcf import ARENA_CONAFFINITY, N_USER_GEOM
+from model.mjcf import BUMPER_CONTACT, HULL_CONTACT, N_USER_GEOM, TYRE_CONTACT
 
 CARDBOARD_ROUGHNESS_M = 0.003  # §7.3: corrugated cardboard with its backing removed, h = 3 mm
 PAINTED_ROUGHNESS_M = 0.0002  # CHOSEN: painted plaster/wood, smooth at 50 kHz (§7.3)
@@ -109,12 +109,17 @@ def with_tile_spin(floor: FloorType, tile_spin_m: float) -> FloorType:
 
 @dataclass(frozen=True)
 class Wall:
+    """A straight wall. ``ends_enclosed``: both ends buried in other walls (a room's corners), so
+    the robot can meet only its faces, never an end's edge (what decides which of the robot's
+    geoms it can touch, :func:`surface_conaffinity`)."""
+
     name: str
     start: tuple[float, float]
     end: tuple[float, float]
     height_m: float = 0.5
     thickness_m: float = 0.02
     surface: Surface = CARDBOARD
+    ends_enclosed: bool = False
 
 
 @dataclass(frozen=True)
@@ -183,10 +188,10 @@ def rectangle_walls(width: float = RECT_X_M, depth: float = RECT_Y_M, surface: S
     x, y = width / 2, depth / 2
     t = Wall("w", (0, 0), (0, 0)).thickness_m
     return (
-        Wall("wall_south", (-x - t, -y - t / 2), (x + t, -y - t / 2), surface=surface),
-        Wall("wall_north", (-x - t, y + t / 2), (x + t, y + t / 2), surface=surface),
-        Wall("wall_west", (-x - t / 2, -y), (-x - t / 2, y), surface=surface),
-        Wall("wall_east", (x + t / 2, -y), (x + t / 2, y), surface=surface),
+        Wall("wall_south", (-x - t, -y - t / 2), (x + t, -y - t / 2), surface=surface, ends_enclosed=True),
+        Wall("wall_north", (-x - t, y + t / 2), (x + t, y + t / 2), surface=surface, ends_enclosed=True),
+        Wall("wall_west", (-x - t / 2, -y), (-x - t / 2, y), surface=surface, ends_enclosed=True),
+        Wall("wall_east", (x + t / 2, -y), (x + t / 2, y), surface=surface, ends_enclosed=True),
     )
 
 
@@ -257,10 +262,31 @@ def get_floor(name: str) -> FloorType:
         raise UnknownNameError(f"unknown floor type {name!r}; known floor types: {', '.join(FLOOR_TYPES)}") from None
 
 
+# What a surface must be for only the robot's bumper ring to reach it (model/mjcf.py's contact
+# bits; tests/test_collision_filter.py checks both against the robot): a round object of at least
+# this radius reaches into the widest gap between two bumpers by at most its sagitta over the gap
+# (2.6 mm at 0.3 m), less than every other part lies inside the ring; and a surface at least this
+# tall covers the ring (the bumpers 133-153 mm up, the sonar housings above them to 198 mm).
+SHIELDED_MIN_RADIUS_M = 0.3
+SHIELDED_MIN_HEIGHT_M = 0.25
+
+
+def surface_conaffinity(surface: Wall | Cylinder) -> int:
+    """The robot geoms a wall or round object can meet (model/mjcf.py's contact bits): the bumper
+    ring alone for a wall with enclosed ends or a round object of SHIELDED_MIN_RADIUS_M, both at
+    least SHIELDED_MIN_HEIGHT_M tall; every collision geom otherwise (an exposed end's edge can
+    reach between two bumpers)."""
+    if isinstance(surface, Wall):
+        shielded = surface.ends_enclosed
+    else:
+        shielded = surface.radius_m >= SHIELDED_MIN_RADIUS_M
+    return BUMPER_CONTACT if shielded and surface.height_m >= SHIELDED_MIN_HEIGHT_M else HULL_CONTACT
+
+
 def _surface_default(spec: mujoco.MjSpec, name: str, floor: FloorType) -> mujoco.MjsDefault:
     d = spec.add_default(name, spec.default)
     d.geom.contype = 0
-    d.geom.conaffinity = ARENA_CONAFFINITY
+    d.geom.conaffinity = HULL_CONTACT
     d.geom.priority = 1
     d.geom.condim = floor.condim
     d.geom.friction = floor.contact_friction
@@ -291,7 +317,7 @@ def arena_spec(arena: Arena, floor: FloorType, wheel_solref: list[float], wheel_
     world.add_light(name="fill", pos=[2, -2, 3], dir=[-0.5, 0.5, -0.7], diffuse=[0.3, 0.3, 0.3], castshadow=False)
     s = arena.floor_half_size_m
     world.add_geom(default=floor_class, name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[s, s, 0.05],
-                   material="floor_material", userdata=[floor.roughness_m])
+                   material="floor_material", userdata=[floor.roughness_m], conaffinity=TYRE_CONTACT)
     for wall in arena.walls:
         (x0, y0), (x1, y1) = wall.start, wall.end
         length = math.hypot(x1 - x0, y1 - y0)
@@ -300,11 +326,12 @@ def arena_spec(arena: Arena, floor: FloorType, wheel_solref: list[float], wheel_
                        size=[length / 2, wall.thickness_m / 2, wall.height_m / 2],
                        pos=[(x0 + x1) / 2, (y0 + y1) / 2, wall.height_m / 2],
                        quat=list(yaw_quat(yaw)), rgba=list(wall.surface.rgba),
-                       userdata=[wall.surface.roughness_m])
+                       userdata=[wall.surface.roughness_m], conaffinity=surface_conaffinity(wall))
     for cyl in arena.cylinders:
         world.add_geom(default=wall_class, name=cyl.name, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                        size=[cyl.radius_m, cyl.height_m / 2, 0], pos=[cyl.centre[0], cyl.centre[1], cyl.height_m / 2],
-                       rgba=list(cyl.surface.rgba), userdata=[cyl.surface.roughness_m])
+                       rgba=list(cyl.surface.rgba), userdata=[cyl.surface.roughness_m],
+                       conaffinity=surface_conaffinity(cyl))
     for bump in arena.bumps:
         # A cylinder of radius R lying with its axis at height (h - R): its top is h above the floor.
         radius = 0.02

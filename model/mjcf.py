@@ -1,9 +1,13 @@
 """Writes a :class:`model.description.RobotDescription` into a MuJoCo :class:`mujoco.MjSpec`.
 
 Geoms go into two default classes after MuJoCo Menagerie: ``visual`` (group 2, no contacts)
-and ``collision`` (group 3). The robot's collision geoms only touch the arena (contype 1,
-conaffinity 0; arena geoms have contype 0, conaffinity 1), so the mechanism never collides with
-itself. Each geom's user data holds its acoustic roughness for the sonar model.
+and ``collision`` (group 3). The robot's collision geoms only touch the arena (their conaffinity
+0, the arena's contype 0), so the mechanism never collides with itself; and each arena surface
+meets only the robot geoms that can reach it (the contact bits below, issue 26): the floor's plane
+the tyres, a room's walls and large round objects the bumper ring, everything else every
+collision geom. MuJoCo then tests no pair that cannot touch, for the same contacts
+(``tests/test_collision_filter.py``). Each geom's user data holds its acoustic roughness for the
+sonar model.
 
 ``visuals=False`` leaves the visual geoms out: they carry no mass (the bodies' inertials are
 explicit) and touch nothing, so the model steps exactly as the full one, without the kinematics
@@ -20,8 +24,17 @@ from model.params import RobotParams
 
 VISUAL_GROUP = 2
 COLLISION_GROUP = 3
-ROBOT_CONTYPE = 1
-ARENA_CONAFFINITY = 1
+# Contact bits (MuJoCo's contype on the robot, conaffinity on the arena): which robot geoms an
+# arena surface can meet. With the tyres on the floor every other collision geom is at least 15 mm
+# above it (the robot would have to tip by about 17 degrees for a battery to touch), so the
+# floor's plane meets only the tyres. A wall whose ends are buried in other walls (a room's) and a
+# round object of large radius meet only the bumper ring: every other part lies inside the ring in
+# every direction by more than such a surface can reach between two bumpers (model/arenas.py
+# SHIELDED_MIN_RADIUS_M). Any other surface (an edge that can reach into a gap between the bumpers,
+# a bump on the floor) meets every collision geom.
+TYRE_CONTACT = 1
+BUMPER_CONTACT = 2
+HULL_CONTACT = 4
 USER_GEOM_ROUGHNESS = 0  # index into geom user data: acoustic roughness (m)
 N_USER_GEOM = 1
 
@@ -53,12 +66,15 @@ def _add_defaults(spec: mujoco.MjSpec, params: RobotParams) -> None:
     visual.geom.group = VISUAL_GROUP
     visual.geom.density = 0.0
     collision = spec.add_default("collision", spec.default)
-    collision.geom.contype = ROBOT_CONTYPE
+    collision.geom.contype = HULL_CONTACT
     collision.geom.conaffinity = 0
     collision.geom.group = COLLISION_GROUP
     collision.geom.density = 0.0
     collision.geom.rgba = [0.5, 0.6, 0.9, 0.4]
+    bumper = spec.add_default("bumper", collision)
+    bumper.geom.contype = BUMPER_CONTACT | HULL_CONTACT
     wheel = spec.add_default("wheel", collision)
+    wheel.geom.contype = TYRE_CONTACT | HULL_CONTACT
     wheel.geom.condim = 4
     wheel.geom.solref = wheel_contact_solref(params)
     wheel.geom.solimp = list(params.simulation.wheel_contact_solimp)

@@ -267,7 +267,7 @@ def _head(p: RobotParams) -> Body:
         bumper_z = t + h.bumper_height_m / 2
         geoms.append(Geom(f"bumper_{n}", "box", (h.bumper_thickness_m / 2, h.bumper_width_m / 2, h.bumper_height_m / 2),
                           (bumper_r * ca, bumper_r * sa, bumper_z), h.bumper_mass_kg, "both", quat=yaw_quat(a),
-                          rgba=(0.8, 0.35, 0.1, 1.0)))
+                          rgba=(0.8, 0.35, 0.1, 1.0), collision_class="bumper"))
         margin = 0.004
         sites.append(Site(f"bumper_{n}", (bumper_r * ca, bumper_r * sa, bumper_z), "box",
                           (h.bumper_thickness_m / 2 + margin, h.bumper_width_m / 2 + margin,

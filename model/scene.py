@@ -76,7 +76,11 @@ class Scene:
 
 def set_options(spec: mujoco.MjSpec, params: RobotParams) -> None:
     """The physics options, one place for the scenes and the exported robot file: the
-    feasibility study's implicitfast, Newton, elliptic cones, 1.024 ms (issue 2)."""
+    feasibility study's implicitfast, Newton, elliptic cones, 1.024 ms (issue 2).
+
+    MuJoCo's constraint islands are off: the robot is one kinematic tree, so its constraints make
+    one island at most, and finding it is work for nothing (0.3 us of a step's 18, the same
+    numbers bit for bit; benchmarks/step_cost.py, issue 26)."""
     opt = spec.option
     opt.timestep = params.simulation.timestep_s
     opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -86,6 +90,7 @@ def set_options(spec: mujoco.MjSpec, params: RobotParams) -> None:
     opt.ls_iterations = 20
     opt.impratio = params.simulation.contact_impratio
     opt.noslip_iterations = params.simulation.noslip_iterations
+    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ISLAND
     spec.visual.global_.offwidth = OFFSCREEN_WIDTH
     spec.visual.global_.offheight = OFFSCREEN_HEIGHT
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
