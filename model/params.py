@@ -465,7 +465,9 @@ class SimulationParams:
     # the twin stands: 1.19 and 1.72 at 9 s). A tyre on a hard floor does not creep below its
     # sliding friction. CHOSEN: 100 (MuJoCo Menagerie's quadrupeds' value, "to limit slipping"):
     # the frame turns 0.019 degrees on tile, 0.115 on carpet (0.003 and 0.09 at 1000, so the rest
-    # is no longer the creep); it costs about a quarter more solver work a step than 1.
+    # is no longer the creep). It is the dearest part of a moving robot's step: the Newton solver's
+    # work doubles (9.3 against 4.4 us a step driving and steering; the step 1.30 times that at 1,
+    # 1.19 times that at 10: benchmarks/step_cost.py --leads, issue 26).
     contact_impratio: float = 100.0
     noslip_iterations: int = 0
 

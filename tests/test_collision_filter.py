@@ -97,6 +97,7 @@ def test_the_bumper_ring_shields_the_rest_of_the_robot():
     head = model.body("head").id
     on_head = [g for g in robot if g not in bumpers and g not in tyres and model.geom_bodyid[g] == head]
     below = [g for g in robot if g not in bumpers and g not in on_head]  # the chassis's parts and the tyres
+    assert len(on_head) >= 9 and len(below) >= 10  # the head's disk and sonar housings; plates, batteries, tyres
     directions = [np.array([math.cos(a), math.sin(a), 0.0]) for a in np.linspace(0, 2 * math.pi, 720, endpoint=False)]
     ring = np.array([max(_horizontal_support(model, data, b, u) for b in bumpers) for u in directions])
 
