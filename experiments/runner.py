@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import signal
 import sys
+import threading
 import time
 import traceback
 from functools import partial
@@ -67,18 +68,18 @@ def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False,
     checked = check_overrides(experiment, overrides)
     out_dir = Path(out_dir)
     check_output_folder(out_dir, name, force)
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOPPING_SIGNALS)  # a stop now waits for the try below
+    held = HeldStops()  # a stop now waits for the try below
     try:
         staging = Staging(out_dir, name, seed, quick, force)
         context = ExperimentContext(staging.path, seed=seed, quick=quick, rerun=rerun, progress=progress,
                                     params=checked.params, overrides=checked)
     except BaseException:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        held.release()
         raise
     spec = RunSpec(name, seed, quick, checked.given)
     started_utc, start = now_utc(), time.perf_counter()
     try:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)  # a stop held back till now stops the run here, marked
+        held.release()  # a stop held back till now stops the run here, marked
         result = experiment.run(context)
     except TwinNumericalError as error:
         recording = _close(context)
@@ -100,14 +101,14 @@ def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False,
                               recording=recording)
         raise ExperimentFailed(f"{name}: {type(error).__name__}: {error} (partial outputs kept in {kept})") \
             from error
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOPPING_SIGNALS)  # a finished run is kept: a stop waits
+    held = HeldStops()  # a finished run is kept: a stop waits
     try:
         metrics = {**result_to_json(result), "run": run_block(spec, checked, started_utc, time.perf_counter() - start)}
         write_json_atomic(staging.path / "metrics.json", metrics)  # before the recorders close
         recording = _close(context)
         staging.finish("complete", wall_s=round(time.perf_counter() - start, 3), recording=recording)
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        held.release()
     if recording != "complete":
         print(f"twin: warning: {name}: the recording could not be written ({recording}); the metrics are kept",
               file=sys.stderr)
@@ -116,7 +117,40 @@ def run_experiment(name: str, out_dir: Path, seed: int = 0, quick: bool = False,
 
 # Ctrl-C and the pool's SIGTERM: held back while a run's folder is made and while a finished run
 # is written, so that a stop lands where the run can mark its folder interrupted, or after it is complete
-STOPPING_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+STOPPING_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class HeldStops:
+    """Ctrl-C and SIGTERM held back from now until :meth:`release`, which lets the first one that
+    came meanwhile act as it would have. Blocking them at the kernel is not enough: a signal that
+    arrived a moment before has its Python handler still due, and Python runs it at its next
+    chance, inside the window (a `git` subprocess's fork was one: the run's folder was left
+    marked "running"); so for the window each is only noted. Outside the main thread, where
+    Python runs no handler, the kernel's block is all there is."""
+
+    def __init__(self):
+        self._noted: list[int] = []
+        main = threading.current_thread() is threading.main_thread()
+        self._handlers = {number: signal.signal(number, self._note) for number in STOPPING_SIGNALS} if main else {}
+        self._mask = signal.pthread_sigmask(signal.SIG_BLOCK, STOPPING_SIGNALS)
+
+    def _note(self, number: int, frame) -> None:
+        self._noted.append(number)
+
+    def release(self) -> None:
+        """End the hold: the kernel's mask and the handlers as they were, then the first stop noted
+        handed to its own handler (which raises, as it would have when it came)."""
+        signal.pthread_sigmask(signal.SIG_SETMASK, self._mask)
+        for number, handler in self._handlers.items():
+            if handler is not None:  # None: a handler Python did not install, which it cannot restore
+                signal.signal(number, handler)
+        if self._noted:
+            number = self._noted[0]
+            handler = self._handlers[number]
+            if callable(handler):
+                handler(number, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(number)
 
 
 def _close(context: ExperimentContext) -> str:

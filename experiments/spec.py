@@ -37,7 +37,7 @@ from twin.runtime import TwinConfig
 CONFIG_CHOICES = {"floor": tuple(FLOOR_TYPES), "arena": tuple(ARENAS),
                   "drive_case": tuple(c for c in COMPENSATOR_CASES if c != "steering")}
 # CHOSEN: a number may move a factor of 1000 either way from the value it replaces (a value
-# replacing 0 up to 1000 in size): wide enough for every study the project makes (sweeps span a
+# replacing 0, or one of a tuple that holds a 0, anything up to that): wide enough for every study the project makes (sweeps span a
 # factor of a few), narrow enough that the run stays the same robot and ends (issue 30).
 OVERRIDE_SPAN = 1000.0
 NOT_OVERRIDABLE = {"seed": "the seed is the run's own (--seed, --seeds)", "start_pose": "the experiment places the robot"}
@@ -146,7 +146,8 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _check_number(path: str, value: float, scale: float, non_negative: bool, zero_ok: bool) -> None:
+def _check_number(path: str, value: float, scale: float, non_negative: bool, zero_ok: bool,
+                  from_zero: bool = False) -> None:
     if non_negative and value < 0:
         raise SpecError(f"{path} must be {'at least' if zero_ok else 'more than'} 0, got {value!r}")
     if value == 0:
@@ -154,6 +155,8 @@ def _check_number(path: str, value: float, scale: float, non_negative: bool, zer
             raise SpecError(f"{path} must be more than 0 (the experiment's own is {scale:g}), got {value!r}")
         return
     low, high = (scale / OVERRIDE_SPAN, scale * OVERRIDE_SPAN) if scale else (0.0, OVERRIDE_SPAN)
+    if from_zero:  # the value it replaces holds a 0: anything from 0 up is as near (a sample near 0)
+        low = 0.0
     if not low <= abs(value) <= high:
         raise SpecError(f"{path}={value!r} is out of range: an override stays within a factor of {OVERRIDE_SPAN:g} of "
                         f"the value it replaces ({scale:g}), so {low:g} to {high:g} in size")
@@ -163,16 +166,18 @@ def check_span(path: str, value: Any, reference: Any, zero_ok: bool = True) -> N
     """``value`` (a number, or a tuple of them) against the value it replaces: the same sign
     where that is not negative, zero only if ``zero_ok`` (or the reference is zero), and in
     size within OVERRIDE_SPAN of it (a tuple against its largest element). Names and flags
-    pass; so does a value replacing None (nothing to compare with)."""
+    pass; so does a value replacing None (nothing to compare with). A tuple whose reference holds a 0
+    (the steering belts' misalignment, aligned on wheel 1) has no lower bound: a hypercube's
+    sample of it near 0 is a run like any other."""
     values = value if isinstance(value, tuple) else (value,)
     references = reference if isinstance(reference, tuple) else (reference,)
     references = tuple(r for r in references if _is_number(r))
     if not references or not all(_is_number(v) for v in values):
         return
     scale = max(abs(r) for r in references)
-    zero_ok = zero_ok or any(r == 0 for r in references)
+    from_zero = any(r == 0 for r in references)
     for number in values:
-        _check_number(path, number, scale, all(r >= 0 for r in references), zero_ok)
+        _check_number(path, number, scale, all(r >= 0 for r in references), zero_ok or from_zero, from_zero)
 
 
 def _field_type(cls: type, name: str, path: str) -> Any:

@@ -72,3 +72,21 @@ def test_a_parameter_moves_a_figure_only_where_its_correlation_is_significant():
 def test_the_distributions_size_is_checked_before_anything_runs(argv, said, capsys, tmp_path):
     assert main(argv + ["--out", str(tmp_path / "out")]) != 0
     assert said in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
+def test_every_point_of_the_full_hypercube_is_a_run_that_can_start():
+    """`--full`'s hypercube at its default size passes the specs' checks for every distributed
+    experiment: a sampled misalignment near 0 (0.000434 degrees, inside PARAMETER_RANGES's
+    aligned-to-measured range) once stopped the whole run after its main job."""
+    from experiments.registry import SUITE
+    from experiments.sweep import check_plan
+    from reports.distributions import FULL_SEEDS, HYPERCUBE_SAMPLES, NOT_DISTRIBUTED
+
+    names = [n for n in SUITE.names(8) if n not in NOT_DISTRIBUTED]
+    for name in names:
+        plan = check_plan(name, [0], ranges=PARAMETER_RANGES, samples=HYPERCUBE_SAMPLES)
+        assert len(plan.specs) == HYPERCUBE_SAMPLES
+        assert len(check_plan(name, list(range(FULL_SEEDS))).specs) == FULL_SEEDS
+    smallest = min(min(v for v in dict(spec.overrides)["steering.misalignment_deg"] if v > 0)
+                   for spec in check_plan(names[0], [0], ranges=PARAMETER_RANGES, samples=HYPERCUBE_SAMPLES).specs)
+    assert smallest < 0.48 / 1000  # the sample that was refused is among them

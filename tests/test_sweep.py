@@ -260,7 +260,8 @@ def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
     assert lines[2].startswith("Each Chapter 8 experiment over 2 seeds at the calibrated parameters, and over 4 points")
     assert "![resync-translation: the error at each visit over seeds](distributions/resync-translation/visit_bands.png)" in lines
     table = [line for line in lines if line.startswith("| final_true_error_m |")]
-    assert table and table[0].count("|") == 8 and f"`{error['moved_most_by']}`" in table[0]
+    assert table and table[0].count("|") == 7 and f"`{error['moved_most_by']}`" in table[0]
+    assert f"| {100 * error['median']:.1f} cm |" in table[0]  # the README's words: distances in cm
     assert (tmp_path / "distributions" / "resync-translation" / "seeds" / "summary.md").exists()
 
 
@@ -340,3 +341,36 @@ def test_ctrl_c_stops_a_sweep_at_once_and_starts_no_queued_run(tmp_path):
     late = [r for r in runs if datetime.datetime.fromisoformat(r["started_utc"]) > signalled]
     assert not late and len(runs) < 12, runs
     assert stopped_s < 15.0, stopped_s  # a run stops within a physics step; the workers then end
+
+
+def test_a_stop_in_a_held_window_waits_for_its_release_even_if_its_handler_was_already_due():
+    """A run's folder is made, and a finished run written, with the stops held (experiments/runner.py):
+    one that arrives then is blocked at the kernel, and one whose Python handler was already due
+    (it arrived a moment before the hold; Python ran it inside the window and left the folder
+    "running") finds only a note; at the release the first stop acts as it would have, once."""
+    import os
+    import signal
+
+    from experiments.runner import HeldStops
+
+    class Stopped(Exception):
+        pass
+
+    def stop(number, frame):
+        raise Stopped(number)
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        held = HeldStops()
+        os.kill(os.getpid(), signal.SIGTERM)  # blocked: nothing happens in the window
+        signal.getsignal(signal.SIGTERM)(signal.SIGTERM, None)  # what Python runs for a stop already due
+        assert signal.getsignal(signal.SIGTERM) is not stop
+        with pytest.raises(Stopped):  # once: the kernel's, delivered at the release, is one more note
+            held.release()
+        assert signal.getsignal(signal.SIGTERM) is stop
+        for _ in range(1000):  # nothing left pending to raise
+            pass
+        held = HeldStops()
+        held.release()  # nothing came: nothing happens
+    finally:
+        signal.signal(signal.SIGTERM, previous)
