@@ -1,5 +1,6 @@
 """The sonar kernels' short cuts (issue 26) give the answers of the full arithmetic: the mirror
-test without its arc cosine where the angle is plainly too wide, and the second reflection's
+test without its arc cosine where the angle is plainly too wide, a point rejected as behind a
+receiver before its distance only where the receiver's cosine says it cannot hear it, and the second reflection's
 arrivals skipped before their directivity only where they fall under its floor; and a round's
 range timers read in one compiled call give the readings read one at a time; and a range timer
 detects over the arrivals of its own window what it detects over everything stored."""
@@ -12,7 +13,7 @@ import pytest
 
 from model.scene import load_scene
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarParams
-from twin.sensors.sonar_kernels import _mirror_reaches, detect_at, detect_kernel
+from twin.sensors.sonar_kernels import _mirror_reaches, _plainly_behind, _toward, detect_at, detect_kernel
 
 
 def test_the_mirror_test_agrees_with_the_arc_cosine_at_every_angle():
@@ -32,6 +33,30 @@ def test_the_mirror_test_agrees_with_the_arc_cosine_at_every_angle():
             assert _mirror_reaches(*u, *f, r_rx, radius, accept_min) == expected, (r_rx, angle)
             cases += expected
     assert cases > 100  # both answers were asked for
+
+
+def test_a_point_is_plainly_behind_a_receiver_only_where_its_cosine_says_so():
+    rng = np.random.default_rng(5)
+    axes = rng.normal(size=(8, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    rx_pos = rng.uniform(-1.0, 1.0, size=(8, 3))
+    behind = heard = 0
+    for _ in range(400):
+        j = int(rng.integers(8))
+        # points round the receiver, many of them within rounding of its face's plane
+        side = rng.normal(size=3)
+        side -= (side @ axes[j]) * axes[j]
+        offset = rng.choice([0.0, 1e-17, -1e-17, 1e-13, -1e-13, 1e-6, -1e-6, 0.3, -0.3])
+        point = rx_pos[j] + rng.uniform(0.01, 5.0) * side - offset * axes[j] if rng.random() < 0.7 else \
+            rx_pos[j] + rng.normal(size=3)
+        c_rx = _toward(*point, j, rx_pos, axes)[4]
+        rejected = _plainly_behind(*point, j, rx_pos, axes)
+        assert not (rejected and c_rx > 0.0), (point, c_rx)
+        if c_rx < -1e-9:
+            assert rejected, (point, c_rx)  # it rejects what is plainly behind
+        behind += rejected
+        heard += c_rx > 0.0
+    assert behind > 50 and heard > 50
 
 
 @pytest.mark.parametrize("arena", ["rectangle", "rectangle-circle"])

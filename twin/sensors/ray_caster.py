@@ -10,7 +10,11 @@ each row by the same formulas as MuJoCo's ``mj_multiRay`` (engine_ray.c: ``ray_p
 it) and returns the same
 (geom id, distance, normal), without the per-call set-up of ``mj_multiRay`` (its spherical
 bounding angles of every geom, its stack) that costs more than the intersections themselves.
-``tests/test_ray_caster.py`` compares the two on every arena."""
+What does not depend on the ray (the origin in each geom's frame, its bounding-sphere test where
+the origin is inside the sphere) is worked out once per cast, and a face the ray points away
+from is skipped before its division: the same numbers, bit for bit.
+``tests/test_ray_caster.py`` compares the caster with ``mj_multiRay`` on every arena and with the
+plain formulas to the bit."""
 
 from __future__ import annotations
 
@@ -75,22 +79,27 @@ def _ray_quad(a: float, b: float, c: float) -> float:
 
 
 @njit(cache=True)
-def _misses_sphere(pos, radius_sqr: float, pnt, vec) -> bool:
-    """Whether the ray misses the sphere about ``pos`` (the box's and cylinder's first test)."""
-    d0, d1, d2 = pnt[0] - pos[0], pnt[1] - pos[1], pnt[2] - pos[2]
+def _misses_sphere(cast, vec) -> bool:
+    """Whether the ray misses a geom's bounding sphere (the box's and cylinder's first test,
+    MuJoCo's ray_quad on it), ``cast`` the geom's row of :func:`_cast_setup`. An origin inside
+    the sphere (c, its squared distance less the squared radius, < 0) never misses: the larger
+    root, (-b + sqrt(b^2 - a c)) / a, is then non-negative, since sqrt(fl(b^2)) is |b| in IEEE
+    arithmetic and subtracting a c < 0 only raises it."""
+    c = cast[6]
+    if c < 0.0:
+        return False
+    d0, d1, d2 = -cast[3], -cast[4], -cast[5]
     a = vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2]
     b = vec[0] * d0 + vec[1] * d1 + vec[2] * d2
-    c = d0 * d0 + d1 * d1 + d2 * d2 - radius_sqr
     return _ray_quad(a, b, c) < 0.0
 
 
 @njit(cache=True)
-def _to_local(row, pnt, vec, lpnt, lvec) -> None:
-    """The ray in the geom's frame (MuJoCo's ray_map)."""
-    mat, pos = row.mat, row.pos
-    d0, d1, d2 = pnt[0] - pos[0], pnt[1] - pos[1], pnt[2] - pos[2]
+def _local_vec(row, vec, lvec) -> None:
+    """The ray's direction in the geom's frame (MuJoCo's ray_map; its origin there is per cast,
+    :func:`_cast_setup`)."""
+    mat = row.mat
     for k in range(3):
-        lpnt[k] = mat[k] * d0 + mat[3 + k] * d1 + mat[6 + k] * d2
         lvec[k] = mat[k] * vec[0] + mat[3 + k] * vec[1] + mat[6 + k] * vec[2]
 
 
@@ -101,17 +110,28 @@ def _local_normal_to_world(row, n0: float, n1: float, n2: float, normal) -> None
         normal[k] = mat[3 * k] * n0 + mat[3 * k + 1] * n1 + mat[3 * k + 2] * n2
 
 
+@njit(cache=True, inline="always")
+def _ahead(numerator: float, direction: float) -> bool:
+    """Whether ``numerator / direction`` (``direction`` not 0) is not negative, without the
+    division: a quotient of two non-zero numbers has their signs' product (an underflow to 0
+    needs a numerator under 1e-300: such a one is divided)."""
+    if abs(numerator) < 1e-300:
+        return True
+    return (numerator > 0.0) == (direction > 0.0)
+
+
 @njit(cache=True)
-def _ray_plane(row, pnt, vec, lpnt, lvec, normal) -> float:
-    """Distance to the plane's front face within its rectangle (size <= 0: unbounded), or -1."""
-    _to_local(row, pnt, vec, lpnt, lvec)
+def _ray_plane(row, cast, lvec, normal) -> float:
+    """Distance to the plane's front face within its rectangle (size <= 0: unbounded), or -1
+    (the ray in the plane's frame: its origin ``cast[0:3]``, :func:`_cast_setup`, and ``lvec``)."""
+    lpnt0, lpnt1, lpnt2 = cast[0], cast[1], cast[2]
     if lvec[2] > -MJ_MINVAL:
         return -1.0
-    x = -lpnt[2] / lvec[2]
+    x = -lpnt2 / lvec[2]
     if x < 0.0:
         return -1.0
     size = row.size
-    p0, p1 = lpnt[0] + x * lvec[0], lpnt[1] + x * lvec[1]
+    p0, p1 = lpnt0 + x * lvec[0], lpnt1 + x * lvec[1]
     if (size[0] <= 0.0 or abs(p0) <= size[0]) and (size[1] <= 0.0 or abs(p1) <= size[1]):
         normal[0], normal[1], normal[2] = row.mat[2], row.mat[5], row.mat[8]
         return x
@@ -119,12 +139,11 @@ def _ray_plane(row, pnt, vec, lpnt, lvec, normal) -> float:
 
 
 @njit(cache=True)
-def _ray_box(row, pnt, vec, lpnt, lvec, normal) -> float:
-    """Distance to the nearest face of the box the ray meets at a non-negative distance, or -1."""
+def _ray_box(row, lpnt, lvec, normal) -> float:
+    """Distance to the nearest face of the box the ray (in its frame: ``lpnt``, the first
+    three of its :func:`_cast_setup` row, and ``lvec``) meets at a non-negative distance, or -1.
+    A face the ray points away from is skipped before its division."""
     size = row.size
-    if _misses_sphere(row.pos, size[0] * size[0] + size[1] * size[1] + size[2] * size[2], pnt, vec):
-        return -1.0
-    _to_local(row, pnt, vec, lpnt, lvec)
     x = -1.0
     face_axis, face_side = -1, 0
     for i in range(3):
@@ -132,7 +151,10 @@ def _ray_box(row, pnt, vec, lpnt, lvec, normal) -> float:
             continue
         j, k = (1, 2) if i == 0 else ((0, 2) if i == 1 else (0, 1))
         for side in (-1, 1):
-            sol = (side * size[i] - lpnt[i]) / lvec[i]
+            numerator = side * size[i] - lpnt[i]
+            if not _ahead(numerator, lvec[i]):
+                continue
+            sol = numerator / lvec[i]
             if sol < 0.0:
                 continue
             if abs(lpnt[j] + sol * lvec[j]) <= size[j] and abs(lpnt[k] + sol * lvec[k]) <= size[k]:
@@ -146,17 +168,18 @@ def _ray_box(row, pnt, vec, lpnt, lvec, normal) -> float:
 
 
 @njit(cache=True)
-def _ray_cylinder(row, pnt, vec, lpnt, lvec, normal) -> float:
-    """Distance to the cylinder (its flat ends and its round side), or -1."""
+def _ray_cylinder(row, lpnt, lvec, normal) -> float:
+    """Distance to the cylinder (its flat ends and its round side), or -1 (the ray in its frame,
+    as :func:`_ray_box`)."""
     size = row.size
-    if _misses_sphere(row.pos, size[0] * size[0] + size[1] * size[1], pnt, vec):
-        return -1.0
-    _to_local(row, pnt, vec, lpnt, lvec)
     x = -1.0
     kind = 0  # -1 the bottom, 1 the top, 0 the round side
     if abs(lvec[2]) > MJ_MINVAL:
         for side in (-1, 1):
-            sol = (side * size[1] - lpnt[2]) / lvec[2]
+            numerator = side * size[1] - lpnt[2]
+            if not _ahead(numerator, lvec[2]):
+                continue
+            sol = numerator / lvec[2]
             if sol >= 0.0:
                 p0, p1 = lpnt[0] + sol * lvec[0], lpnt[1] + sol * lvec[1]
                 if p0 * p0 + p1 * p1 <= size[0] * size[0] and (x < 0.0 or sol < x):
@@ -182,6 +205,32 @@ def _ray_cylinder(row, pnt, vec, lpnt, lvec, normal) -> float:
 
 
 @njit(cache=True)
+def _cast_setup(geoms, pnt, cutoff: float, near, per_geom) -> None:
+    """What a cast from ``pnt`` needs of each geom, whatever the ray: whether it is tested at all
+    (``near``: a plane always is, another geom unless its bounding sphere lies wholly beyond
+    ``cutoff``), and in ``per_geom`` (a row of 8 per geom) the origin in its frame (3), the
+    vector from the origin to its centre (3), the squared distance to its centre less its
+    bounding sphere's squared radius, and one spare."""
+    for g in range(geoms.shape[0]):
+        row = geoms[g]
+        w = per_geom[g]
+        d0, d1, d2 = row.pos[0] - pnt[0], row.pos[1] - pnt[1], row.pos[2] - pnt[2]
+        near[g] = row.type == PLANE or math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= cutoff + row.rbound
+        mat = row.mat
+        e0, e1, e2 = pnt[0] - row.pos[0], pnt[1] - row.pos[1], pnt[2] - row.pos[2]
+        for k in range(3):
+            w[k] = mat[k] * e0 + mat[3 + k] * e1 + mat[6 + k] * e2
+        w[3], w[4], w[5] = d0, d1, d2
+        size = row.size
+        if row.type == BOX:
+            radius_sqr = size[0] * size[0] + size[1] * size[1] + size[2] * size[2]
+        else:
+            radius_sqr = size[0] * size[0] + size[1] * size[1]
+        w[6] = e0 * e0 + e1 * e1 + e2 * e2 - radius_sqr
+        w[7] = 0.0
+
+
+@njit(cache=True)
 def cast_rays(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal) -> None:
     """Cast ``n`` rays from ``pnt`` along ``vec`` (n x 3, flattened) against the :data:`RAY_GEOM`
     rows ``geoms``, as ``mj_multiRay`` does: for each ray the nearest geom hit at a non-negative
@@ -190,20 +239,22 @@ def cast_rays(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal) -> N
     A geom whose bounding sphere lies wholly beyond ``cutoff`` is not tested, a plane always is
     (MuJoCo 4.1's cut-off: a hit beyond ``cutoff`` on a geom that is tested is returned).
     :func:`cast_rays_into` with its working space made here."""
-    cast_rays_into(geoms, pnt, vec, n, cutoff, geomid, dist, normal, np.empty(12),
-                   np.empty(geoms.shape[0], dtype=np.bool_))
+    cast_rays_into(geoms, pnt, vec, n, cutoff, geomid, dist, normal, np.empty(WORK_SIZE),
+                   np.empty(geoms.shape[0], dtype=np.bool_), np.empty((geoms.shape[0], 8)))
+
+
+WORK_SIZE = 9  # cast_rays_into's working space: the ray, its direction in a geom's frame, a normal
 
 
 @njit(cache=True)
-def cast_rays_into(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal, work, near) -> None:
-    """:func:`cast_rays` in the caller's working space: ``work`` (12 numbers) and ``near`` (a
-    flag per row of ``geoms``), so that a burst's many casts allocate nothing."""
+def cast_rays_into(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal, work, near, per_geom) -> None:
+    """:func:`cast_rays` in the caller's working space: ``work`` (:data:`WORK_SIZE` numbers),
+    ``near`` (a flag per row of ``geoms``) and ``per_geom`` (8 numbers per row: what the cast
+    needs of each geom whatever the ray, :func:`_cast_setup`), so that a burst's many casts
+    allocate nothing and work out once per cast what does not depend on the ray."""
     m = geoms.shape[0]
-    for g in range(m):
-        row = geoms[g]
-        d0, d1, d2 = row.pos[0] - pnt[0], row.pos[1] - pnt[1], row.pos[2] - pnt[2]
-        near[g] = row.type == PLANE or math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= cutoff + row.rbound
-    lpnt, lvec, ray, found = work[0:3], work[3:6], work[6:9], work[9:12]
+    _cast_setup(geoms, pnt, cutoff, near, per_geom)
+    ray, lvec, found = work[0:3], work[3:6], work[6:9]
     for i in range(n):
         ray[0], ray[1], ray[2] = vec[3 * i], vec[3 * i + 1], vec[3 * i + 2]
         best, hit = -1.0, -1
@@ -213,12 +264,16 @@ def cast_rays_into(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal,
                 if not near[g]:
                     continue
                 row = geoms[g]
+                cast = per_geom[g]
+                if row.type != PLANE and _misses_sphere(cast, ray):
+                    continue
+                _local_vec(row, ray, lvec)
                 if row.type == PLANE:
-                    x = _ray_plane(row, pnt, ray, lpnt, lvec, found)
+                    x = _ray_plane(row, cast, lvec, found)
                 elif row.type == BOX:
-                    x = _ray_box(row, pnt, ray, lpnt, lvec, found)
+                    x = _ray_box(row, cast, lvec, found)
                 else:
-                    x = _ray_cylinder(row, pnt, ray, lpnt, lvec, found)
+                    x = _ray_cylinder(row, cast, lvec, found)
                 if x >= 0.0 and (x < best or best < 0.0):
                     best, hit = x, row.geom
                     normal[3 * i], normal[3 * i + 1], normal[3 * i + 2] = found[0], found[1], found[2]

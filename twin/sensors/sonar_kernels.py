@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from controllers.compiled import njit
 from model.thesis import SONAR_COUNT
-from twin.sensors.ray_caster import cast_rays_into
+from twin.sensors.ray_caster import WORK_SIZE, cast_rays_into
 
 SENSOR_SPACING_RAD = 2.0 * math.pi / SONAR_COUNT  # the transducers' spacing round the head
 # A bound on a second-reflection arrival's intensity is raised by this before it is compared with
@@ -76,8 +76,8 @@ class BurstScratch(NamedTuple):
     """A burst's working space: the fan's origin, its rays' world directions (flattened) and
     hits (normal, distance, geom); the hits packed (direction, normal, distance, roughness,
     weight, solid angle, share); the second reflection's origin, rays and hits; the receivers'
-    positions and axes; the caster's working space (ray_caster.cast_rays_into: 12 numbers and a
-    flag per arena geom)."""
+    positions and axes; the caster's working space (ray_caster.cast_rays_into: WORK_SIZE numbers,
+    a flag and a row of 8 per arena geom)."""
 
     origin: np.ndarray
     vec: np.ndarray
@@ -100,6 +100,7 @@ class BurstScratch(NamedTuple):
     rx_axes: np.ndarray
     cast_work: np.ndarray
     cast_near: np.ndarray
+    cast_geoms: np.ndarray
 
     @classmethod
     def for_fan(cls, rays: int, scatter_rays: int, transducers: int, geoms: int) -> "BurstScratch":
@@ -109,8 +110,8 @@ class BurstScratch(NamedTuple):
         z = np.zeros
         return cls(z(3), z(3 * rays), z(3 * rays), z(rays), z(rays, dtype=np.int32), z((rays, 3)), z((rays, 3)),
                    z(rays), z(rays), z(rays), z(rays), z(rays), z(3), z(3 * m), z(m), z(3 * m),
-                   z(m, dtype=np.int32), z((transducers, 3)), z((transducers, 3)), z(12),
-                   np.zeros(geoms, dtype=np.bool_))
+                   z(m, dtype=np.int32), z((transducers, 3)), z((transducers, 3)), z(WORK_SIZE),
+                   np.zeros(geoms, dtype=np.bool_), z((geoms, 8)))
 
 
 class StoreArrays(NamedTuple):
@@ -184,6 +185,17 @@ def _toward(px, py, pz, j, rx_pos, rx_axes):
     if c_rx > 1.0:
         c_rx = 1.0
     return ux, uy, uz, r_rx, c_rx
+
+
+@njit(cache=True, inline="always")
+def _plainly_behind(px, py, pz, j, rx_pos, rx_axes) -> bool:
+    """Whether the point lies plainly behind receiver ``j``'s face (its cosine off the axis
+    below -1e-12, far beyond the rounding of :func:`_toward`'s, which would then say 0.0 or
+    less): the same answer as :func:`_toward`'s cosine, worked out without its square root and
+    divisions, so that it can reject first."""
+    ux, uy, uz = rx_pos[j, 0] - px, rx_pos[j, 1] - py, rx_pos[j, 2] - pz
+    along = ux * rx_axes[j, 0] + uy * rx_axes[j, 1] + uz * rx_axes[j, 2]
+    return along > 0.0 and along * along > 1e-24 * (ux * ux + uy * uy + uz * uz)
 
 
 @njit(cache=True)
@@ -267,6 +279,8 @@ def first_echoes(sonar, hits: int, receivers, fire_time: float, store, start: in
             dn = dx * nx + dy * ny + dz * nz
             fx, fy, fz = dx - 2.0 * dn * nx, dy - 2.0 * dn * ny, dz - 2.0 * dn * nz
         for j in range(n_rx):
+            if _plainly_behind(px, py, pz, j, rx_pos, rx_axes):
+                continue
             ux, uy, uz, r_rx, c_rx = _toward(px, py, pz, j, rx_pos, rx_axes)
             if c_rx <= 0.0:
                 continue
@@ -351,7 +365,8 @@ def second_echoes(sonar, hits: int, receivers, fire_time: float, store, start: i
         py = origin[1] + dy * (r_in - start_offset) + 1e-4 * ny
         pz = origin[2] + dz * (r_in - start_offset) + 1e-4 * nz
         o2[0], o2[1], o2[2] = px, py, pz
-        cast_rays_into(sonar.arena, o2, vec, m, p.max_range_m, sec_geomid, sdist, snormal, s.cast_work, s.cast_near)
+        cast_rays_into(sonar.arena, o2, vec, m, p.max_range_m, sec_geomid, sdist, snormal, s.cast_work, s.cast_near,
+                       s.cast_geoms)
         for i in range(m):
             g = sec_geomid[i]
             if g < 0:
@@ -378,6 +393,8 @@ def second_echoes(sonar, hits: int, receivers, fire_time: float, store, start: i
                 vn = vx * mx + vy * my + vz * mz
                 fx, fy, fz = vx - 2.0 * vn * mx, vy - 2.0 * vn * my, vz - 2.0 * vn * mz
             for j in range(n_rx):
+                if _plainly_behind(qx, qy, qz, j, rx_pos, rx_axes):
+                    continue
                 ux, uy, uz, r_rx, c_rx = _toward(qx, qy, qz, j, rx_pos, rx_axes)
                 if c_rx <= 0.0:
                     continue
@@ -538,7 +555,7 @@ def cast_fan(mj, sonar, site: int) -> None:
             s.vec[3 * i + r] = directions[i, 0] * rot[3 * r] + directions[i, 1] * rot[3 * r + 1] + \
                 directions[i, 2] * rot[3 * r + 2]
     cast_rays_into(sonar.arena, s.origin, s.vec, n, p.max_range_m, s.geomid, s.dist, s.normal, s.cast_work,
-                   s.cast_near)
+                   s.cast_near, s.cast_geoms)
 
 
 @njit(cache=True)
