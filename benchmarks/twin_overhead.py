@@ -31,10 +31,10 @@ def measure(seconds: float) -> dict:
     quiet = _scenario(sonar=False)
     quiet_s = cpu_s(lambda: quiet.run_for(seconds))
     traced = _scenario()
-    _, torques, _ = traced.run_traced(seconds)
-    data = traced.scene.make_data()
-    bare_s = cpu_s(lambda: _replay(traced.model._address, data._address, data.ctrl, torques))
-    return {"steps": len(torques), "bursts": loud.eeruf.fired, "sonar": loud_s, "quiet": quiet_s, "bare": bare_s}
+    _, torques, _ = traced.experimenter.trace(seconds)
+    data = traced._scene.make_data()
+    bare_s = cpu_s(lambda: _replay(traced._model._address, data._address, data.ctrl, torques))
+    return {"steps": len(torques), "bursts": loud._eeruf.fired, "sonar": loud_s, "quiet": quiet_s, "bare": bare_s}
 
 
 def main() -> None:

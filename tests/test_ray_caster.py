@@ -207,8 +207,9 @@ def _reference_cast(geoms, pnt, vec, cutoff):
 
 def test_the_caster_is_the_plain_formulas_to_the_bit():
     """What the caster works out once per cast (each geom's frame, its bounding-sphere test
-    where the origin is inside the sphere) and the faces it skips before dividing (those the
-    ray points away from) leave every hit as the plain formulas make it, bit for bit: rays from
+    where the origin is inside the sphere) and what it skips (faces the ray points away from,
+    before their division; geoms no nearer than the ray's best hit so far) leave every hit as
+    the plain formulas make it, bit for bit: rays from
     inside and outside the room, the walls and objects, from on a wall's face and along it."""
     arena = ARENAS["objects"]
     bumped = replace(arena, bumps=(Bump("bump_1", (0.5, -0.5), 0.01, 1.0, 30.0),))

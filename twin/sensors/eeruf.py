@@ -160,13 +160,16 @@ class EERUF:
         self.on_round = on_round
         self.on_reading = on_reading
         self.note_poses = note_poses
-        self._poses: dict[tuple[int, float], tuple[float, float, float]] = {}
         self._arrivals = ArrivalStore()
         self.queue = FiringQueue(len(sonar.site_ids))
         self._sensor_index = np.asarray(params.sensors, dtype=np.int64)
         self._previous: dict[int, SonarReading] = {}
         self._round_readings: dict[int, list[SonarReading]] = {}
-        self._open_windows: dict[int, list[tuple[int, float]]] = {}  # round -> (sensor, firing time)
+        self._fired_rows: list[np.ndarray] = []  # the firings made whose rounds are still open (FIRED_ROW)
+        # each phase's firing offsets and the last of them (the parameters are fixed)
+        self._offsets = {phase: fire_offsets_s(params.period_s, phase, params.lags) for phase in ("a", "b")}
+        self._last_offset = {phase: max(float(offsets[s]) for s in params.sensors)
+                             for phase, offsets in self._offsets.items()}
         self.rounds_done = 0
         self.running = False
         self.fired = 0
@@ -202,7 +205,7 @@ class EERUF:
             return  # the penultimate period fires nothing; the last powers down
         round_index = k - 1
         phase = "a" if round_index % 2 == 0 else "b"
-        offsets = fire_offsets_s(self.params.period_s, phase, self.params.lags)
+        offsets = self._offsets[phase]
         self._round_readings[round_index] = []
         sensors = self._sensor_index
         table = self.queue.fire_times  # the last three firings of each sensor: enough to know who listens
@@ -212,17 +215,10 @@ class EERUF:
         order = np.argsort(times, kind="stable")  # ties in the sensors' order
         self.queue.push(times[order], sensors[order], round_index)
         # The round is complete when the last of its range timers has run out.
-        last = t + max(offsets[s] for s in self.params.sensors) + self.sonar.params.max_time_s
+        last = t + self._last_offset[phase] + self.sonar.params.max_time_s
         self.scheduler.at(last + 1e-6, lambda te, r=round_index, ph=phase: self._close_round(te, r, ph), "eeruf.round")
 
     # ------------------------------------------------------------------- firing
-
-    def _fired(self, t: float, sensor: int, round_index: int, pose: tuple[float, float, float] | None) -> None:
-        """A firing made (here or by the compiled loop): its host pose kept, its window opened."""
-        if pose is not None:
-            self._poses[(sensor, t)] = pose
-        self.fired += 1
-        self._open_windows.setdefault(round_index, []).append((sensor, t))
 
     def kernel_arguments(self) -> tuple[Firing, Sonar, StoreArrays]:
         """What the compiled ``fire_due`` reads besides the model: the firing queue, the sonar
@@ -240,13 +236,23 @@ class EERUF:
         return fired
 
     def take_fired(self) -> None:
-        """Take back the firings the compiled loop made: their host poses, their windows."""
+        """Take back the firings the compiled loop made (the log's rows, with their host poses):
+        each opened its window, read when its round closes."""
         log = self.queue.take_log()
-        if not len(log):
-            return
-        columns = (log[name].tolist() for name in ("time_s", "sensor", "round", "x_m", "y_m", "axis_rad"))
-        for t, sensor, round_index, x, y, axis in zip(*columns):  # read by column: a row's fields cost more
-            self._fired(t, sensor, round_index, (x, y, axis) if self.note_poses else None)
+        if len(log):
+            self.fired += len(log)
+            self._fired_rows.append(log)
+
+    def _take_windows(self, round_index: int) -> np.ndarray:
+        """The firings of round ``round_index`` made so far, in the order they were made (rows
+        of FIRED_ROW), no longer held; those of other rounds are kept."""
+        if not self._fired_rows:
+            return np.zeros(0, dtype=FIRED_ROW)
+        rows = self._fired_rows[0] if len(self._fired_rows) == 1 else np.concatenate(self._fired_rows)
+        mine = rows["round"] == round_index
+        later = rows[~mine]
+        self._fired_rows = [later] if len(later) else []
+        return rows[mine]
 
     def _close_windows(self, round_index: int) -> None:
         """Each range timer of the round, in the order they ran out. They are read together when
@@ -254,14 +260,18 @@ class EERUF:
         inside its own window, which are all stored by then, and the readings are taken (and
         their jitter drawn) in the order the timers ran out, so this is the same as reading each
         when its timer ran out, for one event a round instead of one a sensor."""
-        windows = self._open_windows.pop(round_index, [])
-        if not windows:
+        windows = self._take_windows(round_index)
+        if not len(windows):
             return
-        self._arrivals.forget_before(min(t for _, t in windows) - self.sonar.params.max_time_s)
+        times = windows["time_s"]
+        self._arrivals.forget_before(float(times.min()) - self.sonar.params.max_time_s)
         readings = self._round_readings.setdefault(round_index, [])
-        for reading in self.sonar.readings(windows, self._arrivals, self.params.mode):
-            reading.host_pose = self._poses.pop((reading.sensor, reading.fire_time_s), None)
-            readings.append(reading)
+        found = self.sonar.window_readings(windows["sensor"], times, self._arrivals, self.params.mode)
+        if self.note_poses:
+            poses = zip(windows["x_m"].tolist(), windows["y_m"].tolist(), windows["axis_rad"].tolist())
+            for reading, pose in zip(found, poses):
+                reading.host_pose = pose
+        readings.extend(found)
 
     # --------------------------------------------------------------- rejection
 

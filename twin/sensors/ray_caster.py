@@ -11,8 +11,9 @@ it) and returns the same
 (geom id, distance, normal), without the per-call set-up of ``mj_multiRay`` (its spherical
 bounding angles of every geom, its stack) that costs more than the intersections themselves.
 What does not depend on the ray (the origin in each geom's frame, its bounding-sphere test where
-the origin is inside the sphere) is worked out once per cast, and a face the ray points away
-from is skipped before its division: the same numbers, bit for bit.
+the origin is inside the sphere, how near the geom comes) is worked out once per cast; a face
+the ray points away from is skipped before its division, and a geom no nearer than the ray's
+best hit so far is not tested: the same numbers, bit for bit.
 ``tests/test_ray_caster.py`` compares the caster with ``mj_multiRay`` on every arena and with the
 plain formulas to the bit."""
 
@@ -28,6 +29,11 @@ MJ_MINVAL = 1e-15  # MuJoCo's mjMINVAL (mjtnum.h), the smallest value its ray fu
 PLANE, CYLINDER, BOX = int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(
     mujoco.mjtGeom.mjGEOM_BOX)
 CAST_TYPES = {PLANE: "plane", CYLINDER: "cylinder", BOX: "box"}
+WORK_SIZE = 9  # cast_rays_into's working space: the ray, its direction in a geom's frame, a normal
+# A geom is passed over for a ray whose best hit so far is nearer than any of its points, by
+# these margins (relative and in metres): far beyond the rounding of the distances compared.
+NEAREST_MARGIN = 1e-9
+NEAREST_MARGIN_M = 1e-9
 
 # One geom the rays can hit: its id in the model, MuJoCo type, world position and orientation
 # (geom_xpos, geom_xmat, row-major), size (geom_size) and bounding radius (geom_rbound).
@@ -210,7 +216,9 @@ def _cast_setup(geoms, pnt, cutoff: float, near, per_geom) -> None:
     (``near``: a plane always is, another geom unless its bounding sphere lies wholly beyond
     ``cutoff``), and in ``per_geom`` (a row of 8 per geom) the origin in its frame (3), the
     vector from the origin to its centre (3), the squared distance to its centre less its
-    bounding sphere's squared radius, and one spare."""
+    bounding sphere's squared radius, and a distance from the origin that no point of the geom
+    is nearer than, less a margin (:data:`NEAREST_MARGIN_M`): to the box itself, to a
+    cylinder's bounding sphere; 0 for a plane."""
     for g in range(geoms.shape[0]):
         row = geoms[g]
         w = per_geom[g]
@@ -227,7 +235,14 @@ def _cast_setup(geoms, pnt, cutoff: float, near, per_geom) -> None:
         else:
             radius_sqr = size[0] * size[0] + size[1] * size[1]
         w[6] = e0 * e0 + e1 * e1 + e2 * e2 - radius_sqr
-        w[7] = 0.0
+        if row.type == BOX:
+            o0, o1, o2 = max(abs(w[0]) - size[0], 0.0), max(abs(w[1]) - size[1], 0.0), max(abs(w[2]) - size[2], 0.0)
+            nearest = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+        elif row.type == PLANE:
+            nearest = 0.0
+        else:
+            nearest = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - row.rbound
+        w[7] = max(nearest * (1.0 - NEAREST_MARGIN) - NEAREST_MARGIN_M, 0.0)
 
 
 @njit(cache=True)
@@ -243,9 +258,6 @@ def cast_rays(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal) -> N
                    np.empty(geoms.shape[0], dtype=np.bool_), np.empty((geoms.shape[0], 8)))
 
 
-WORK_SIZE = 9  # cast_rays_into's working space: the ray, its direction in a geom's frame, a normal
-
-
 @njit(cache=True)
 def cast_rays_into(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal, work, near, per_geom) -> None:
     """:func:`cast_rays` in the caller's working space: ``work`` (:data:`WORK_SIZE` numbers),
@@ -259,12 +271,18 @@ def cast_rays_into(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal,
         ray[0], ray[1], ray[2] = vec[3 * i], vec[3 * i + 1], vec[3 * i + 2]
         best, hit = -1.0, -1
         normal[3 * i], normal[3 * i + 1], normal[3 * i + 2] = 0.0, 0.0, 0.0
-        if ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2] >= MJ_MINVAL:
+        length_sqr = ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]
+        if length_sqr >= MJ_MINVAL:
+            length = math.sqrt(length_sqr)
             for g in range(m):
                 if not near[g]:
                     continue
                 row = geoms[g]
                 cast = per_geom[g]
+                # a geom none of whose points is as near as the best hit so far cannot replace it
+                # (only a nearer hit does): its test is skipped
+                if best >= 0.0 and cast[7] > best * length * (1.0 + NEAREST_MARGIN):
+                    continue
                 if row.type != PLANE and _misses_sphere(cast, ray):
                     continue
                 _local_vec(row, ray, lvec)

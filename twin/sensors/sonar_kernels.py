@@ -596,23 +596,23 @@ def forget_before(store, horizon_s: float) -> None:
 
 
 @njit(cache=True)
-def detect_at(store, sensor: int, init_time: float, detector):
-    """:func:`detect_kernel` over the stored arrivals at receiver ``sensor`` (stably sorted by
-    time); returns (time, the transmitter whose sound dominated) or (-1.0, -1). Only the arrivals
-    :func:`detect_kernel` can hear are sorted: none before the receiver opens less one ring
-    (it skips those) nor after its timer runs out (it stops there)."""
-    size = store.size[0]
+def _detect_among(store, candidates, count: int, init_time: float, detector):
+    """:func:`detect_kernel` over the first ``count`` of ``candidates`` (indices into the store,
+    in its order, all at the timer's receiver) that it can hear, stably sorted by time: none
+    before the receiver opens less one ring (it skips those) nor after its timer runs out (it
+    stops there). Returns (time, the transmitter whose sound dominated) or (-1.0, -1)."""
     span = (detector.pulses + 4.0 * detector.q_cycles) / detector.frequency_hz
     earliest = (init_time + detector.listen_from_s) - span  # as detect_kernel's start - span
     latest = init_time + detector.max_time_s  # as detect_kernel's end
     mine = 0
-    for i in range(size):
-        if store.receiver[i] == sensor and earliest <= store.time_s[i] <= latest:
+    for c in range(count):
+        if earliest <= store.time_s[candidates[c]] <= latest:
             mine += 1
     times, power, source = np.empty(mine), np.empty(mine), np.empty(mine, dtype=np.int64)
     k = 0
-    for i in range(size):
-        if store.receiver[i] == sensor and earliest <= store.time_s[i] <= latest:
+    for c in range(count):
+        i = candidates[c]
+        if earliest <= store.time_s[i] <= latest:
             times[k], power[k], source[k] = store.time_s[i], store.intensity[i], store.transmitter[i]
             k += 1
     order = np.argsort(times, kind="mergesort")
@@ -623,12 +623,49 @@ def detect_at(store, sensor: int, init_time: float, detector):
 
 
 @njit(cache=True)
+def detect_at(store, sensor: int, init_time: float, detector):
+    """:func:`detect_kernel` over the stored arrivals at receiver ``sensor`` (stably sorted by
+    time, those it can hear: :func:`_detect_among`); returns (time, the transmitter whose sound
+    dominated) or (-1.0, -1)."""
+    size = store.size[0]
+    candidates = np.empty(size, dtype=np.int64)
+    count = 0
+    for i in range(size):
+        if store.receiver[i] == sensor:
+            candidates[count] = i
+            count += 1
+    return _detect_among(store, candidates, count, init_time, detector)
+
+
+@njit(cache=True)
 def detect_windows(store, sensors, init_times, detector, times_out, sources_out) -> None:
     """:func:`detect_at` for several range timers in one call (a round's, as EERUF reads them):
     timer ``k`` of ``sensors[k]`` from ``init_times[k]``; its crossing time and source (or -1.0,
-    -1) into ``times_out[k]``, ``sources_out[k]``."""
+    -1) into ``times_out[k]``, ``sources_out[k]``. The store is gone through once, its arrivals
+    grouped by receiver in its order (a counting sort), so that each timer looks only at its
+    own receiver's."""
+    size = store.size[0]
+    receivers = 0
     for k in range(sensors.shape[0]):
-        t, source = detect_at(store, sensors[k], init_times[k], detector)
+        if sensors[k] + 1 > receivers:
+            receivers = sensors[k] + 1
+    first = np.zeros(receivers + 1, dtype=np.int64)  # where each receiver's arrivals begin
+    for i in range(size):
+        r = store.receiver[i]
+        if r < receivers:
+            first[r + 1] += 1
+    for r in range(receivers):
+        first[r + 1] += first[r]
+    grouped = np.empty(first[receivers], dtype=np.int64)
+    filled = first[:receivers].copy()
+    for i in range(size):
+        r = store.receiver[i]
+        if r < receivers:
+            grouped[filled[r]] = i
+            filled[r] += 1
+    for k in range(sensors.shape[0]):
+        r = sensors[k]
+        t, source = _detect_among(store, grouped[first[r]:], first[r + 1] - first[r], init_times[k], detector)
         times_out[k], sources_out[k] = t, source
 
 
