@@ -262,8 +262,9 @@ def _compile(spec: mujoco.MjSpec) -> mujoco.MjModel:
         return spec.compile()
 
 
-def chassis_yaw(data: mujoco.MjData, model: mujoco.MjModel) -> float:
-    """Yaw (rad) of the chassis in the world, from its free joint."""
-    adr = model.joint("root").qposadr[0]
+def chassis_yaw(data: mujoco.MjData, model: mujoco.MjModel, root_qpos_address: int | None = None) -> float:
+    """Yaw (rad) of the chassis in the world, from its free joint (whose qpos address a caller
+    that asks often may give, found once)."""
+    adr = model.joint("root").qposadr[0] if root_qpos_address is None else root_qpos_address
     w, x, y, z = data.qpos[adr + 3:adr + 7]
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))

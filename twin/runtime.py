@@ -149,7 +149,7 @@ class GroundTruth:
 
     @property
     def yaw(self) -> float:
-        return chassis_yaw(self._twin._data, self._twin._model)
+        return chassis_yaw(self._twin._data, self._twin._model, self.root_qpos_address)
 
     @property
     def head_world_angle(self) -> float:

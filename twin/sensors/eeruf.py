@@ -127,12 +127,13 @@ class FiringQueue:
         queue["round"][len(live):need] = round_index
         self.record["head"], self.record["tail"] = 0, need
 
-    def take_log(self) -> np.ndarray:
-        """The firings made since the last call (rows of FIRED_ROW)."""
+    def take_log(self) -> list[tuple[float, int, int, float, float, float]]:
+        """The firings made since the last call, as (time, sensor, round, x, y, axis) in the
+        order made (the log's rows, FIRED_ROW)."""
         n = int(self.record["logged"])
         if n == 0:
-            return self.arrays.log[:0]
-        rows = self.arrays.log[:n].copy()
+            return []
+        rows = self.arrays.log[:n].tolist()
         self.record["logged"] = 0
         return rows
 
@@ -165,11 +166,15 @@ class EERUF:
         self._sensor_index = np.asarray(params.sensors, dtype=np.int64)
         self._previous: dict[int, SonarReading] = {}
         self._round_readings: dict[int, list[SonarReading]] = {}
-        self._fired_rows: list[np.ndarray] = []  # the firings made whose rounds are still open (FIRED_ROW)
-        # each phase's firing offsets and the last of them (the parameters are fixed)
-        self._offsets = {phase: fire_offsets_s(params.period_s, phase, params.lags) for phase in ("a", "b")}
-        self._last_offset = {phase: max(float(offsets[s]) for s in params.sensors)
-                             for phase, offsets in self._offsets.items()}
+        # the firings made whose rounds are still open: (time, sensor, round, x, y, axis), as made
+        self._fired_rows: list[tuple[float, int, int, float, float, float]] = []
+        # each phase's firing offsets of the sensors fired, the order they fire in (by time, ties
+        # in the sensors' order: the order of a period's times, which only add the same start)
+        # and the last of them (the parameters are fixed)
+        self._offsets = {phase: fire_offsets_s(params.period_s, phase, params.lags)[self._sensor_index]
+                         for phase in ("a", "b")}
+        self._firing_order = {phase: np.argsort(offsets, kind="stable") for phase, offsets in self._offsets.items()}
+        self._last_offset = {phase: float(offsets.max()) for phase, offsets in self._offsets.items()}
         self.rounds_done = 0
         self.running = False
         self.fired = 0
@@ -205,14 +210,13 @@ class EERUF:
             return  # the penultimate period fires nothing; the last powers down
         round_index = k - 1
         phase = "a" if round_index % 2 == 0 else "b"
-        offsets = self._offsets[phase]
         self._round_readings[round_index] = []
         sensors = self._sensor_index
+        times = t + self._offsets[phase]
         table = self.queue.fire_times  # the last three firings of each sensor: enough to know who listens
         table[sensors, :-1] = table[sensors, 1:]
-        table[sensors, -1] = t + offsets[sensors]
-        times = t + offsets[sensors]
-        order = np.argsort(times, kind="stable")  # ties in the sensors' order
+        table[sensors, -1] = times
+        order = self._firing_order[phase]
         self.queue.push(times[order], sensors[order], round_index)
         # The round is complete when the last of its range timers has run out.
         last = t + self._last_offset[phase] + self.sonar.params.max_time_s
@@ -238,21 +242,18 @@ class EERUF:
     def take_fired(self) -> None:
         """Take back the firings the compiled loop made (the log's rows, with their host poses):
         each opened its window, read when its round closes."""
-        log = self.queue.take_log()
-        if len(log):
-            self.fired += len(log)
-            self._fired_rows.append(log)
+        made = self.queue.take_log()
+        if made:
+            self.fired += len(made)
+            self._fired_rows.extend(made)
 
-    def _take_windows(self, round_index: int) -> np.ndarray:
-        """The firings of round ``round_index`` made so far, in the order they were made (rows
-        of FIRED_ROW), no longer held; those of other rounds are kept."""
-        if not self._fired_rows:
-            return np.zeros(0, dtype=FIRED_ROW)
-        rows = self._fired_rows[0] if len(self._fired_rows) == 1 else np.concatenate(self._fired_rows)
-        mine = rows["round"] == round_index
-        later = rows[~mine]
-        self._fired_rows = [later] if len(later) else []
-        return rows[mine]
+    def _take_windows(self, round_index: int) -> list[tuple[float, int, int, float, float, float]]:
+        """The firings of round ``round_index`` made so far, in the order they were made, no
+        longer held; those of other rounds are kept."""
+        mine = [row for row in self._fired_rows if row[2] == round_index]
+        if mine:
+            self._fired_rows = [row for row in self._fired_rows if row[2] != round_index]
+        return mine
 
     def _close_windows(self, round_index: int) -> None:
         """Each range timer of the round, in the order they ran out. They are read together when
@@ -261,16 +262,14 @@ class EERUF:
         their jitter drawn) in the order the timers ran out, so this is the same as reading each
         when its timer ran out, for one event a round instead of one a sensor."""
         windows = self._take_windows(round_index)
-        if not len(windows):
+        if not windows:
             return
-        times = windows["time_s"]
-        self._arrivals.forget_before(float(times.min()) - self.sonar.params.max_time_s)
+        self._arrivals.forget_before(min(row[0] for row in windows) - self.sonar.params.max_time_s)
         readings = self._round_readings.setdefault(round_index, [])
-        found = self.sonar.window_readings(windows["sensor"], times, self._arrivals, self.params.mode)
+        found = self.sonar.readings([(row[1], row[0]) for row in windows], self._arrivals, self.params.mode)
         if self.note_poses:
-            poses = zip(windows["x_m"].tolist(), windows["y_m"].tolist(), windows["axis_rad"].tolist())
-            for reading, pose in zip(found, poses):
-                reading.host_pose = pose
+            for reading, row in zip(found, windows):
+                reading.host_pose = row[3:]
         readings.extend(found)
 
     # --------------------------------------------------------------- rejection

@@ -82,6 +82,7 @@ class Magnetometer:
                  seed: int = 0):
         self.params = params
         self.earth = np.asarray(earth_field_oe, dtype=float)
+        self._earth_x, self._earth_y = float(self.earth[0]), float(self.earth[1])
         self.rng = np.random.default_rng(seed)
         phase_rng = np.random.default_rng(seed + 7919)
         self._phases = phase_rng.uniform(0, 2 * math.pi, size=4)
@@ -89,20 +90,25 @@ class Magnetometer:
 
     def lab_field(self, x: float, y: float) -> np.ndarray:
         """The world's horizontal field (Oe) at a floor position: Earth plus the lab's distortion."""
+        return np.array(self._lab_field_xy(x, y))
+
+    def _lab_field_xy(self, x: float, y: float) -> tuple[float, float]:
+        """:meth:`lab_field` as two numbers (the field is read every magnetometer window: no
+        arrays on the way)."""
         p = self.params
         k = 2 * math.pi / p.distortion_wavelength_m
         a, b, c, d = self._phases
         dx = p.distortion_oe * math.sin(k * x + a) * math.cos(k * y + b)
         dy = p.distortion_oe * math.cos(k * x + c) * math.sin(k * y + d)
-        return self.earth + np.array([dx, dy])
+        return float(self._earth_x + dx), float(self._earth_y + dy)
 
     def field_in_head(self, x: float, y: float, head_world_angle: float, stepper_state: int) -> np.ndarray:
         """The field along the head's x and y axes at the sensors."""
-        world = self.lab_field(x, y)
+        w0, w1 = self._lab_field_xy(x, y)
         c, s = math.cos(head_world_angle), math.sin(head_world_angle)
-        local = np.array([c * world[0] + s * world[1], -s * world[0] + c * world[1]])
         angle = math.radians(self.params.stepper_field_angles_deg[stepper_state % 4])
-        return local + self.params.stepper_field_oe * np.array([math.cos(angle), math.sin(angle)])
+        f = self.params.stepper_field_oe
+        return np.array([(c * w0 + s * w1) + f * math.cos(angle), (-s * w0 + c * w1) + f * math.sin(angle)])
 
     def counts(self, field_head: np.ndarray) -> tuple[int, int]:
         """Pulses counted over the window by counters 1 and 2 (start value minus read value)."""

@@ -216,8 +216,8 @@ def _cast_setup(geoms, pnt, cutoff: float, near, per_geom) -> None:
     (``near``: a plane always is, another geom unless its bounding sphere lies wholly beyond
     ``cutoff``), and in ``per_geom`` (a row of 8 per geom) the origin in its frame (3), the
     vector from the origin to its centre (3), the squared distance to its centre less its
-    bounding sphere's squared radius, and a distance from the origin that no point of the geom
-    is nearer than, less a margin (:data:`NEAREST_MARGIN_M`): to the box itself, to a
+    bounding sphere's squared radius, and the square of a distance from the origin that no point
+    of the geom is nearer than, less a margin (:data:`NEAREST_MARGIN`): to the box itself, to a
     cylinder's bounding sphere; 0 for a plane."""
     for g in range(geoms.shape[0]):
         row = geoms[g]
@@ -237,12 +237,13 @@ def _cast_setup(geoms, pnt, cutoff: float, near, per_geom) -> None:
         w[6] = e0 * e0 + e1 * e1 + e2 * e2 - radius_sqr
         if row.type == BOX:
             o0, o1, o2 = max(abs(w[0]) - size[0], 0.0), max(abs(w[1]) - size[1], 0.0), max(abs(w[2]) - size[2], 0.0)
-            nearest = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+            nearest_sqr = o0 * o0 + o1 * o1 + o2 * o2
         elif row.type == PLANE:
-            nearest = 0.0
+            nearest_sqr = 0.0
         else:
-            nearest = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - row.rbound
-        w[7] = max(nearest * (1.0 - NEAREST_MARGIN) - NEAREST_MARGIN_M, 0.0)
+            beyond = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - row.rbound
+            nearest_sqr = beyond * beyond if beyond > 0.0 else 0.0
+        w[7] = nearest_sqr * (1.0 - NEAREST_MARGIN)
 
 
 @njit(cache=True)
@@ -281,8 +282,10 @@ def cast_rays_into(geoms, pnt, vec, n: int, cutoff: float, geomid, dist, normal,
                 cast = per_geom[g]
                 # a geom none of whose points is as near as the best hit so far cannot replace it
                 # (only a nearer hit does): its test is skipped
-                if best >= 0.0 and cast[7] > best * length * (1.0 + NEAREST_MARGIN):
-                    continue
+                if best >= 0.0:
+                    reach = best * length * (1.0 + NEAREST_MARGIN) + NEAREST_MARGIN_M
+                    if cast[7] > reach * reach:
+                        continue
                 if row.type != PLANE and _misses_sphere(cast, ray):
                     continue
                 _local_vec(row, ray, lvec)
