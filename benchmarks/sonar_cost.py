@@ -150,8 +150,6 @@ def python_parts(twin) -> dict:
     state = twin._sonar.rng.bit_generator.state
     costs = {
         "numba's entry into the loop": best_us(lambda: [inner_loop.advance(*args) for _ in range(n)]) / n,
-        "the host's pose into the firing record": best_us(lambda: [twin._eeruf.queue.set_host_pose(
-            0.1, 0.2, 0.3, 0.4) for _ in range(n)]) / n,
         "one range timer read from Python (SonarArray.reading)": best_us(lambda: [twin._sonar.reading(
             3, t_read, twin._eeruf._arrivals) for _ in range(n)]) / n,
     }

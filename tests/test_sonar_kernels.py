@@ -1,9 +1,11 @@
 """The sonar kernels' short cuts (issue 26) give the answers of the full arithmetic: the mirror
 test without its arc cosine where the angle is plainly too wide, a point rejected as behind a
-receiver before its distance only where the receiver's cosine says it cannot hear it, and the second reflection's
+receiver before its distance only where the receiver's cosine says it cannot hear it, the
+directivity's grid points worked out as they are stored, and the second reflection's
 arrivals skipped before their directivity only where they fall under its floor; and a round's
 range timers read in one compiled call give the readings read one at a time; and a range timer
-detects over the arrivals of its own window what it detects over everything stored."""
+detects over the arrivals of its own window what it detects over everything stored; and a
+round's firings are queued and noted in each sensor's firing times."""
 
 import dataclasses
 import math
@@ -13,7 +15,8 @@ import pytest
 
 from model.scene import load_scene
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarParams
-from twin.sensors.sonar_kernels import _mirror_reaches, _plainly_behind, _toward, detect_at, detect_kernel
+from twin.sensors.eeruf import FiringQueue
+from twin.sensors.sonar_kernels import _interp, _mirror_reaches, _plainly_behind, _toward, detect_at, detect_kernel
 
 
 def test_the_mirror_test_agrees_with_the_arc_cosine_at_every_angle():
@@ -123,3 +126,42 @@ def test_detection_over_the_window_alone_is_detection_over_everything_stored():
                 assert detect_at(a, sensor, init, detector) == expected, (mode, sensor, init)
                 detected += index >= 0
     assert detected > 100
+
+
+def test_the_directivity_reads_its_grid_points_as_index_times_step():
+    """The kernels' interpolation works out the table's points instead of reading them: the
+    same numbers, bit for bit, as interpolating between the stored points."""
+    sonar = SonarArray(load_scene("rectangle").model)
+    grid, values = sonar.tables.directivity_theta, sonar.tables.directivity_intensity
+    step = grid[1] - grid[0]
+    rng = np.random.default_rng(2)
+    angles = np.concatenate([rng.uniform(0.0, math.pi / 2, 3000), grid[:50], grid[-3:] - 1e-15, [0.0, math.pi / 2]])
+    for theta in angles:
+        if theta <= grid[0]:
+            expected = values[0]
+        elif theta >= grid[-1]:
+            expected = 0.0
+        else:
+            i = int((theta - grid[0]) / step)
+            f = (theta - grid[i]) / step
+            expected = values[i] * (1.0 - f) + values[i + 1] * f
+        assert _interp(theta, grid, values) == expected, theta
+
+
+def test_a_round_is_queued_after_what_is_queued_and_noted_in_each_sensors_firing_times():
+    queue = FiringQueue(sensors=8, capacity=4)
+    queue.queue_round(0.0, np.array([0.03, 0.01, 0.02]), np.array([5, 1, 2]), np.array([1, 2, 0]), 0)
+    queue.record["head"] = 1  # the first firing made: two still queued
+    queue.queue_round(0.2, np.array([0.03, 0.01, 0.02]), np.array([5, 1, 2]), np.array([1, 2, 0]), 1)
+    live = queue.arrays.queue[queue.record["head"]:queue.record["tail"]]
+    assert len(queue.arrays.queue) >= 5  # it grew
+    assert live["sensor"].tolist() == [2, 5, 1, 2, 5] and live["round"].tolist() == [0, 0, 1, 1, 1]
+    assert np.array_equal(live["time_s"], [0.02, 0.03, 0.2 + 0.01, 0.2 + 0.02, 0.2 + 0.03])
+    table = queue.fire_times
+    assert np.array_equal(table[5], [-np.inf, 0.03, 0.2 + 0.03]) and np.array_equal(table[1], [-np.inf, 0.01, 0.2 + 0.01])
+    assert np.all(table[[0, 3, 4, 6, 7]] == -np.inf)
+    queue.record["head"] = 3  # three more made; the queue has room: the two left move to its front
+    queue.queue_round(0.4, np.array([0.03, 0.01, 0.02]), np.array([5, 1, 2]), np.array([1, 2, 0]), 2)
+    live = queue.arrays.queue[queue.record["head"]:queue.record["tail"]]
+    assert queue.record["head"] == 0 and live["round"].tolist() == [1, 1, 2, 2, 2]
+    assert live["sensor"].tolist() == [2, 5, 1, 2, 5] and live["time_s"][1] == 0.2 + 0.03

@@ -141,7 +141,8 @@ def advance(mj, loop_record, drives, sensors, patch_record, firing, sonar, store
     (twin.mujoco_c.MjViews), ``drives`` and ``sensors`` the components' records, ``patch_record``
     the tyres' contact patches (twin.tyre_patch, as its one-element array; none modelled:
     nothing applied), ``firing``,
-    ``sonar`` and ``store`` EERUF's firing queue, the sonar and its arrival store
+    ``sonar`` and ``store`` EERUF's firing queue (the host's pose estimate, which its firings
+    note, copied in from the odometry record as the run starts), the sonar and its arrival store
     (sonar_kernels.fire_due), ``trace`` what the loop writes for the caller."""
     loop = loop_record[0]
     patches = patch_record[0]
@@ -153,6 +154,9 @@ def advance(mj, loop_record, drives, sensors, patch_record, firing, sonar, store
     steer_stepper, head_stepper = drives.steer_stepper[0], drives.head_stepper[0]
     encoders, bumpers, odometry = sensors.encoders[0], sensors.bumpers[0], sensors.odometry[0]
     q = firing.state[0]
+    # the host's pose estimate as this run starts, which the firings made in it note
+    q.x_m, q.y_m, q.theta_rad, q.head_angle_rad = odometry.x_m, odometry.y_m, odometry.theta_rad, \
+        odometry.head_angle_now_rad
     qpos, qvel, ctrl, warnings = mj.qpos, mj.qvel, mj.ctrl, mj.warnings
     reason = DONE
     while True:

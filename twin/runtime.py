@@ -276,9 +276,7 @@ class Twin:
         while True:
             r["step"], r["event_step"] = scheduler.steps, scheduler.next_due_step(loop.NEVER)
             r["head_phases"] = self._head_driver.phases
-            head = host.head_angle()
-            odometry.record["head_angle_now_rad"] = head
-            eeruf.queue.set_host_pose(odometry.x_m, odometry.y_m, odometry.theta_rad, head)
+            odometry.record["head_angle_now_rad"] = host.head_angle()
             firing, sonar, store = eeruf.kernel_arguments()
             reason = loop.advance(self._views, self._loop_array, self._drives, self._sensors, self._patches,
                                   firing, sonar, store, traced)

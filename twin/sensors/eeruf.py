@@ -27,7 +27,8 @@ from model.checks import finite_number
 from model.thesis import SONAR_COUNT
 from twin.scheduler import Scheduler
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarReading
-from twin.sensors.sonar_kernels import FIRED_ROW, FIRING_RECORD, FIRING_ROW, Firing, StoreArrays, Sonar, fire_due
+from twin.sensors.sonar_kernels import (FIRED_ROW, FIRING_RECORD, FIRING_ROW, Firing, StoreArrays, Sonar, fire_due,
+                                        queue_round)
 
 # sensors.md: T_lag, T_wait,a, T_wait,b (ms) for sensors 1..8, at the 200 ms reference period.
 REFERENCE_PERIOD_S = 0.200
@@ -106,26 +107,20 @@ class FiringQueue:
         """Each sensor's last three firing times (s; -inf: none yet)."""
         return self.arrays.fire_times
 
-    def set_host_pose(self, x_m: float, y_m: float, theta_rad: float, head_angle_rad: float) -> None:
-        """The host's pose estimate, noted with each firing made (written before each run)."""
-        r = self.record
-        r["x_m"], r["y_m"], r["theta_rad"], r["head_angle_rad"] = x_m, y_m, theta_rad, head_angle_rad
-
-    def push(self, times: np.ndarray, sensors: np.ndarray, round_index: int) -> None:
-        """Queue firings (in time order, after those queued already)."""
-        head, tail = int(self.record["head"]), int(self.record["tail"])
-        live = self.arrays.queue[head:tail].copy()
-        capacity = len(self.arrays.queue)
-        need = len(live) + len(times)
-        if need > capacity:
+    def queue_round(self, start_s: float, offsets: np.ndarray, sensors: np.ndarray, order: np.ndarray,
+                    round_index: int) -> None:
+        """Queue a round's firings after those queued already: sensor ``sensors[j]`` at
+        ``start_s + offsets[j]``, in the order ``order`` (by time), and note them in each
+        sensor's firing times (the compiled :func:`twin.sensors.sonar_kernels.queue_round`)."""
+        need = self.pending + len(order)
+        if need > len(self.arrays.queue):
             capacity = 2 * need
-            self.arrays = Firing(self.arrays.state, np.zeros(capacity, dtype=FIRING_ROW),
-                                 np.zeros(capacity, dtype=FIRED_ROW), self.arrays.fire_times)
-        queue = self.arrays.queue
-        queue[:len(live)] = live
-        queue["time_s"][len(live):need], queue["sensor"][len(live):need] = times, sensors
-        queue["round"][len(live):need] = round_index
-        self.record["head"], self.record["tail"] = 0, need
+            grown = np.zeros(capacity, dtype=FIRING_ROW)
+            head = int(self.record["head"])
+            grown[:self.pending] = self.arrays.queue[head:head + self.pending]
+            self.arrays = Firing(self.arrays.state, grown, np.zeros(capacity, dtype=FIRED_ROW), self.arrays.fire_times)
+            self.record["head"], self.record["tail"] = 0, need - len(order)
+        queue_round(self.arrays, start_s, offsets, sensors, order, round_index)
 
     def take_log(self) -> list[tuple[float, int, int, float, float, float]]:
         """The firings made since the last call, as (time, sensor, round, x, y, axis) in the
@@ -211,13 +206,8 @@ class EERUF:
         round_index = k - 1
         phase = "a" if round_index % 2 == 0 else "b"
         self._round_readings[round_index] = []
-        sensors = self._sensor_index
-        times = t + self._offsets[phase]
-        table = self.queue.fire_times  # the last three firings of each sensor: enough to know who listens
-        table[sensors, :-1] = table[sensors, 1:]
-        table[sensors, -1] = times
-        order = self._firing_order[phase]
-        self.queue.push(times[order], sensors[order], round_index)
+        # the last three firings of each sensor (enough to know who listens) take the new ones
+        self.queue.queue_round(t, self._offsets[phase], self._sensor_index, self._firing_order[phase], round_index)
         # The round is complete when the last of its range timers has run out.
         last = t + self._last_offset[phase] + self.sonar.params.max_time_s
         self.scheduler.at(last + 1e-6, lambda te, r=round_index, ph=phase: self._close_round(te, r, ph), "eeruf.round")

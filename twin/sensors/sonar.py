@@ -144,6 +144,9 @@ class _Directivity:
 
     def __init__(self, params: SonarParams, points: int = 4096):
         self.theta = np.linspace(0.0, math.pi / 2, points)
+        step = self.theta[1] - self.theta[0]
+        if not np.array_equal(self.theta[:-1], np.arange(points - 1) * step):  # what the kernels' _interp takes
+            raise RuntimeError("np.linspace no longer gives each point as its index times the step")
         self.intensity = piston_directivity(self.theta, params) ** 2
 
     def __call__(self, theta: np.ndarray) -> np.ndarray:

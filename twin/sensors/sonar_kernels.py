@@ -138,7 +138,8 @@ class Sonar(NamedTuple):
 
 
 # The firing queue's record: the queue's head and tail, the rows logged, and the host's pose
-# estimate the log notes at a firing (written before each run of the loop).
+# estimate the log notes at a firing (the twin's loop copies it in from the host's odometry as
+# each of its runs starts; a rig without the loop leaves it at 0).
 FIRING_RECORD = np.dtype([("head", np.int64), ("tail", np.int64), ("logged", np.int64), ("x_m", np.float64),
                           ("y_m", np.float64), ("theta_rad", np.float64), ("head_angle_rad", np.float64)])
 FIRING_ROW = np.dtype([("time_s", np.float64), ("sensor", np.int64), ("round", np.int64)])  # a firing queued
@@ -160,13 +161,16 @@ class Firing(NamedTuple):
 
 @njit(cache=True)
 def _interp(x: float, grid: np.ndarray, values: np.ndarray) -> float:
+    """``values`` at ``x`` on ``grid`` (evenly spaced from 0: each point but the last is its
+    index times the step, as np.linspace makes it, which SonarArray checks), linearly; 0.0 from
+    the grid's end on. The grid's points are worked out, not read: one table fewer in cache."""
     if x <= grid[0]:
         return values[0]
     if x >= grid[-1]:
         return 0.0
     step = grid[1] - grid[0]
     i = int((x - grid[0]) / step)
-    f = (x - grid[i]) / step
+    f = (x - i * step) / step
     return values[i] * (1.0 - f) + values[i + 1] * f
 
 
@@ -721,6 +725,31 @@ def listening(fire_times, t: float, max_time_s: float):
             receivers[k] = s
             k += 1
     return receivers
+
+
+@njit(cache=True)
+def queue_round(firing, start_s: float, offsets, sensors, order, round_index: int) -> None:
+    """Queue a round's firings (the queue has room for them after those still queued, which
+    move to its front): sensor ``sensors[j]`` at ``start_s + offsets[j]``, queued in the order
+    ``order`` (by time); each sensor's table of firing times (``firing.fire_times``, which says
+    who listens) shifted to take its new one."""
+    q = firing.state[0]
+    table = firing.fire_times
+    last = table.shape[1] - 1
+    for j in range(sensors.shape[0]):
+        sensor = sensors[j]
+        for c in range(last):
+            table[sensor, c] = table[sensor, c + 1]
+        table[sensor, last] = start_s + offsets[j]
+    live = q.tail - q.head
+    queue = firing.queue
+    for i in range(live):
+        moved, kept = queue[i], queue[q.head + i]
+        moved.time_s, moved.sensor, moved.round = kept.time_s, kept.sensor, kept.round
+    for j in range(order.shape[0]):
+        row = queue[live + j]
+        row.time_s, row.sensor, row.round = start_s + offsets[order[j]], sensors[order[j]], round_index
+    q.head, q.tail = 0, live + order.shape[0]
 
 
 @njit(cache=True)
