@@ -100,7 +100,7 @@ class Magnetometer:
         a, b, c, d = self._phases
         dx = p.distortion_oe * math.sin(k * x + a) * math.cos(k * y + b)
         dy = p.distortion_oe * math.cos(k * x + c) * math.sin(k * y + d)
-        return float(self._earth_x + dx), float(self._earth_y + dy)
+        return self._earth_x + dx, self._earth_y + dy
 
     def field_in_head(self, x: float, y: float, head_world_angle: float, stepper_state: int) -> np.ndarray:
         """The field along the head's x and y axes at the sensors."""

@@ -426,32 +426,21 @@ class SonarArray:
     def readings(self, windows: list[tuple[int, float]], store: ArrivalStore, mode: str = "long"
                  ) -> list[SonarReading]:
         """:meth:`reading` for each (sensor, INIT time) of ``windows`` from ``store``, in that
-        order (their jitter drawn in that order, so the same readings as one call each):
-        :meth:`window_readings` of the windows' columns."""
+        order (their jitter drawn in that order, so the same readings as one call each), with
+        the detections made in one compiled call (a round's range timers, as EERUF reads them)."""
+        if mode not in MODES:
+            raise ValueError(f"sonar mode must be 'long' or 'short', got {mode!r}")
         n = len(windows)
         sensors = np.fromiter((sensor for sensor, _ in windows), dtype=np.int64, count=n)
         inits = np.fromiter((t for _, t in windows), dtype=np.float64, count=n)
-        return self.window_readings(sensors, inits, store, mode)
-
-    def window_readings(self, sensors: np.ndarray, inits: np.ndarray, store: ArrivalStore, mode: str = "long"
-                        ) -> list[SonarReading]:
-        """:meth:`readings` of the windows given by column: sensor ``sensors[k]`` from INIT
-        ``inits[k]``, the detections made in one compiled call (a round's range timers, as EERUF
-        reads them)."""
-        if mode not in MODES:
-            raise ValueError(f"sonar mode must be 'long' or 'short', got {mode!r}")
-        n = len(sensors)
-        sensors = np.ascontiguousarray(sensors, dtype=np.int64)
-        inits = np.ascontiguousarray(inits, dtype=np.float64)
         times, sources = np.empty(n), np.empty(n, dtype=np.int64)
         detect_windows(store.arrays, sensors, inits, self.detectors[mode], times, sources)
         heard = sources >= 0
         jitter = iter(self.rng.normal(0.0, self.params.timing_jitter_s, size=int(heard.sum())).tolist())
         out = []
-        for sensor, init, t, source, detected in zip(sensors.tolist(), inits.tolist(), times.tolist(), sources.tolist(),
-                                                     heard.tolist()):
+        for (sensor, init), t, source, detected in zip(windows, times.tolist(), sources.tolist(), heard.tolist()):
             if detected:
-                out.append(self._ranged(sensor, init, t + next(jitter), source, mode))
+                out.append(self._ranged(sensor, init, t + next(jitter), int(source), mode))
             else:
                 out.append(SonarReading(sensor, init, None, None))
         return out
