@@ -87,7 +87,7 @@ if "numba" in sys.modules:  # imported before us: its configuration was already 
     if os.environ.get("NUMBA_CACHE_DIR"):
         _config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
 
-from numba import njit, typeof  # noqa: E402
+from numba import njit  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -108,20 +108,6 @@ def record_array(record: np.void) -> np.ndarray:
     return array
 
 
-def entry_point(dispatcher, args: tuple):
-    """The compiled code ``dispatcher`` (an ``njit`` function) runs for arguments of ``args``'
-    types, compiled (or loaded) first if need be. Calling it skips numba's dispatch, which types
-    every argument on every call: about 14 us of the 18 us it takes to enter the twin's loop
-    with its ~60 arrays, twice a sensing round. It is valid for any arguments of those same
-    types (numba's own: the same dtypes, dimensions and layouts), and for no others."""
-    types = tuple(typeof(a) for a in args)
-    compiled = dispatcher.overloads.get(types)
-    if compiled is None:
-        dispatcher.compile(types)
-        compiled = dispatcher.overloads[types]
-    return compiled.entry_point
-
-
 def record_property(name: str, kind: type = float, doc: str = "", check=None) -> property:
     """A property over field ``name`` of the instance's ``record``, read as ``kind``; ``check``
     (value -> None, raising ValueError) is run on what is set."""
@@ -137,4 +123,4 @@ def record_property(name: str, kind: type = float, doc: str = "", check=None) ->
     return property(get, set_, doc=doc or f"the record's {name!r}")
 
 
-__all__ = ["njit", "TARGET_CPU", "entry_point", "new_record", "record_array", "record_property"]
+__all__ = ["njit", "TARGET_CPU", "new_record", "record_array", "record_property"]

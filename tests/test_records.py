@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.compiled import entry_point, new_record, njit, record_array
+from controllers.compiled import record_array
 from controllers.hctl1100 import HCTL1100
 from controllers.motors import DCMotor, HBridge
 from controllers.stepper import StepperMotor
@@ -240,20 +240,3 @@ def test_the_chip_signals_the_loop_logs_are_the_chips_own():
         assert last[f"{name}_position"] == chip.actual_position and last[f"{name}_command"] == chip.command
         assert last[f"{name}_pwm_duty"] == chip.pwm_duty and last[f"{name}_motor_command"] == chip.motor_command
     assert last["steering_position"] < 0
-
-
-def test_a_compiled_entry_point_is_the_one_for_its_arguments_types():
-    """controllers.compiled.entry_point: the compiled code numba would dispatch to, for each
-    set of argument types its own (a record array and a plain array here, then other dtypes)."""
-    @njit
-    def scaled(a, k):
-        return a[0] * k
-
-    floats, ints = np.array([1.5, 2.0]), np.array([3, 4])
-    for args in ((floats, 2.0), (ints, 2), (floats, 3), (ints, 0.5)):
-        assert entry_point(scaled, args)(*args) == scaled(*args) == args[0][0] * args[1]
-    assert len(scaled.overloads) == 4
-    record = record_array(new_record(np.dtype([("x", np.float64)])))
-    assert entry_point(scaled, (floats, 1.0)) is entry_point(scaled, (np.array([9.0]), 7.0))
-    with pytest.raises(Exception):
-        entry_point(scaled, (record, 1.0))  # a record times a number: numba refuses to compile it

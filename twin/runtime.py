@@ -35,7 +35,7 @@ from controllers.stepper import StepperMotor
 from model.arenas import FloorType, get_arena, get_floor, with_tile_spin
 from model.params import DEFAULT_PARAMS, RobotParams
 from model.scene import Scene, chassis_yaw, load_scene
-from controllers.compiled import entry_point, new_record, record_array
+from controllers.compiled import new_record, record_array
 from twin import inner_loop as loop
 from twin.experimenter import Experimenter
 from twin.hardware import Hardware, Head, Sensing
@@ -258,7 +258,6 @@ class Twin:
         self._sensors = loop.Sensors(*(record_array(c.record) for c in (self._encoders, self._bumpers, self._host.odometry)))
         self._patches = record_array(self._tyre_patches.record)
         self._no_trace = loop.Trace(np.zeros((0, m.nu)), np.zeros((0, m.nq)), self._signal_log)
-        self._advance_entry, self._advance_args = None, None  # the loop's compiled entry, and for which arrays
 
     # ------------------------------------------------------------------ clock
 
@@ -279,12 +278,8 @@ class Twin:
             r["head_phases"] = self._head_driver.phases
             odometry.record["head_angle_now_rad"] = host.head_angle()
             firing, sonar, store = eeruf.kernel_arguments()
-            args = (self._views, self._loop_array, self._drives, self._sensors, self._patches, firing, sonar, store,
-                    traced)
-            if self._advance_args is None or any(a is not b for a, b in zip(args[5:], self._advance_args)):
-                # new arrays (a grown store or queue, a trace): their types checked once, not every call
-                self._advance_entry, self._advance_args = entry_point(loop.advance, args), args[5:]
-            reason = self._advance_entry(*args)
+            reason = loop.advance(self._views, self._loop_array, self._drives, self._sensors, self._patches,
+                                  firing, sonar, store, traced)
             scheduler.steps = int(r["step"])
             eeruf.take_fired()
             if reason == loop.DONE:
