@@ -4,8 +4,9 @@ receiver before its distance only where the receiver's cosine says it cannot hea
 directivity's grid points worked out as they are stored, and the second reflection's
 arrivals skipped before their directivity only where they fall under its floor; and a round's
 range timers read in one compiled call give the readings read one at a time; and a range timer
-detects over the arrivals of its own window what it detects over everything stored; and a
-round's firings are queued and noted in each sensor's firing times."""
+detects over the arrivals of its own window what it detects over everything stored, and
+passing over the windows under their bound what the plain search finds; and a round's firings
+are queued and noted in each sensor's firing times."""
 
 import dataclasses
 import math
@@ -16,7 +17,8 @@ import pytest
 from model.scene import load_scene
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarParams
 from twin.sensors.eeruf import FiringQueue
-from twin.sensors.sonar_kernels import _interp, _mirror_reaches, _plainly_behind, _toward, detect_at, detect_kernel
+from twin.sensors.sonar_kernels import (_interp, _mirror_reaches, _plainly_behind, _toward, detect_at, detect_kernel,
+                                        envelope, receiver_level)
 
 
 def test_the_mirror_test_agrees_with_the_arc_cosine_at_every_angle():
@@ -165,3 +167,72 @@ def test_a_round_is_queued_after_what_is_queued_and_noted_in_each_sensors_firing
     live = queue.arrays.queue[queue.record["head"]:queue.record["tail"]]
     assert queue.record["head"] == 0 and live["round"].tolist() == [1, 1, 2, 2, 2]
     assert live["sensor"].tolist() == [2, 5, 1, 2, 5] and live["time_s"][1] == 0.2 + 0.03
+
+
+def _plain_detection(times, intensity, init_time, detector):
+    """detect_kernel's search as the spec words it, every tick of every window summed (the
+    kernels' own envelope and gain): what the kernel's passing over of windows under their
+    bound must leave as it is."""
+    n = len(times)
+    dt, threshold = detector["tick_s"], detector["threshold"]
+    span = (detector["pulses"] + 4.0 * detector["q_cycles"]) / detector["frequency_hz"]
+    start, end = init_time + detector["listen_from_s"], init_time + detector["max_time_s"]
+    k = 0
+    while k < n and times[k] < start - span:
+        k += 1
+    while k < n:
+        t = times[k] if times[k] > start else start
+        if t > end:
+            break
+        stop = min(t + span, end)
+        previous_t, previous_level = -1.0, 0.0
+        while t < stop:
+            lo = k
+            while lo > 0 and times[lo - 1] > t - span:
+                lo -= 1
+            env2 = 0.0
+            for i in range(lo, n):
+                if times[i] > t:
+                    break
+                e = envelope(t - times[i], detector)
+                env2 += intensity[i] * e * e
+            level = receiver_level(env2, t - init_time, detector)
+            if level >= threshold:
+                crossing = t
+                if previous_t >= 0.0 and level > previous_level:
+                    crossing = previous_t + dt * (threshold - previous_level) / (level - previous_level)
+                heard = [i for i in range(lo, n) if times[i] <= crossing] or [lo]
+                return crossing, max(heard, key=lambda i: (intensity[i], -i))
+            previous_t, previous_level = t, level
+            t += dt
+        while k < n and times[k] <= stop:
+            k += 1
+    return -1.0, -1
+
+
+def test_detection_passing_over_windows_under_their_bound_is_the_plain_search():
+    """Echoes through the gain's ramp scaled from too weak to cross to strong enough, and
+    closely round the scale at which they first cross: alone, and as two echoes in one window
+    followed by one in the next, which hears the tail of the one before it. The kernel finds
+    what the plain search finds."""
+    sonar = SonarArray(load_scene("rectangle").model)
+    crossed = missed = 0
+    for mode, detector in sonar.detectors.items():
+        span = (detector["pulses"] + 4.0 * detector["q_cycles"]) / detector["frequency_hz"]
+        for at in np.linspace(0.003, 0.045, 8):
+            alone = (detector["threshold"] / float(sonar.gain(np.array([at]))[0])) ** 2
+            for times, shares in ((np.array([at]), np.array([1.0])),
+                                  (at + span * np.array([-0.5, 0.0, 1.01]), np.array([0.1, 0.5, 0.5]))):
+                low, high = 0.5, 4.0  # the scale at which the plain search first crosses, by bisection
+                for _ in range(60):
+                    middle = 0.5 * (low + high)
+                    low, high = (low, middle) if _plain_detection(times, alone * middle * shares, 0.0,
+                                                                  detector)[1] >= 0 else (middle, high)
+                for scale in np.concatenate([np.linspace(0.5, 4.0, 8), high * (1 + np.array(
+                        [-1e-3, -1e-5, -1e-8, -1e-12, 0.0, 1e-12, 1e-8, 1e-5, 1e-3]))]):
+                    power = alone * scale * shares
+                    want = _plain_detection(times, power, 0.0, detector)
+                    assert detect_kernel(times, power, 0.0, detector) == want, (mode, at, scale)
+                    crossed += want[1] >= 0
+                    missed += want[1] < 0
+    assert crossed > 100 and missed > 50

@@ -487,9 +487,30 @@ def peak_level(times, intensity, detector) -> float:
 
 
 @njit(cache=True)
+def _window_bound(times, intensity, k: int, first_tick: float, stop: float, span: float, init_time: float,
+                  detector) -> float:
+    """A level no tick of :func:`detect_kernel`'s window (from ``first_tick``, its arrival
+    ``k``, to before ``stop``) can reach: every arrival a tick there sums (those begun by
+    ``stop``, from the first still ringing at ``first_tick``) with its squared envelope (0 to 1)
+    taken as 1, at the window's highest gain (at ``stop``). Each term is then no smaller, they
+    come in the same order, and rounding, the square root and the gain are monotone, so the
+    bound holds to the last bit: a window under it cannot cross the threshold."""
+    lo = k
+    while lo > 0 and times[lo - 1] > first_tick - span:
+        lo -= 1
+    env2 = 0.0
+    for i in range(lo, times.shape[0]):
+        if times[i] > stop:
+            break
+        env2 += intensity[i]
+    return receiver_level(env2, stop - init_time, detector)
+
+
+@njit(cache=True)
 def detect_kernel(times, intensity, init_time, detector):
     """First threshold crossing of the summed envelope times the gain (times sorted) after the
-    receiver opens; returns (time, index of the strongest arrival heard by then) or (-1.0, -1)."""
+    receiver opens; returns (time, index of the strongest arrival heard by then) or (-1.0, -1).
+    A window whose :func:`_window_bound` is under the threshold is passed over without its sums."""
     n = times.shape[0]
     if n == 0:
         return -1.0, -1
@@ -510,6 +531,8 @@ def detect_kernel(times, intensity, init_time, detector):
         if stop > end:
             stop = end
         previous_t = -1.0
+        if _window_bound(times, intensity, k, t, stop, span, init_time, detector) < threshold:
+            t = stop  # no tick of this window can cross: its sums are not worked out
         while t < stop:
             env2 = 0.0
             i = k
