@@ -163,7 +163,7 @@ class GroundTruth:
 
     @property
     def yaw(self) -> float:
-        return chassis_yaw(self._twin._data, self._twin._model)
+        return chassis_yaw(self._twin._data, self._twin._model, self.root_qpos_address)
 
     @property
     def head_world_angle(self) -> float:
@@ -279,9 +279,7 @@ class Twin:
         while True:
             r["step"], r["event_step"] = scheduler.steps, scheduler.next_due_step(loop.NEVER)
             r["head_phases"] = self._head_driver.phases
-            head = host.head_angle()
-            odometry.record["head_angle_now_rad"] = head
-            eeruf.queue.set_host_pose(odometry.x_m, odometry.y_m, odometry.theta_rad, head)
+            odometry.record["head_angle_now_rad"] = host.head_angle()
             firing, sonar, store = eeruf.kernel_arguments()
             reason = loop.advance(self._views, self._loop_array, self._drives, self._sensors, self._patches,
                                   firing, sonar, store, traced)

@@ -27,7 +27,8 @@ from model.checks import finite_number
 from model.thesis import SONAR_COUNT
 from twin.scheduler import Scheduler
 from twin.sensors.sonar import ArrivalStore, SonarArray, SonarReading
-from twin.sensors.sonar_kernels import FIRED_ROW, FIRING_RECORD, FIRING_ROW, Firing, StoreArrays, Sonar, fire_due
+from twin.sensors.sonar_kernels import (FIRED_ROW, FIRING_RECORD, FIRING_ROW, Firing, StoreArrays, Sonar, fire_due,
+                                        queue_round)
 
 # sensors.md: T_lag, T_wait,a, T_wait,b (ms) for sensors 1..8, at the 200 ms reference period.
 REFERENCE_PERIOD_S = 0.200
@@ -106,33 +107,28 @@ class FiringQueue:
         """Each sensor's last three firing times (s; -inf: none yet)."""
         return self.arrays.fire_times
 
-    def set_host_pose(self, x_m: float, y_m: float, theta_rad: float, head_angle_rad: float) -> None:
-        """The host's pose estimate, noted with each firing made (written before each run)."""
-        r = self.record
-        r["x_m"], r["y_m"], r["theta_rad"], r["head_angle_rad"] = x_m, y_m, theta_rad, head_angle_rad
-
-    def push(self, times: np.ndarray, sensors: np.ndarray, round_index: int) -> None:
-        """Queue firings (in time order, after those queued already)."""
-        head, tail = int(self.record["head"]), int(self.record["tail"])
-        live = self.arrays.queue[head:tail].copy()
-        capacity = len(self.arrays.queue)
-        need = len(live) + len(times)
-        if need > capacity:
+    def queue_round(self, start_s: float, offsets: np.ndarray, sensors: np.ndarray, order: np.ndarray,
+                    round_index: int) -> None:
+        """Queue a round's firings after those queued already: sensor ``sensors[j]`` at
+        ``start_s + offsets[j]``, in the order ``order`` (by time), and note them in each
+        sensor's firing times (the compiled :func:`twin.sensors.sonar_kernels.queue_round`)."""
+        need = self.pending + len(order)
+        if need > len(self.arrays.queue):
             capacity = 2 * need
-            self.arrays = Firing(self.arrays.state, np.zeros(capacity, dtype=FIRING_ROW),
-                                 np.zeros(capacity, dtype=FIRED_ROW), self.arrays.fire_times)
-        queue = self.arrays.queue
-        queue[:len(live)] = live
-        queue["time_s"][len(live):need], queue["sensor"][len(live):need] = times, sensors
-        queue["round"][len(live):need] = round_index
-        self.record["head"], self.record["tail"] = 0, need
+            grown = np.zeros(capacity, dtype=FIRING_ROW)
+            head = int(self.record["head"])
+            grown[:self.pending] = self.arrays.queue[head:head + self.pending]
+            self.arrays = Firing(self.arrays.state, grown, np.zeros(capacity, dtype=FIRED_ROW), self.arrays.fire_times)
+            self.record["head"], self.record["tail"] = 0, need - len(order)
+        queue_round(self.arrays, start_s, offsets, sensors, order, round_index)
 
-    def take_log(self) -> np.ndarray:
-        """The firings made since the last call (rows of FIRED_ROW)."""
+    def take_log(self) -> list[tuple[float, int, int, float, float, float]]:
+        """The firings made since the last call, as (time, sensor, round, x, y, axis) in the
+        order made (the log's rows, FIRED_ROW)."""
         n = int(self.record["logged"])
         if n == 0:
-            return self.arrays.log[:0]
-        rows = self.arrays.log[:n].copy()
+            return []
+        rows = self.arrays.log[:n].tolist()
         self.record["logged"] = 0
         return rows
 
@@ -160,13 +156,20 @@ class EERUF:
         self.on_round = on_round
         self.on_reading = on_reading
         self.note_poses = note_poses
-        self._poses: dict[tuple[int, float], tuple[float, float, float]] = {}
         self._arrivals = ArrivalStore()
         self.queue = FiringQueue(len(sonar.site_ids))
         self._sensor_index = np.asarray(params.sensors, dtype=np.int64)
         self._previous: dict[int, SonarReading] = {}
         self._round_readings: dict[int, list[SonarReading]] = {}
-        self._open_windows: dict[int, list[tuple[int, float]]] = {}  # round -> (sensor, firing time)
+        # the firings made whose rounds are still open: (time, sensor, round, x, y, axis), as made
+        self._fired_rows: list[tuple[float, int, int, float, float, float]] = []
+        # each phase's firing offsets of the sensors fired, the order they fire in (by time, ties
+        # in the sensors' order: the order of a period's times, which only add the same start)
+        # and the last of them (the parameters are fixed)
+        self._offsets = {phase: fire_offsets_s(params.period_s, phase, params.lags)[self._sensor_index]
+                         for phase in ("a", "b")}
+        self._firing_order = {phase: np.argsort(offsets, kind="stable") for phase, offsets in self._offsets.items()}
+        self._last_offset = {phase: float(offsets.max()) for phase, offsets in self._offsets.items()}
         self.rounds_done = 0
         self.running = False
         self.fired = 0
@@ -202,27 +205,14 @@ class EERUF:
             return  # the penultimate period fires nothing; the last powers down
         round_index = k - 1
         phase = "a" if round_index % 2 == 0 else "b"
-        offsets = fire_offsets_s(self.params.period_s, phase, self.params.lags)
         self._round_readings[round_index] = []
-        sensors = self._sensor_index
-        table = self.queue.fire_times  # the last three firings of each sensor: enough to know who listens
-        table[sensors, :-1] = table[sensors, 1:]
-        table[sensors, -1] = t + offsets[sensors]
-        times = t + offsets[sensors]
-        order = np.argsort(times, kind="stable")  # ties in the sensors' order
-        self.queue.push(times[order], sensors[order], round_index)
+        # the last three firings of each sensor (enough to know who listens) take the new ones
+        self.queue.queue_round(t, self._offsets[phase], self._sensor_index, self._firing_order[phase], round_index)
         # The round is complete when the last of its range timers has run out.
-        last = t + max(offsets[s] for s in self.params.sensors) + self.sonar.params.max_time_s
+        last = t + self._last_offset[phase] + self.sonar.params.max_time_s
         self.scheduler.at(last + 1e-6, lambda te, r=round_index, ph=phase: self._close_round(te, r, ph), "eeruf.round")
 
     # ------------------------------------------------------------------- firing
-
-    def _fired(self, t: float, sensor: int, round_index: int, pose: tuple[float, float, float] | None) -> None:
-        """A firing made (here or by the compiled loop): its host pose kept, its window opened."""
-        if pose is not None:
-            self._poses[(sensor, t)] = pose
-        self.fired += 1
-        self._open_windows.setdefault(round_index, []).append((sensor, t))
 
     def kernel_arguments(self) -> tuple[Firing, Sonar, StoreArrays]:
         """What the compiled ``fire_due`` reads besides the model: the firing queue, the sonar
@@ -240,13 +230,20 @@ class EERUF:
         return fired
 
     def take_fired(self) -> None:
-        """Take back the firings the compiled loop made: their host poses, their windows."""
-        log = self.queue.take_log()
-        if not len(log):
-            return
-        columns = (log[name].tolist() for name in ("time_s", "sensor", "round", "x_m", "y_m", "axis_rad"))
-        for t, sensor, round_index, x, y, axis in zip(*columns):  # read by column: a row's fields cost more
-            self._fired(t, sensor, round_index, (x, y, axis) if self.note_poses else None)
+        """Take back the firings the compiled loop made (the log's rows, with their host poses):
+        each opened its window, read when its round closes."""
+        made = self.queue.take_log()
+        if made:
+            self.fired += len(made)
+            self._fired_rows.extend(made)
+
+    def _take_windows(self, round_index: int) -> list[tuple[float, int, int, float, float, float]]:
+        """The firings of round ``round_index`` made so far, in the order they were made, no
+        longer held; those of other rounds are kept."""
+        mine = [row for row in self._fired_rows if row[2] == round_index]
+        if mine:
+            self._fired_rows = [row for row in self._fired_rows if row[2] != round_index]
+        return mine
 
     def _close_windows(self, round_index: int) -> None:
         """Each range timer of the round, in the order they ran out. They are read together when
@@ -254,14 +251,16 @@ class EERUF:
         inside its own window, which are all stored by then, and the readings are taken (and
         their jitter drawn) in the order the timers ran out, so this is the same as reading each
         when its timer ran out, for one event a round instead of one a sensor."""
-        windows = self._open_windows.pop(round_index, [])
+        windows = self._take_windows(round_index)
         if not windows:
             return
-        self._arrivals.forget_before(min(t for _, t in windows) - self.sonar.params.max_time_s)
+        self._arrivals.forget_before(min(row[0] for row in windows) - self.sonar.params.max_time_s)
         readings = self._round_readings.setdefault(round_index, [])
-        for reading in self.sonar.readings(windows, self._arrivals, self.params.mode):
-            reading.host_pose = self._poses.pop((reading.sensor, reading.fire_time_s), None)
-            readings.append(reading)
+        found = self.sonar.readings([(row[1], row[0]) for row in windows], self._arrivals, self.params.mode)
+        if self.note_poses:
+            for reading, row in zip(found, windows):
+                reading.host_pose = row[3:]
+        readings.extend(found)
 
     # --------------------------------------------------------------- rejection
 

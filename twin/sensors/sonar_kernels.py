@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from controllers.compiled import njit
 from model.thesis import SONAR_COUNT
-from twin.sensors.ray_caster import cast_rays_into
+from twin.sensors.ray_caster import WORK_SIZE, cast_rays_into
 
 SENSOR_SPACING_RAD = 2.0 * math.pi / SONAR_COUNT  # the transducers' spacing round the head
 # A bound on a second-reflection arrival's intensity is raised by this before it is compared with
@@ -76,8 +76,8 @@ class BurstScratch(NamedTuple):
     """A burst's working space: the fan's origin, its rays' world directions (flattened) and
     hits (normal, distance, geom); the hits packed (direction, normal, distance, roughness,
     weight, solid angle, share); the second reflection's origin, rays and hits; the receivers'
-    positions and axes; the caster's working space (ray_caster.cast_rays_into: 12 numbers and a
-    flag per arena geom)."""
+    positions and axes; the caster's working space (ray_caster.cast_rays_into: WORK_SIZE numbers,
+    a flag and a row of 8 per arena geom)."""
 
     origin: np.ndarray
     vec: np.ndarray
@@ -100,6 +100,7 @@ class BurstScratch(NamedTuple):
     rx_axes: np.ndarray
     cast_work: np.ndarray
     cast_near: np.ndarray
+    cast_geoms: np.ndarray
 
     @classmethod
     def for_fan(cls, rays: int, scatter_rays: int, transducers: int, geoms: int) -> "BurstScratch":
@@ -109,8 +110,8 @@ class BurstScratch(NamedTuple):
         z = np.zeros
         return cls(z(3), z(3 * rays), z(3 * rays), z(rays), z(rays, dtype=np.int32), z((rays, 3)), z((rays, 3)),
                    z(rays), z(rays), z(rays), z(rays), z(rays), z(3), z(3 * m), z(m), z(3 * m),
-                   z(m, dtype=np.int32), z((transducers, 3)), z((transducers, 3)), z(12),
-                   np.zeros(geoms, dtype=np.bool_))
+                   z(m, dtype=np.int32), z((transducers, 3)), z((transducers, 3)), z(WORK_SIZE),
+                   np.zeros(geoms, dtype=np.bool_), z((geoms, 8)))
 
 
 class StoreArrays(NamedTuple):
@@ -137,7 +138,8 @@ class Sonar(NamedTuple):
 
 
 # The firing queue's record: the queue's head and tail, the rows logged, and the host's pose
-# estimate the log notes at a firing (written before each run of the loop).
+# estimate the log notes at a firing (the twin's loop copies it in from the host's odometry as
+# each of its runs starts; a rig without the loop leaves it at 0).
 FIRING_RECORD = np.dtype([("head", np.int64), ("tail", np.int64), ("logged", np.int64), ("x_m", np.float64),
                           ("y_m", np.float64), ("theta_rad", np.float64), ("head_angle_rad", np.float64)])
 FIRING_ROW = np.dtype([("time_s", np.float64), ("sensor", np.int64), ("round", np.int64)])  # a firing queued
@@ -159,13 +161,16 @@ class Firing(NamedTuple):
 
 @njit(cache=True)
 def _interp(x: float, grid: np.ndarray, values: np.ndarray) -> float:
+    """``values`` at ``x`` on ``grid`` (evenly spaced from 0: each point but the last is its
+    index times the step, as np.linspace makes it, which SonarArray checks), linearly; 0.0 from
+    the grid's end on. The grid's points are worked out, not read: one table fewer in cache."""
     if x <= grid[0]:
         return values[0]
     if x >= grid[-1]:
         return 0.0
     step = grid[1] - grid[0]
     i = int((x - grid[0]) / step)
-    f = (x - grid[i]) / step
+    f = (x - i * step) / step
     return values[i] * (1.0 - f) + values[i + 1] * f
 
 
@@ -184,6 +189,17 @@ def _toward(px, py, pz, j, rx_pos, rx_axes):
     if c_rx > 1.0:
         c_rx = 1.0
     return ux, uy, uz, r_rx, c_rx
+
+
+@njit(cache=True, inline="always")
+def _plainly_behind(px, py, pz, j, rx_pos, rx_axes) -> bool:
+    """Whether the point lies plainly behind receiver ``j``'s face (its cosine off the axis
+    below -1e-12, far beyond the rounding of :func:`_toward`'s, which would then say 0.0 or
+    less): the same answer as :func:`_toward`'s cosine, worked out without its square root and
+    divisions, so that it can reject first."""
+    ux, uy, uz = rx_pos[j, 0] - px, rx_pos[j, 1] - py, rx_pos[j, 2] - pz
+    along = ux * rx_axes[j, 0] + uy * rx_axes[j, 1] + uz * rx_axes[j, 2]
+    return along > 0.0 and along * along > 1e-24 * (ux * ux + uy * uy + uz * uz)
 
 
 @njit(cache=True)
@@ -267,6 +283,8 @@ def first_echoes(sonar, hits: int, receivers, fire_time: float, store, start: in
             dn = dx * nx + dy * ny + dz * nz
             fx, fy, fz = dx - 2.0 * dn * nx, dy - 2.0 * dn * ny, dz - 2.0 * dn * nz
         for j in range(n_rx):
+            if _plainly_behind(px, py, pz, j, rx_pos, rx_axes):
+                continue
             ux, uy, uz, r_rx, c_rx = _toward(px, py, pz, j, rx_pos, rx_axes)
             if c_rx <= 0.0:
                 continue
@@ -351,7 +369,8 @@ def second_echoes(sonar, hits: int, receivers, fire_time: float, store, start: i
         py = origin[1] + dy * (r_in - start_offset) + 1e-4 * ny
         pz = origin[2] + dz * (r_in - start_offset) + 1e-4 * nz
         o2[0], o2[1], o2[2] = px, py, pz
-        cast_rays_into(sonar.arena, o2, vec, m, p.max_range_m, sec_geomid, sdist, snormal, s.cast_work, s.cast_near)
+        cast_rays_into(sonar.arena, o2, vec, m, p.max_range_m, sec_geomid, sdist, snormal, s.cast_work, s.cast_near,
+                       s.cast_geoms)
         for i in range(m):
             g = sec_geomid[i]
             if g < 0:
@@ -378,6 +397,8 @@ def second_echoes(sonar, hits: int, receivers, fire_time: float, store, start: i
                 vn = vx * mx + vy * my + vz * mz
                 fx, fy, fz = vx - 2.0 * vn * mx, vy - 2.0 * vn * my, vz - 2.0 * vn * mz
             for j in range(n_rx):
+                if _plainly_behind(qx, qy, qz, j, rx_pos, rx_axes):
+                    continue
                 ux, uy, uz, r_rx, c_rx = _toward(qx, qy, qz, j, rx_pos, rx_axes)
                 if c_rx <= 0.0:
                     continue
@@ -466,9 +487,30 @@ def peak_level(times, intensity, detector) -> float:
 
 
 @njit(cache=True)
+def _window_bound(times, intensity, k: int, first_tick: float, stop: float, span: float, init_time: float,
+                  detector) -> float:
+    """A level no tick of :func:`detect_kernel`'s window (from ``first_tick``, its arrival
+    ``k``, to before ``stop``) can reach: every arrival a tick there sums (those begun by
+    ``stop``, from the first still ringing at ``first_tick``) with its squared envelope (0 to 1)
+    taken as 1, at the window's highest gain (at ``stop``). Each term is then no smaller, they
+    come in the same order, and rounding, the square root and the gain are monotone, so the
+    bound holds to the last bit: a window under it cannot cross the threshold."""
+    lo = k
+    while lo > 0 and times[lo - 1] > first_tick - span:
+        lo -= 1
+    env2 = 0.0
+    for i in range(lo, times.shape[0]):
+        if times[i] > stop:
+            break
+        env2 += intensity[i]
+    return receiver_level(env2, stop - init_time, detector)
+
+
+@njit(cache=True)
 def detect_kernel(times, intensity, init_time, detector):
     """First threshold crossing of the summed envelope times the gain (times sorted) after the
-    receiver opens; returns (time, index of the strongest arrival heard by then) or (-1.0, -1)."""
+    receiver opens; returns (time, index of the strongest arrival heard by then) or (-1.0, -1).
+    A window whose :func:`_window_bound` is under the threshold is passed over without its sums."""
     n = times.shape[0]
     if n == 0:
         return -1.0, -1
@@ -489,6 +531,8 @@ def detect_kernel(times, intensity, init_time, detector):
         if stop > end:
             stop = end
         previous_t = -1.0
+        if _window_bound(times, intensity, k, t, stop, span, init_time, detector) < threshold:
+            t = stop  # no tick of this window can cross: its sums are not worked out
         while t < stop:
             env2 = 0.0
             i = k
@@ -538,7 +582,7 @@ def cast_fan(mj, sonar, site: int) -> None:
             s.vec[3 * i + r] = directions[i, 0] * rot[3 * r] + directions[i, 1] * rot[3 * r + 1] + \
                 directions[i, 2] * rot[3 * r + 2]
     cast_rays_into(sonar.arena, s.origin, s.vec, n, p.max_range_m, s.geomid, s.dist, s.normal, s.cast_work,
-                   s.cast_near)
+                   s.cast_near, s.cast_geoms)
 
 
 @njit(cache=True)
@@ -579,23 +623,23 @@ def forget_before(store, horizon_s: float) -> None:
 
 
 @njit(cache=True)
-def detect_at(store, sensor: int, init_time: float, detector):
-    """:func:`detect_kernel` over the stored arrivals at receiver ``sensor`` (stably sorted by
-    time); returns (time, the transmitter whose sound dominated) or (-1.0, -1). Only the arrivals
-    :func:`detect_kernel` can hear are sorted: none before the receiver opens less one ring
-    (it skips those) nor after its timer runs out (it stops there)."""
-    size = store.size[0]
+def _detect_among(store, candidates, count: int, init_time: float, detector):
+    """:func:`detect_kernel` over the first ``count`` of ``candidates`` (indices into the store,
+    in its order, all at the timer's receiver) that it can hear, stably sorted by time: none
+    before the receiver opens less one ring (it skips those) nor after its timer runs out (it
+    stops there). Returns (time, the transmitter whose sound dominated) or (-1.0, -1)."""
     span = (detector.pulses + 4.0 * detector.q_cycles) / detector.frequency_hz
     earliest = (init_time + detector.listen_from_s) - span  # as detect_kernel's start - span
     latest = init_time + detector.max_time_s  # as detect_kernel's end
     mine = 0
-    for i in range(size):
-        if store.receiver[i] == sensor and earliest <= store.time_s[i] <= latest:
+    for c in range(count):
+        if earliest <= store.time_s[candidates[c]] <= latest:
             mine += 1
     times, power, source = np.empty(mine), np.empty(mine), np.empty(mine, dtype=np.int64)
     k = 0
-    for i in range(size):
-        if store.receiver[i] == sensor and earliest <= store.time_s[i] <= latest:
+    for c in range(count):
+        i = candidates[c]
+        if earliest <= store.time_s[i] <= latest:
             times[k], power[k], source[k] = store.time_s[i], store.intensity[i], store.transmitter[i]
             k += 1
     order = np.argsort(times, kind="mergesort")
@@ -606,12 +650,49 @@ def detect_at(store, sensor: int, init_time: float, detector):
 
 
 @njit(cache=True)
+def detect_at(store, sensor: int, init_time: float, detector):
+    """:func:`detect_kernel` over the stored arrivals at receiver ``sensor`` (stably sorted by
+    time, those it can hear: :func:`_detect_among`); returns (time, the transmitter whose sound
+    dominated) or (-1.0, -1)."""
+    size = store.size[0]
+    candidates = np.empty(size, dtype=np.int64)
+    count = 0
+    for i in range(size):
+        if store.receiver[i] == sensor:
+            candidates[count] = i
+            count += 1
+    return _detect_among(store, candidates, count, init_time, detector)
+
+
+@njit(cache=True)
 def detect_windows(store, sensors, init_times, detector, times_out, sources_out) -> None:
     """:func:`detect_at` for several range timers in one call (a round's, as EERUF reads them):
     timer ``k`` of ``sensors[k]`` from ``init_times[k]``; its crossing time and source (or -1.0,
-    -1) into ``times_out[k]``, ``sources_out[k]``."""
+    -1) into ``times_out[k]``, ``sources_out[k]``. The store is gone through once, its arrivals
+    grouped by receiver in its order (a counting sort), so that each timer looks only at its
+    own receiver's."""
+    size = store.size[0]
+    receivers = 0
     for k in range(sensors.shape[0]):
-        t, source = detect_at(store, sensors[k], init_times[k], detector)
+        if sensors[k] + 1 > receivers:
+            receivers = sensors[k] + 1
+    first = np.zeros(receivers + 1, dtype=np.int64)  # where each receiver's arrivals begin
+    for i in range(size):
+        r = store.receiver[i]
+        if r < receivers:
+            first[r + 1] += 1
+    for r in range(receivers):
+        first[r + 1] += first[r]
+    grouped = np.empty(first[receivers], dtype=np.int64)
+    filled = first[:receivers].copy()
+    for i in range(size):
+        r = store.receiver[i]
+        if r < receivers:
+            grouped[filled[r]] = i
+            filled[r] += 1
+    for k in range(sensors.shape[0]):
+        r = sensors[k]
+        t, source = _detect_among(store, grouped[first[r]:], first[r + 1] - first[r], init_times[k], detector)
         times_out[k], sources_out[k] = t, source
 
 
@@ -667,6 +748,31 @@ def listening(fire_times, t: float, max_time_s: float):
             receivers[k] = s
             k += 1
     return receivers
+
+
+@njit(cache=True)
+def queue_round(firing, start_s: float, offsets, sensors, order, round_index: int) -> None:
+    """Queue a round's firings (the queue has room for them after those still queued, which
+    move to its front): sensor ``sensors[j]`` at ``start_s + offsets[j]``, queued in the order
+    ``order`` (by time); each sensor's table of firing times (``firing.fire_times``, which says
+    who listens) shifted to take its new one."""
+    q = firing.state[0]
+    table = firing.fire_times
+    last = table.shape[1] - 1
+    for j in range(sensors.shape[0]):
+        sensor = sensors[j]
+        for c in range(last):
+            table[sensor, c] = table[sensor, c + 1]
+        table[sensor, last] = start_s + offsets[j]
+    live = q.tail - q.head
+    queue = firing.queue
+    for i in range(live):
+        moved, kept = queue[i], queue[q.head + i]
+        moved.time_s, moved.sensor, moved.round = kept.time_s, kept.sensor, kept.round
+    for j in range(order.shape[0]):
+        row = queue[live + j]
+        row.time_s, row.sensor, row.round = start_s + offsets[order[j]], sensors[order[j]], round_index
+    q.head, q.tail = 0, live + order.shape[0]
 
 
 @njit(cache=True)
