@@ -51,7 +51,7 @@ import model.scene as scene_module
 from controllers.hctl1100 import ChipError
 from model.mjcf import BUMPER_CONTACT, HULL_CONTACT, TYRE_CONTACT
 from model.scene import STEERING_SHAFTS, load_scene
-from timestep_study import EXPERIMENTS, RELATIVE_TOLERANCE, _floor, run  # the sibling script (benchmarks/)
+from timestep_study import EXPERIMENTS, compare_figures, run  # the sibling script (benchmarks/)
 from twin.api import wheel_counts
 from twin.runtime import Twin, TwinConfig, TwinNumericalError
 
@@ -289,15 +289,7 @@ def figures(names: list[str]) -> None:
             if before_failed or changed_failed:
                 verdicts.append(False)
                 rows.append(f"| {name} | {before_failed or ''} | {changed_failed or ''} | | **failed** |")
-            for key in sorted(set(before) & set(changed)):
-                a, b = before[key], changed[key]
-                leaf = key.rsplit(".", 1)[-1]
-                if leaf.startswith("_") or leaf in ("seed", "sim_time_s") or not (math.isfinite(a) and math.isfinite(b)):
-                    continue
-                within = abs(b - a) <= max(RELATIVE_TOLERANCE * abs(a), _floor(leaf))
-                verdicts.append(within)
-                if not within:
-                    rows.append(f"| {key} | {a:.6g} | {b:.6g} | {b - a:+.3g} | **outside** |")
+            rows += compare_figures(before, changed, verdicts, only_outside=True)
         print(f"\nThe timestep study's figures (--quick) at 1.024 ms, {variant} against as built "
               "(the figures outside the tolerance):\n")
         print(f"| figure | as built | {variant} | change | tolerance |")

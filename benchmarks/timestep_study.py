@@ -76,6 +76,23 @@ def run(name: str, timestep_s: float, quick: bool, sets: tuple[str, ...] = ()) -
     return flat, wall, None
 
 
+def compare_figures(before: dict, after: dict, verdicts: list[bool], only_outside: bool = False) -> list[str]:
+    """The table's rows of the figures both runs have, each judged by the study's tolerance
+    (RELATIVE_TOLERANCE, or the floor of its unit near zero); each verdict appended to
+    ``verdicts``; with ``only_outside`` the rows of those outside it alone."""
+    rows = []
+    for key in sorted(set(before) & set(after)):
+        a, b = before[key], after[key]
+        leaf = key.rsplit(".", 1)[-1]
+        if leaf.startswith("_") or leaf in ("seed", "sim_time_s") or not (math.isfinite(a) and math.isfinite(b)):
+            continue
+        within = abs(b - a) <= max(RELATIVE_TOLERANCE * abs(a), _floor(leaf))
+        verdicts.append(within)
+        if not (within and only_outside):
+            rows.append(f"| {key} | {a:.6g} | {b:.6g} | {b - a:+.3g} | {'within' if within else '**outside**'} |")
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="the experiments' quick variants")
@@ -99,14 +116,7 @@ def main() -> None:
             if failed:
                 verdicts.append(False)
                 rows.append(f"| {name} at {step * 1000:.3f} ms | **failed**: {failed} | | | **outside** |")
-        for key in sorted(set(fine) & set(coarse)):
-            a, b = fine[key], coarse[key]
-            leaf = key.rsplit(".", 1)[-1]
-            if leaf.startswith("_") or leaf in ("seed", "sim_time_s") or not (math.isfinite(a) and math.isfinite(b)):
-                continue
-            within = abs(b - a) <= max(RELATIVE_TOLERANCE * abs(a), _floor(leaf))
-            verdicts.append(within)
-            rows.append(f"| {key} | {a:.6g} | {b:.6g} | {b - a:+.3g} | {'within' if within else '**outside**'} |")
+        rows += compare_figures(fine, coarse, verdicts)
     print("| figure | 1.024 ms | 2.048 ms | change | tolerance |")
     print("| --- | --- | --- | --- | --- |")
     print("\n".join(rows))

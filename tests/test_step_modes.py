@@ -14,7 +14,7 @@ from twin.runtime import Twin, TwinConfig
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 try:
-    from timestep_study import _scalars
+    from timestep_study import RELATIVE_TOLERANCE, _scalars, compare_figures
     from twin_modes import STEER_TURN_COUNTS, VARIANTS, largest, twin_transition
 finally:
     sys.path.pop(0)
@@ -76,3 +76,17 @@ def test_the_timestep_study_reads_every_number_of_a_typed_result():
     flat: dict = {}
     _scalars("", Result({"1": Case(0.3, True), "2": Case(0.4, False)}, 0.006, "text"), flat)
     assert flat == {"cases.1.rise_time_s": 0.3, "cases.2.rise_time_s": 0.4, "closure_error_m": 0.006}
+
+
+def test_the_studies_judge_a_figure_by_one_tolerance():
+    """The timestep study and the step-cost study's option figures (benchmarks/step_cost.py) judge
+    a moved figure by the same rule: within RELATIVE_TOLERANCE of it, the seed and the clocks aside."""
+    before = {"a.closure_error_m": 1.0, "a.seed": 0.0, "a.sim_time_s": 3.0, "b.overshoot_pct": 20.0}
+    after = {"a.closure_error_m": 1.0 + 0.5 * RELATIVE_TOLERANCE, "a.seed": 1.0, "a.sim_time_s": 9.0,
+             "b.overshoot_pct": 20.0 * (1 + 2 * RELATIVE_TOLERANCE)}
+    verdicts: list[bool] = []
+    rows = compare_figures(before, after, verdicts)
+    assert verdicts == [True, False] and [row.split(" | ")[0] for row in rows] == ["| a.closure_error_m", "| b.overshoot_pct"]
+    assert rows[1].endswith("| **outside** |")
+    outside: list[bool] = []
+    assert compare_figures(before, after, outside, only_outside=True) == rows[1:] and outside == verdicts
