@@ -58,18 +58,25 @@ def _headline(metric: str) -> bool:
     return metric.startswith(HEADLINE_PREFIXES)
 
 
-def run_distributions(out_dir: Path, jobs: int | None, progress: bool = True, seeds: int = FULL_SEEDS,
-                      samples: int = HYPERCUBE_SAMPLES, names: list[str] | None = None,
-                      quick: bool = False) -> dict[str, tuple[SweepPlan, list, SweepPlan, list]]:
-    """The two sweeps of every Chapter 8 experiment (or of ``names``), into
-    ``out_dir/distributions/<name>/``; resumable as every sweep is."""
+def plan_distributions(seeds: int = FULL_SEEDS, samples: int = HYPERCUBE_SAMPLES, names: list[str] | None = None,
+                       quick: bool = False) -> dict[str, tuple[SweepPlan, SweepPlan]]:
+    """The two sweeps of every Chapter 8 experiment (or of ``names``), each checked: over the
+    seeds at the committed parameters, and over the hypercube at seed 0. Cheap: `twin reproduce
+    --full` makes them before its main job, so that a point that cannot run is said at once."""
+    return {name: (check_plan(name, list(range(seeds)), quick=quick),
+                   check_plan(name, [0], ranges=PARAMETER_RANGES, samples=samples, quick=quick))
+            for name in names or [n for n in SUITE.names(8) if n not in NOT_DISTRIBUTED]}
+
+
+def run_distributions(out_dir: Path, jobs: int | None, plans: dict[str, tuple[SweepPlan, SweepPlan]],
+                      progress: bool = True) -> dict[str, tuple[SweepPlan, list, SweepPlan, list]]:
+    """Run :func:`plan_distributions`'s sweeps into ``out_dir/distributions/<name>/``; resumable
+    as every sweep is."""
     out: dict = {}
     engine = LocalEngine(jobs)
-    for name in names or [n for n in SUITE.names(8) if n not in NOT_DISTRIBUTED]:
+    for name, (over_seeds, cube) in plans.items():
         base = out_dir / "distributions" / name
-        over_seeds = check_plan(name, list(range(seeds)), quick=quick)
         seeded = run_sweep(over_seeds, base / "seeds", engine, progress=progress)
-        cube = check_plan(name, [0], ranges=PARAMETER_RANGES, samples=samples, quick=quick)
         sampled = run_sweep(cube, base / "parameters", engine, progress=progress)
         out[name] = (over_seeds, seeded.rows, cube, sampled.rows)
     return out

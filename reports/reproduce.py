@@ -32,7 +32,7 @@ from model.scene import load_scene
 from model.summary import format_summary, scene_summary
 from reports.chapters import bands_section, calibration_check_section, chapter_section, experiments_of
 from reports.distributions import (FULL_SEEDS, HYPERCUBE_SAMPLES, distribution_figures, distributions_section,
-                                  run_distributions, runs_record, visit_band_figures)
+                                  plan_distributions, run_distributions, runs_record, visit_band_figures)
 from reports.front_matter import arenas_section, closing_sections, design_section, opening_section
 from reports.summary import build_distributions, build_summary, write_summary
 from twin.bench import as_rows, benchmark
@@ -104,12 +104,14 @@ def reproduce(out_dir: Path, progress: bool = True, chapters: tuple[int, ...] = 
     out_dir = Path(out_dir)
     check_not_committed(out_dir, update_committed)
     check_writable(out_dir)
+    # every sweep point checked before the main job, so that one that cannot run is said at once
+    plans = plan_distributions(full_seeds, full_points) if full and 8 in chapters else None
     with FolderLock(out_dir):
-        return _reproduce(out_dir, progress, chapters, quick, jobs, (full_seeds, full_points) if full else None)
+        return _reproduce(out_dir, progress, chapters, quick, jobs, plans)
 
 
 def _reproduce(out_dir: Path, progress: bool, chapters: tuple[int, ...], quick: bool, jobs: int,
-               full: tuple[int, int] | None) -> Path:
+               plans: dict | None) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     steps = 1 + len(ARENAS)  # then the design model, the demo, the benchmark
@@ -143,10 +145,11 @@ def _reproduce(out_dir: Path, progress: bool, chapters: tuple[int, ...], quick: 
                 section += bands_section(committed_bands(), results)
             lines += section
     distributions, distributions_s = None, 0.0
-    if full is not None and 8 in chapters:
-        _progress(progress, f"Chapter 8 as distributions (--full): sweeps over {full[0]} seeds and {full[1]} parameter points")
+    if plans is not None:
+        seeds, points = (len(plan.specs) for plan in next(iter(plans.values())))
+        _progress(progress, f"Chapter 8 as distributions (--full): sweeps over {seeds} seeds and {points} parameter points")
         began = time.perf_counter()
-        sweeps = run_distributions(out_dir, jobs, progress, seeds=full[0], samples=full[1])
+        sweeps = run_distributions(out_dir, jobs, plans, progress)
         distributions = distribution_figures(sweeps, visit_band_figures(out_dir, list(sweeps)))
         distributions_s = time.perf_counter() - began
         cost_s, commits = runs_record(out_dir, list(distributions))

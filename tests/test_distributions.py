@@ -90,3 +90,20 @@ def test_every_point_of_the_full_hypercube_is_a_run_that_can_start():
     smallest = min(min(v for v in dict(spec.overrides)["steering.misalignment_deg"] if v > 0)
                    for spec in check_plan(names[0], [0], ranges=PARAMETER_RANGES, samples=HYPERCUBE_SAMPLES).specs)
     assert smallest < 0.48 / 1000  # the sample that was refused is among them
+
+
+def test_a_full_run_with_a_point_that_cannot_run_stops_before_its_main_job(tmp_path, monkeypatch):
+    """`twin reproduce --full` checks every sweep's points before anything runs: a point out of
+    its parameter's span is a one-line error at once, not after the main job's minutes."""
+    import reports.distributions as distributions
+    from experiments.sweep import SweepError
+    from reports.reproduce import reproduce
+
+    import reports.reproduce
+
+    monkeypatch.setitem(distributions.PARAMETER_RANGES, "drive.transmission_stiffness_nm_per_rad", (1e6, 2e6))
+    monkeypatch.setattr(reports.reproduce, "load_scene", lambda *a, **k: pytest.fail("the main job began"))
+    out = tmp_path / "out"
+    with pytest.raises(SweepError, match="drive.transmission_stiffness_nm_per_rad=.* is out of range"):
+        reproduce(out, progress=False, full=True, jobs=1)
+    assert not out.exists() or not any(out.iterdir())

@@ -223,12 +223,12 @@ def test_make_engine_names_its_backends():
 
 def test_the_distributions_section_shows_seeds_and_sensitivities(tmp_path):
     """`twin reproduce --full`'s section, on two quick seeds and a 4-point hypercube of one experiment."""
-    from reports.distributions import (PARAMETER_RANGES, distribution_figures, distributions_section, run_distributions,
-                                       runs_record, visit_band_figures)
+    from reports.distributions import (PARAMETER_RANGES, distribution_figures, distributions_section,
+                                       plan_distributions, run_distributions, runs_record, visit_band_figures)
     from reports.summary import build_distributions
 
-    sweeps = run_distributions(tmp_path, jobs=2, progress=False, seeds=2, samples=4, names=["resync-translation"],
-                               quick=True)
+    plans = plan_distributions(seeds=2, samples=4, names=["resync-translation"], quick=True)
+    sweeps = run_distributions(tmp_path, jobs=2, plans=plans, progress=False)
     plan, rows, cube, cube_rows = sweeps["resync-translation"]
     assert len(rows) == 2 and len(cube_rows) == 4 and all(r["status"] == "complete" for r in rows + cube_rows)
     assert {p for p in cube.swept} == set(PARAMETER_RANGES)
