@@ -271,15 +271,16 @@ def check_sweep_folder(out_dir: Path) -> Path:
     return out_dir
 
 
-def run_sweep(plan: SweepPlan, out_dir: Path, engine, progress: bool = True) -> SweepResult:
+def run_sweep(plan: SweepPlan, out_dir: Path, engine, progress: bool = True, label: str = "sweep") -> SweepResult:
     """Run the plan's specs not yet done on ``engine``; write the table, the summary, the plots.
-    One sweep at a time into a folder (a second is refused), never the committed ``results/``."""
+    One sweep at a time into a folder (a second is refused), never the committed ``results/``;
+    ``label`` opens its progress line."""
     out_dir = check_sweep_folder(out_dir)
     with FolderLock(out_dir):
-        return _run_sweep(plan, out_dir, engine, progress)
+        return _run_sweep(plan, out_dir, engine, progress, label)
 
 
-def _run_sweep(plan: SweepPlan, out_dir: Path, engine, progress: bool) -> SweepResult:
+def _run_sweep(plan: SweepPlan, out_dir: Path, engine, progress: bool, label: str) -> SweepResult:
     runs = out_dir / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out_dir / "sweep.json", {"experiment": plan.experiment, "quick": plan.quick,
@@ -295,7 +296,7 @@ def _run_sweep(plan: SweepPlan, out_dir: Path, engine, progress: bool) -> SweepR
         else:
             tasks[spec.key] = partial(run_spec, spec, runs / spec.key)
     result = SweepResult(out_dir, skipped=len(figures))
-    bar = SweepProgress(len(plan.specs), len(figures), progress)
+    bar = SweepProgress(len(plan.specs), len(figures), progress, label)
     for outcome in engine.run(tasks, on_done=bar, keep_going=True):
         result.ran += 1
         figures[outcome.key] = outcome.result

@@ -74,10 +74,12 @@ def run_distributions(out_dir: Path, jobs: int | None, plans: dict[str, tuple[Sw
     as every sweep is."""
     out: dict = {}
     engine = LocalEngine(jobs)
-    for name, (over_seeds, cube) in plans.items():
+    for k, (name, (over_seeds, cube)) in enumerate(plans.items()):
         base = out_dir / "distributions" / name
-        seeded = run_sweep(over_seeds, base / "seeds", engine, progress=progress)
-        sampled = run_sweep(cube, base / "parameters", engine, progress=progress)
+        sweeps = f"sweep {2 * k + 1} of {2 * len(plans)}"
+        seeded = run_sweep(over_seeds, base / "seeds", engine, progress=progress, label=f"{sweeps}, {name} over seeds")
+        sampled = run_sweep(cube, base / "parameters", engine, progress=progress,
+                            label=f"sweep {2 * k + 2} of {2 * len(plans)}, {name} over the hypercube")
         out[name] = (over_seeds, seeded.rows, cube, sampled.rows)
     return out
 

@@ -2,6 +2,7 @@
 correlation's significance, and the command line's size options (issue 25, items 4 and 5)."""
 
 import csv
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -107,3 +108,17 @@ def test_a_full_run_with_a_point_that_cannot_run_stops_before_its_main_job(tmp_p
     with pytest.raises(SweepError, match="drive.transmission_stiffness_nm_per_rad=.* is out of range"):
         reproduce(out, progress=False, full=True, jobs=1)
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_each_of_full_s_sweeps_says_which_it_is_of_how_many(monkeypatch):
+    """`--full` runs twenty sweeps for hours: each progress line names its experiment, its kind
+    and its place among them."""
+    import reports.distributions as distributions
+
+    labels = []
+    monkeypatch.setattr(distributions, "run_sweep",
+                        lambda plan, folder, engine, progress, label: labels.append(label) or type("R", (), {"rows": []}))
+    plans = distributions.plan_distributions(seeds=2, samples=4, names=["resync-translation", "active-linking"])
+    distributions.run_distributions(Path("/nonexistent"), 1, plans, progress=True)
+    assert labels == ["sweep 1 of 4, resync-translation over seeds", "sweep 2 of 4, resync-translation over the hypercube",
+                      "sweep 3 of 4, active-linking over seeds", "sweep 4 of 4, active-linking over the hypercube"]
