@@ -125,3 +125,17 @@ def test_calibrate_write_goes_to_a_named_file_and_refuses_the_installed_package_
     assert "name a file (--write FILE)" in capsys.readouterr().err
     assert main(["calibrate", "--quiet", "--write", str(tmp_path / "no" / "such" / "folder.json")]) == 2
     assert len(fits) == 1  # refused before any fit ran
+
+
+def test_write_without_a_file_means_the_source_tree_even_after_the_command_is_loaded_again(monkeypatch, tmp_path):
+    """`--write` with no FILE is a marker compared by value: compared by identity it stopped
+    matching once the command's module was loaded again, and the fitted values went to a file
+    named "<object object at 0x...>" in the working folder."""
+    import importlib
+
+    import cli.commands.calibrate as calibrate
+
+    marker = calibrate._SOURCE_TREE
+    importlib.reload(calibrate)
+    monkeypatch.setattr(calibrate, "default_write_path", lambda: tmp_path / "fitted.json")
+    assert calibrate.write_target(marker) == tmp_path / "fitted.json"

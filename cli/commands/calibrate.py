@@ -24,7 +24,10 @@ from model.params import DEFAULT_PARAMS
 
 USER_ERRORS = (SysidMissing, LogError)
 
-_SOURCE_TREE = object()  # --write without a file: the source checkout's model/fitted.json
+# --write or --results without a file: the source checkout's files. A text no file name can be
+# (a NUL), compared by value: an object compared by identity stops matching if the module is
+# loaded twice, and became a file named "<object object at 0x...>" once
+_SOURCE_TREE = "\0source tree"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -93,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
 def write_target(written: object) -> Path:
     """Where ``--write`` goes, checked before the fit runs: a named file in a writable folder,
     or the source checkout's model/fitted.json (an installed package refuses: name a file)."""
-    path = default_write_path() if written is _SOURCE_TREE else Path(str(written))
+    path = default_write_path() if written == _SOURCE_TREE else Path(str(written))
     if path.is_dir() or not os.access(path.parent if str(path.parent) else ".", os.W_OK):
         raise ValueError(f"--write: cannot write {path} (a folder, or a folder that is not writable)")
     return path
@@ -101,7 +104,7 @@ def write_target(written: object) -> Path:
 
 def results_target(written: object) -> Path:
     """Where ``--results`` goes: a named markdown file, or calibration/RESULTS.md of a source checkout."""
-    if written is _SOURCE_TREE:
+    if written == _SOURCE_TREE:
         root = source_checkout()
         if root is None:
             raise ValueError("--results without a file writes calibration/RESULTS.md of a source checkout; name a file")
@@ -117,7 +120,7 @@ def run_from_logs(args: argparse.Namespace) -> int:
     intervals (calculate_intervals) and written, with the committed floor values, to --write FILE."""
     if args.check_only or args.results is not None:
         raise ValueError("--from-logs fits your logs: it goes with --write FILE, not --check-only or --results")
-    if args.write is _SOURCE_TREE:
+    if args.write == _SOURCE_TREE:
         raise ValueError("--from-logs --write needs a FILE (your robot's parameters, not the package's)")
     target = None if args.write is None else write_target(args.write)
     require_sysid()
