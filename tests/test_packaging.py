@@ -139,3 +139,20 @@ def test_write_without_a_file_means_the_source_tree_even_after_the_command_is_lo
     importlib.reload(calibrate)
     monkeypatch.setattr(calibrate, "default_write_path", lambda: tmp_path / "fitted.json")
     assert calibrate.write_target(marker) == tmp_path / "fitted.json"
+
+
+def test_a_failed_set_up_shows_pip_s_output_and_says_so(tmp_path):
+    """The set-up keeps pip's notices out of the way (in .venv/pip-install.log) but shows them,
+    and says where they are, when the install fails."""
+    import shutil
+
+    root = Path(__file__).resolve().parents[1]
+    (tmp_path / "scripts").mkdir()
+    shutil.copy(root / "scripts" / "setup_env.sh", tmp_path / "scripts")
+    (tmp_path / "pyproject.toml").write_text('[project]\nname = "x"\nversion = "0"\n'
+                                             'dependencies = ["no-such-package-of-this-name==9"]\n')
+    done = subprocess.run(["bash", str(tmp_path / "scripts" / "setup_env.sh")], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 1 and done.stdout == ""
+    assert "no-such-package-of-this-name" in done.stderr
+    assert done.stderr.rstrip().endswith(f"failed (pip's output above, and in {tmp_path}/.venv/pip-install.log)")
