@@ -13,6 +13,7 @@ the calibrated ones, the ranges are stated beliefs.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from scipy.stats import spearmanr
 from experiments.engine import LocalEngine
 from experiments.figures import markdown_table
 from experiments.registry import SUITE
+from experiments.output import MARKER
 from experiments.sweep import SweepPlan, check_plan, numeric_metrics, range_position, run_sweep
 from reports.visit_bands import plot_visit_bands, visit_bands
 
@@ -76,12 +78,42 @@ def run_distributions(out_dir: Path, jobs: int | None, plans: dict[str, tuple[Sw
     engine = LocalEngine(jobs)
     for k, (name, (over_seeds, cube)) in enumerate(plans.items()):
         base = out_dir / "distributions" / name
+        if progress and (left := time_left_text(out_dir, plans, engine.jobs)):
+            print(f"distributions: {left}", file=sys.stderr, flush=True)
         sweeps = f"sweep {2 * k + 1} of {2 * len(plans)}"
         seeded = run_sweep(over_seeds, base / "seeds", engine, progress=progress, label=f"{sweeps}, {name} over seeds")
         sampled = run_sweep(cube, base / "parameters", engine, progress=progress,
                             label=f"sweep {2 * k + 2} of {2 * len(plans)}, {name} over the hypercube")
         out[name] = (over_seeds, seeded.rows, cube, sampled.rows)
     return out
+
+
+def _complete(folder: Path) -> bool:
+    """Whether a run's folder is marked complete (an estimate's count: a sweep checks more)."""
+    try:
+        return json.loads((folder / MARKER).read_text()).get("status") == "complete"
+    except (OSError, ValueError):
+        return False
+
+
+def time_left_text(out_dir: Path, plans: dict[str, tuple[SweepPlan, SweepPlan]], jobs: int) -> str | None:
+    """How many of the distributions' runs are done and about how long the rest take: each run
+    left at its experiment's time in the main job of ``out_dir`` (its ``run.json``), ``jobs`` at
+    a time; None where the main job's times are not there (the sweeps alone)."""
+    total = done = 0
+    left_s = 0.0
+    for name, sweeps in plans.items():
+        try:
+            each_s = float(json.loads((out_dir / name / "run.json").read_text())["wall_s"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+        for plan, kind in zip(sweeps, ("seeds", "parameters")):
+            runs = out_dir / "distributions" / name / kind / "runs"
+            finished_here = sum(_complete(runs / spec.key) for spec in plan.specs)
+            total, done = total + len(plan.specs), done + finished_here
+            left_s += (len(plan.specs) - finished_here) * each_s
+    return (f"{done} of {total} runs done; about {_hours(left_s / jobs)} left ({jobs} at a time, each run at its "
+            "experiment's time in the main job)")
 
 
 def runs_record(out_dir: Path, names: list[str]) -> tuple[float, list[str]]:

@@ -122,3 +122,25 @@ def test_each_of_full_s_sweeps_says_which_it_is_of_how_many(monkeypatch):
     distributions.run_distributions(Path("/nonexistent"), 1, plans, progress=True)
     assert labels == ["sweep 1 of 4, resync-translation over seeds", "sweep 2 of 4, resync-translation over the hypercube",
                       "sweep 3 of 4, active-linking over seeds", "sweep 4 of 4, active-linking over the hypercube"]
+
+
+def test_full_says_how_many_runs_are_done_and_about_how_long_the_rest_take(tmp_path):
+    """Before each sweep: the runs done of all of them, and the rest at each experiment's time in
+    the main job, the engine's jobs at a time; nothing where the main job's times are missing."""
+    import json
+
+    import reports.distributions as distributions
+
+    plans = distributions.plan_distributions(seeds=2, samples=4, names=["resync-translation", "active-linking"])
+    assert distributions.time_left_text(tmp_path, plans, 2) is None
+    for name, wall_s in (("resync-translation", 60.0), ("active-linking", 600.0)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "run.json").write_text(json.dumps({"status": "complete", "wall_s": wall_s}))
+    seeds = plans["resync-translation"][0]
+    for spec, status in zip(seeds.specs, ("complete", "interrupted")):
+        folder = tmp_path / "distributions" / "resync-translation" / "seeds" / "runs" / spec.key
+        folder.mkdir(parents=True)
+        (folder / "run.json").write_text(json.dumps({"status": status}))
+    # left: 1 + 4 resync runs at 60 s, 6 active-linking runs at 600 s: 3900 s, 2 at a time
+    assert distributions.time_left_text(tmp_path, plans, 2) == (
+        "1 of 12 runs done; about 0 h 32 min left (2 at a time, each run at its experiment's time in the main job)")
