@@ -1,5 +1,5 @@
-"""A sensor is one class and one configuration entry (issue 28): the example below, a rate gyro
-on the sonar head, is added through ``TwinConfig.extra_components`` without editing ``Twin``,
+"""A sensor is one class and one configuration entry (issue 28): examples/add_a_sensor.py's rate
+gyro on the sonar head is added through ``TwinConfig.extra_components`` without editing ``Twin``,
 samples at its interval within its noise, publishes on the bus and is in the Rerun recording
 with no code of the recorder's own; adding it changes nothing else in a run."""
 
@@ -7,46 +7,26 @@ from __future__ import annotations
 
 import functools
 import re
+import sys
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
 
-from twin.components import Assembly, Component, PeriodicSensor
-from twin.events import Topic
+from twin.components import Assembly, Component
 from twin.recording import Recorder
 from twin.runtime import Twin, TwinConfig
 
-PERIOD_S = 0.004096  # four physics steps
-NOISE_RAD_S = 0.02
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+try:
+    from add_a_sensor import NOISE_RAD_S, PERIOD_S, HeadRateGyro  # the example a user reads (examples/)
+finally:
+    sys.path.pop(0)
+
 HEAD_STEPS = 40  # 30 degrees at the host's 100 steps/s
 RUN_S = 0.8
-
-
-class HeadRateGyro(PeriodicSensor):
-    """A rate gyro on the sonar head, its axis the head's (vertical): the head's rate of turn in
-    the world (rad/s, anticlockwise positive), sampled every ``period_s`` with white noise of
-    ``noise_rad_s`` (its own seeded generator). Not part of the 1996 robot: the example of a
-    sensor a user adds."""
-
-    def __init__(self, period_s: float = PERIOD_S, noise_rad_s: float = NOISE_RAD_S):
-        topic = Topic("head_gyro", ("rate_rad_s",), "the head's rate of turn in the world (rad/s)",
-                      series="/signals/head_gyro")
-        super().__init__("head_gyro", topic, period_s)
-        self.noise_rad_s = noise_rad_s
-
-    def bind(self, assembly: Assembly) -> None:
-        super().bind(assembly)
-        model = assembly.model
-        self._data = assembly.data
-        self._chassis_z = int(model.joint("root").dofadr[0]) + 5  # the free joint's turn rate, chassis frame
-        self._head = int(model.joint("head").dofadr[0])  # the head's hinge on the chassis, about its z
-        self._noise = assembly.rng(self)
-
-    def sample(self, t: float) -> tuple[float]:
-        qvel = self._data.qvel
-        return (float(qvel[self._chassis_z] + qvel[self._head]) + self.noise_rad_s * self._noise.standard_normal(),)
 
 
 def _gyro_twin(tmp_path=None):

@@ -47,13 +47,23 @@ def test_every_python_block_of_the_readme_runs_with_mujoco_gl_unset(tmp_path, in
 
 def test_every_example_is_run_here():
     assert {p.name for p in (ROOT / "examples").glob("*.py")} == {"drive_a_square.py", "dm_env_goal.py",
-                                                                 "gym_scripted_episode.py"}
+                                                                 "gym_scripted_episode.py", "add_a_sensor.py"}
 
 
 def test_drive_a_square(tmp_path):
     out = run_example("drive_a_square.py", "--side", "0.3", "--record", "square.rrd", cwd=tmp_path)
     assert out.count("corner") == 4 and "Oe" in out
     assert (tmp_path / "square.rrd").stat().st_size > 10_000
+
+
+def test_add_a_sensor(tmp_path):
+    """The gyro the example adds reads the head's turn, and its recording is written."""
+    out = run_example("add_a_sensor.py", "--steps", "40", "--record", "gyro.rrd", cwd=tmp_path)
+    found = re.search(r"(\d+) gyro samples .* integrated: ([-\d.]+) degrees, the head turned ([-\d.]+) degrees", out)
+    assert found, out
+    samples, integrated, turned = int(found[1]), float(found[2]), float(found[3])
+    assert samples == 196 and turned == pytest.approx(30.0, abs=1.0) and integrated == pytest.approx(turned, abs=0.3)
+    assert (tmp_path / "gyro.rrd").stat().st_size > 10_000
 
 
 def test_dm_env_goal(tmp_path):
