@@ -145,3 +145,16 @@ def test_extra_components_must_be_a_tuple_of_factories():
         TwinConfig(extra_components=[HeadRateGyro])
     with pytest.raises(ValueError, match="extra_components must be a tuple"):
         TwinConfig(extra_components=(HeadRateGyro(),))
+
+
+def test_a_periodic_sensor_that_says_not_what_it_samples_cannot_be_made():
+    """`sample` is the one hook a PeriodicSensor must have: without it the class is refused as it
+    is made, not at its first sample in the middle of a run."""
+    from twin.components import PeriodicSensor
+    from twin.events import Topic
+
+    class Mute(PeriodicSensor):
+        pass
+
+    with pytest.raises(TypeError, match="abstract method 'sample'|abstract methods? .*sample"):
+        Mute("mute", Topic("mute", ("x",), "nothing"), 0.01)

@@ -39,6 +39,7 @@ published on its topic (and recorded, where the topic names a ``series``).
 
 from __future__ import annotations
 
+import abc
 import zlib
 from typing import TYPE_CHECKING, Callable
 
@@ -199,7 +200,7 @@ class Assembly:
         return self.scheduler.at(time_s, callback, self._event_name(component, what))
 
 
-class PeriodicSensor(Component):
+class PeriodicSensor(Component, abc.ABC):
     """A sensor sampled at its own update interval, each sample published on its topic.
 
     A subclass reads the physics in :meth:`sample` (its values in the order of its topic's
@@ -234,6 +235,7 @@ class PeriodicSensor(Component):
         assembly.every(self, "sample", self.period_s, lambda t: channel.publish(*self.sample(t)),
                        phase_s=self.phase_s, observer=self.observer)
 
+    @abc.abstractmethod
     def sample(self, t: float) -> tuple:
-        """The sensor's values at simulated time ``t`` (s), in the order of its topic's fields."""
-        raise NotImplementedError(f"{type(self).__name__} must say what it samples (PeriodicSensor.sample)")
+        """The sensor's values at simulated time ``t`` (s), in the order of its topic's fields
+        (a subclass must say what it samples: one without ``sample`` cannot be made)."""
