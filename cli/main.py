@@ -79,6 +79,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:  # the command's import too: Ctrl-C while numba or mujoco loads is a stop, not a traceback
         with DeferredInterrupt():
             parser, module = build_parser(argv)
+        if not argv:  # `twin` alone: what it can do, not an error about a missing command
+            parser.print_help()
+            return 0
         args = parser.parse_args(argv)
         return module.run(args)
     except (KeyboardInterrupt, Interrupted) as stop:

@@ -49,6 +49,17 @@ def test_missing_subcommand_is_a_usage_error():
     assert "Traceback" not in result.stderr
 
 
+def test_twin_alone_lists_what_it_can_do(capsys):
+    """`twin` with no command prints its help (the commands and what each does), not an error."""
+    from cli.main import COMMANDS, main
+
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    words = " ".join(out.split())  # argparse wraps the summaries
+    assert out.startswith("usage: twin") and all(f" {name} {' '.join(summary.split())}" in words
+                                                   for name, summary in COMMANDS.items())
+
+
 def test_export_writes_loadable_mjcf_scenes_and_urdf(tmp_path, capsys):
     assert main(["model", "export", "--out", str(tmp_path)]) == 0
     names = {p.name for p in tmp_path.iterdir()}
