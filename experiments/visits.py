@@ -11,20 +11,39 @@ from typing import Callable
 from experiments.figures import cm
 from navigation.onboard.visiting import Visit
 
+# The head's step count when a map's nodes are recorded: the mapping never turns the head, and
+# a node surveyed on a first visit is recorded before any correction turns it (§8.2-8.4).
+RECORD_HEAD_STEPS = 0
+
+
+def _wrap_deg(angle: float) -> float:
+    return (angle + 180.0) % 360.0 - 180.0
+
+
 def truth_scorer(twin, rows: list[dict], origin: tuple[float, float, float] | None = None) -> Callable[[Visit], None]:
     """A visit callback that scores each visit against the ground truth in the frame of the
     odometry's start, ``origin`` = (x, y, yaw) in the world (default: where the robot is now),
-    never seen by the robot, and appends the row to ``rows``."""
+    never seen by the robot, and appends the row to ``rows``.
+
+    Besides the estimate's true errors a row holds the magnetometer's: the heading it implied
+    (the estimate before the correction plus e_theta) less the true heading, and the part of
+    that which the head stepper's magnets make because the head stood at another step than when
+    the nodes were recorded (RECORD_HEAD_STEPS; experiments/heading.py splits the rest)."""
     sx, sy, syaw = origin if origin is not None else (*(float(v) for v in twin.experimenter.truth.xy), twin.experimenter.truth.yaw)
+    experimenter = twin.experimenter
 
     def score(v: Visit) -> None:
-        tx, ty = twin.experimenter.truth.xy
+        tx, ty = experimenter.truth.xy
         c, s = math.cos(-syaw), math.sin(-syaw)
         rx, ry = c * (tx - sx) - s * (ty - sy), s * (tx - sx) + c * (ty - sy)
-        true_theta = math.degrees((twin.experimenter.truth.yaw - syaw + math.pi) % (2 * math.pi) - math.pi)
+        true_theta = math.degrees((experimenter.truth.yaw - syaw + math.pi) % (2 * math.pi) - math.pi)
+        implied = v.estimated_theta_deg - v.correction_theta_deg + v.error_theta_deg
+        stepper = (experimenter.stepper_field_error_deg(RECORD_HEAD_STEPS % 4)
+                   - experimenter.stepper_field_error_deg(v.head_steps % 4))
         rows.append({**asdict(v), "estimated_error_m": v.estimated_error_m,
                      "true_error_m": math.hypot(v.estimated_x_m - rx, v.estimated_y_m - ry),
-                     "true_angle_error_deg": (v.estimated_theta_deg - true_theta + 180.0) % 360.0 - 180.0})
+                     "true_angle_error_deg": _wrap_deg(v.estimated_theta_deg - true_theta),
+                     "magnetometer_error_deg": _wrap_deg(implied - true_theta), "stepper_part_deg": stepper})
 
     return score
 
@@ -114,7 +133,8 @@ def navigation_rows(without: NavigationSummary, with_correction: NavigationSumma
 
 CSV_FIELDS = ["visit", "node", "time_s", "k_xy", "k_theta", "error_x_m", "error_y_m", "error_theta_deg",
               "correction_x_m", "correction_y_m", "correction_theta_deg", "estimated_x_m", "estimated_y_m",
-              "estimated_theta_deg", "estimated_error_m", "true_error_m", "true_angle_error_deg", "collided"]
+              "estimated_theta_deg", "estimated_error_m", "true_error_m", "true_angle_error_deg", "collided",
+              "head_steps", "magnetometer_error_deg", "stepper_part_deg"]
 
 
 def write_visits_csv(path, rows: list[dict]) -> None:

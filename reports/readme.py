@@ -178,7 +178,8 @@ def chapter_8_table(f: Figures) -> list[str]:
 DISTRIBUTED_FIGURES = ("nodes", "coverage", "collisions", "mapping_collisions", "links_added", "final_true_error_m",
                        "visits_to_settle", "without_correction.visits", "without_correction.max_estimated_error_m",
                        "without_correction.max_true_error_m", "with_correction.visits",
-                       "with_correction.max_estimated_error_m", "with_correction.max_true_error_m")
+                       "with_correction.max_estimated_error_m", "with_correction.max_true_error_m",
+                       "heading.rms_error_deg", "heading.rms_stepper_deg")
 
 
 def _suite_order(name: str) -> tuple[int, str]:

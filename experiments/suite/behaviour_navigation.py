@@ -24,6 +24,7 @@ from experiments.suite.behaviour_mapping import MAPPING_S, QUICK_MAPPING_S, VARI
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
 from experiments.figures import Comparison
+from experiments.heading import HeadingParts, heading_clause, heading_parts, heading_words, plot_heading_parts
 from experiments.registry import SUITE
 from experiments.visits import (NavigationSummary, navigation_rows, navigation_words, plot_visit_errors, run_navigation,
                                 stalled, summarise, truth_scorer, write_visits_csv)
@@ -52,6 +53,7 @@ class BehaviourNavigationResult:
     mapping: MapMade
     without_correction: NavigationSummary
     with_correction: NavigationSummary
+    heading: HeadingParts | None  # the corrected visits' magnetometer error in its parts (None: a quick run)
 
 
 def section(r: BehaviourNavigationResult, name: str) -> list[str]:
@@ -64,12 +66,13 @@ def section(r: BehaviourNavigationResult, name: str) -> list[str]:
         "", "The thesis (§8.3): without correction the errors grow with the distance driven; with it they stay bounded",
         "by the errors frozen into the map when its nodes were made.", "",
         f"![{name} errors]({name}/errors.png)",
+        *([] if r.heading is None else ["", heading_words(r.heading), "", f"![{name} heading]({name}/heading.png)"]),
     ]
 
 
 def _navigation(variant: str) -> tuple[Comparison, ...]:
     return (Comparison(f"8.3 navigation on that map, {variant}", "errors grow without correction, stay bounded with it",
-                       navigation_words),)
+                       lambda g: navigation_words(g) + heading_clause(g)),)
 
 
 @SUITE.add("behaviour-navigation-rect", chapter=8, place="8.3.2", title="§8.3 navigation on the behaviour-made map, the rectangle",
@@ -105,8 +108,11 @@ def run(context: ExperimentContext, variant: str, mapping_s: float, visits_per_b
         write_visits_csv(context.out_dir / f"visits_{key}.csv", rows)
     plot_visit_errors(context.out_dir / "errors.png", runs,
                       f"Navigation on the behaviour-made map ({variant}): error per visit (compare Fig 8.12-8.20)")
+    plot_heading_parts(context.out_dir / "heading.png", runs["without_correction"], runs["with_correction"],
+                       f"Navigation on the behaviour-made map ({variant}): the magnetometer's heading error in its parts")
     return BehaviourNavigationResult(made, *(summarise(runs[key], endings[key])
-                                             for key in ("without_correction", "with_correction")))
+                                             for key in ("without_correction", "with_correction")),
+                                     heading_parts(runs["without_correction"], runs["with_correction"]))
 
 
 def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap,

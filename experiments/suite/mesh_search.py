@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
 from experiments.figures import Comparison, cm
+from experiments.heading import HeadingParts, heading_clause, heading_parts, heading_words, plot_heading_parts
 from experiments.registry import SUITE
 from experiments.plots import draw_arena, draw_topomap, log_map_growth, plot_map_frames, plot_node_fields
 from experiments.visits import (NavigationSummary, navigation_rows, navigation_words, plot_visit_errors, run_navigation,
@@ -92,6 +93,7 @@ class SearchedMap:
 class MeshSearchResult(SearchedMap):
     without_correction: NavigationSummary
     with_correction: NavigationSummary
+    heading: HeadingParts | None  # the corrected visits' magnetometer error in its parts (None: a quick run)
 
 
 def seam_links(topomap: TopoMap, centre: tuple[float, float]) -> list[tuple[int, int]]:
@@ -270,13 +272,15 @@ def section(r: MeshSearchResult, name: str) -> list[str]:
             ""]),
         f"![{name}]({name}/map_{variant}.png)", "", f"![{name} growth]({name}/growth_{variant}.png)", "",
         f"![{name} field]({name}/field_{variant}.png)", "", f"![{name} errors]({name}/errors.png)",
+        *([] if r.heading is None else ["", heading_words(r.heading), "", f"![{name} heading]({name}/heading.png)"]),
     ]
 
 
 def _mesh_words(g) -> str:
     return (f"{'complete' if g('complete') else 'not complete'} in {g('sim_time_s'):.0f} s: {g('nodes')} nodes, "
             f"{g('triangles')} triangles, {g('object_in_the_way')} vertices object-in-the-way, "
-            f"{g('mapping_collisions')} collisions" + _seam_words(g) + "; retracing: " + navigation_words(g))
+            f"{g('mapping_collisions')} collisions" + _seam_words(g) + "; retracing: " + navigation_words(g)
+            + heading_clause(g))
 
 
 def _seam_words(g) -> str:
@@ -321,8 +325,11 @@ def run(context: ExperimentContext, variant: str, map_limit_s: float, visit_roun
     _plot_map(context.out_dir / f"map_{variant}.png", twin, search, truth)
     plot_visit_errors(context.out_dir / "errors.png", runs,
                       "Navigation on the searched map: error per visit (compare Fig 8.24-8.25)")
+    plot_heading_parts(context.out_dir / "heading.png", runs["without_correction"], runs["with_correction"],
+                       "Navigation on the searched map: the magnetometer's heading error in its parts")
     _log(context, search)
-    return MeshSearchResult(**vars(searched), **summaries)
+    return MeshSearchResult(**vars(searched), **summaries,
+                            heading=heading_parts(runs["without_correction"], runs["with_correction"]))
 
 
 def _log(context: ExperimentContext, search: MeshSearch) -> None:

@@ -110,6 +110,16 @@ class Magnetometer:
         f = self.params.stepper_field_oe
         return np.array([(c * w0 + s * w1) + f * math.cos(angle), (-s * w0 + c * w1) + f * math.sin(angle)])
 
+    def stepper_angle_error_rad(self, x: float, y: float, head_world_angle: float, stepper_state: int) -> float:
+        """How far the head stepper's magnets in ``stepper_state`` turn the field direction the
+        sensors see (rad, in the head frame): the angle of :meth:`field_in_head` less the lab
+        field's own angle there (§7.4's four-step undulation, before any counting)."""
+        w0, w1 = self._lab_field_xy(x, y)
+        c, s = math.cos(head_world_angle), math.sin(head_world_angle)
+        seen = self.field_in_head(x, y, head_world_angle, stepper_state)
+        turned = math.atan2(seen[1], seen[0]) - math.atan2(-s * w0 + c * w1, c * w0 + s * w1)
+        return (turned + math.pi) % (2 * math.pi) - math.pi
+
     def counts(self, field_head: np.ndarray) -> tuple[int, int]:
         """Pulses counted over the window by counters 1 and 2 (start value minus read value)."""
         out = []
