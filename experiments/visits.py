@@ -134,7 +134,7 @@ def navigation_rows(without: NavigationSummary, with_correction: NavigationSumma
 CSV_FIELDS = ["visit", "node", "time_s", "k_xy", "k_theta", "error_x_m", "error_y_m", "error_theta_deg",
               "correction_x_m", "correction_y_m", "correction_theta_deg", "estimated_x_m", "estimated_y_m",
               "estimated_theta_deg", "estimated_error_m", "true_error_m", "true_angle_error_deg", "collided",
-              "head_steps", "magnetometer_error_deg", "stepper_part_deg"]
+              "head_steps", "heading_sensed", "magnetometer_error_deg", "stepper_part_deg"]
 
 
 def write_visits_csv(path, rows: list[dict]) -> None:

@@ -21,17 +21,20 @@ def test_the_stepper_turns_the_field_by_its_share_in_each_state():
     assert all(quiet.stepper_angle_error_rad(0.3, 0.2, 1.0, s) == pytest.approx(0.0, abs=1e-15) for s in range(4))
 
 
-def _row(visit, node, error, stepper=0.0, steps=0):
+def _row(visit, node, error, stepper=0.0, steps=0, sensed=True):
     return {"visit": visit, "node": node, "head_steps": steps, "magnetometer_error_deg": error,
-            "stepper_part_deg": stepper}
+            "stepper_part_deg": stepper, "heading_sensed": sensed}
 
 
 def test_a_visit_splits_into_its_nodes_record_the_stepper_and_a_residual():
-    uncorrected = [_row(1, 0, 1.0), _row(2, 1, -2.0), _row(3, 0, 1.3), _row(4, 1, -2.2), _row(5, 0, 0.8)]
+    uncorrected = [_row(1, 0, 1.0), _row(2, 1, -2.0), _row(3, 0, 1.3), _row(4, 1, -2.2), _row(5, 0, 0.8),
+                   _row(6, 0, 9.0, sensed=False), _row(7, 3, 1.0, sensed=False)]  # no field compared: no record
     assert record_parts(uncorrected) == {0: 1.0, 1: -2.1}
-    corrected = [_row(6, 0, 1.0 - 0.9 + 0.05, -0.9, 1), _row(7, 1, -2.1 - 1.8 - 0.05, -1.8, 2), _row(8, 2, 4.0, 0.0, 2)]
+    corrected = [_row(6, 0, 1.0 - 0.9 + 0.05, -0.9, 1), _row(7, 1, -2.1 - 1.8 - 0.05, -1.8, 2), _row(8, 2, 4.0, 0.0, 2),
+                 _row(9, 0, 7.0, -0.9, 1, sensed=False), _row(10, 3, 1.0, sensed=False)]
     rows = parts_per_visit(uncorrected, corrected)
-    assert [r["visit"] for r in rows] == [6, 7]  # node 2 has no record part: it was never visited without correction
+    # node 2 has no record part (never visited without correction), nor node 3 (never sensed); visit 9 sensed nothing
+    assert [r["visit"] for r in rows] == [6, 7]
     assert [r["residual_deg"] for r in rows] == pytest.approx([0.05, -0.05])
     parts = heading_parts(uncorrected, corrected)
     assert parts.visits == 2
@@ -63,7 +66,7 @@ def test_the_experimenters_stepper_part_is_what_the_robots_reading_shows():
             twin.run_for(0.5)
         angles = []
         for _ in range(6):  # the counts' quantisation averaged down
-            reader.request(math.radians(0.75 * twin.hardware.head.step_index))
+            reader.request(twin.robot.constants.head_step_rad * twin.hardware.head.step_index)
             twin.run_for(0.1)
             angles.append(math.degrees(math.atan2(reader.latest[1], reader.latest[0])))
         heading[steps] = sum(angles) / len(angles)
@@ -90,7 +93,7 @@ def test_a_visit_at_a_node_with_the_head_turned_is_scored_as_the_stepper_part_al
     def read() -> list[float]:
         got = []
         for _ in range(6):
-            reader.request(math.radians(0.75 * twin.hardware.head.step_index))
+            reader.request(twin.robot.constants.head_step_rad * twin.hardware.head.step_index)
             twin.run_for(0.1)
             got.append(reader.latest)
         return [sum(f[0] for f in got) / len(got), sum(f[1] for f in got) / len(got)]
@@ -104,7 +107,7 @@ def test_a_visit_at_a_node_with_the_head_turned_is_scored_as_the_stepper_part_al
     twin.run_for(0.5)
     _, error = correct(Pose(0.0, 0.0), m.nodes[node], [1.0] * 8, read(), k_xy=0.5, k_theta=0.5)
     score(Visit(1, node, twin.time_s, 0.5, 0.5, 0.0, 0.0, math.degrees(error[2]), 0.0, 0.0,
-                0.5 * math.degrees(error[2]), 0.0, 0.0, 0.5 * math.degrees(error[2]), False, twin.hardware.head.step_index))
+                0.5 * math.degrees(error[2]), 0.0, 0.0, 0.5 * math.degrees(error[2]), False, twin.hardware.head.step_index, True))
     row = rows[0]
     assert abs(row["stepper_part_deg"]) > 1.0
     assert row["magnetometer_error_deg"] == pytest.approx(row["stepper_part_deg"], abs=0.12)
@@ -120,4 +123,4 @@ def test_the_navigation_row_gives_the_parts_where_the_figures_have_them():
     clause = heading_clause(reader(parts))
     assert "1.50 degrees rms" in clause and "records (1.17 rms)" in clause and "state (0.68 rms)" in clause
     assert clause.endswith("residual of 0.12")
-    assert heading_clause(reader({"heading": None})) == ""  # a quick run: no corrected visit to a shared node
+    assert heading_clause(reader({"heading": None})) == ""  # no corrected visit sensed the angle at a shared node

@@ -101,3 +101,30 @@ def test_three_bumps_on_one_leg_remove_its_link_and_re_plan():
             round_at(0.3, False)
     assert robot.removed_links == [(0, 1)] and (0, 1) not in m.links
     assert robot.route[-1] == 1 and 2 in robot.route  # round by node 2
+
+
+def test_a_visit_says_whether_it_sensed_the_angle_and_where_the_head_stood():
+    """Arriving at a node that holds no recorded field, the correction has no angle to compare:
+    the visit says so (experiments/heading.py leaves such visits out); with a field it sensed
+    one. Either way the visit gives the head's steps as they were at the readings, before it
+    turns to cancel the new estimate."""
+    from navigation.onboard.visiting import NodeVisitor, in_turn
+    from navigation.topomap import TopoMap
+    from twin.host import SensorVector
+    from twin.runtime import Twin, TwinConfig
+
+    twin = Twin(TwinConfig(arena="open", seed=0))
+    twin.step_head(3)
+    twin.run_for(0.5)
+    sensed = []
+    for field in (None, [0.0, 0.5]):
+        m = TopoMap(delta_m=0.4)
+        node = m.add_node(0.0, 0.0, [1.0] * 8, field)
+        visits = []
+        robot = NodeVisitor(twin.robot, m, in_turn([node]), 1, lambda v: (0.5, 0.5), on_visit=visits.append)
+        robot.field.latest = [0.05, 0.5]  # a reading turned about 6 degrees from the record
+        robot.goal, robot.readings = node, [[1.0] * 8]
+        robot._arrive(SensorVector(0.0, [1.0] * 8, [True] * 8, 0.0, 0.0, 0.0, 0.0))
+        assert visits[0].head_steps == 3
+        sensed.append((visits[0].heading_sensed, visits[0].error_theta_deg != 0.0))
+    assert sensed == [(False, False), (True, True)]

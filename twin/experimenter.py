@@ -134,10 +134,20 @@ class Experimenter:
         return self._twin._magnetometer.lab_field(x_m, y_m)
 
     def stepper_field_error_deg(self, stepper_state: int) -> float:
-        """How far the head stepper's magnets, in electrical state ``stepper_state`` (its step
-        count modulo 4), would turn the field direction the head's sensors see where the head now
-        stands (degrees; §7.4's four-step undulation): the part of a magnetometer reading's error
-        that depends on the head's step."""
+        """How far the head stepper's magnets would turn the field direction the head's sensors
+        see where the head now stands (§7.4's four-step undulation): the part of a magnetometer
+        reading's error that depends on the head's step.
+
+        Parameters
+        ----------
+        stepper_state : int
+            The stepper's electrical state: its step count (taken modulo 4).
+
+        Returns
+        -------
+        float
+            The sensed field's angle less the lab field's own, in the head frame (degrees).
+        """
         x, y = self.truth.xy
         return math.degrees(self._twin._magnetometer.stepper_angle_error_rad(x, y, self.truth.head_world_angle,
                                                                           stepper_state))

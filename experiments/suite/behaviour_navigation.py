@@ -53,7 +53,7 @@ class BehaviourNavigationResult:
     mapping: MapMade
     without_correction: NavigationSummary
     with_correction: NavigationSummary
-    heading: HeadingParts | None  # the corrected visits' magnetometer error in its parts (None: a quick run)
+    heading: HeadingParts | None  # the corrected visits' magnetometer error in its parts (experiments/heading.py)
 
 
 def section(r: BehaviourNavigationResult, name: str) -> list[str]:

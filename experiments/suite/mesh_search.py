@@ -93,7 +93,7 @@ class SearchedMap:
 class MeshSearchResult(SearchedMap):
     without_correction: NavigationSummary
     with_correction: NavigationSummary
-    heading: HeadingParts | None  # the corrected visits' magnetometer error in its parts (None: a quick run)
+    heading: HeadingParts | None  # the corrected visits' magnetometer error in its parts (experiments/heading.py)
 
 
 def seam_links(topomap: TopoMap, centre: tuple[float, float]) -> list[tuple[int, int]]:

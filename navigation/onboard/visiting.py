@@ -31,9 +31,10 @@ LEG_COLLISIONS_TO_UNLINK = 3  # CHOSEN: bumps on one leg that mean its link cros
 @dataclass
 class Visit:
     """One arrival at a node: the error the node's data showed (S_e), the correction made
-    (K S_e), the estimate after it, whether a bumper was hit on the way, and the head's step
-    count while the sensors and the magnetometer were read (before it turned to cancel the new
-    estimate)."""
+    (K S_e), the estimate after it, whether a bumper was hit on the way, the head's step count
+    while the sensors and the magnetometer were read (before it turned to cancel the new
+    estimate), and whether the angle was sensed at all (the node held a recorded field and the
+    magnetometer had been read; else e_theta is 0 for want of a reading)."""
 
     visit: int
     node: int
@@ -51,6 +52,7 @@ class Visit:
     estimated_theta_deg: float
     collided: bool
     head_steps: int
+    heading_sensed: bool
 
     @property
     def estimated_error_m(self) -> float:
@@ -193,6 +195,7 @@ class NodeVisitor(ChipBehaviour):
                               k_xy=k_xy, k_theta=k_theta, sensor_heading_rad=sv.sensor_heading_rad)
         correction = (pose.x_m - o.x_m, pose.y_m - o.y_m, pose.theta_rad - o.theta_rad)
         read_at_steps = self.robot.head_steps
+        heading_sensed = self.map.nodes[node].recorded_field is not None and self.field.latest is not None
         self.robot.reset_odometry(pose.x_m, pose.y_m, pose.theta_rad)
         self.head_target = max(-self.head_limit, min(self.head_limit, round(-pose.theta_rad / self.head_step_rad)))
         steps = self.head_target - self.robot.head_steps
@@ -201,7 +204,8 @@ class NodeVisitor(ChipBehaviour):
         self.map.nodes[self.goal].visits += 1
         visit = Visit(len(self.visits) + 1, self.goal, sv.time_s, k_xy, k_theta, float(error[0]), float(error[1]),
                       math.degrees(error[2]), correction[0], correction[1], math.degrees(correction[2]),
-                      pose.x_m, pose.y_m, math.degrees(pose.theta_rad), self.collided_since, read_at_steps)
+                      pose.x_m, pose.y_m, math.degrees(pose.theta_rad), self.collided_since, read_at_steps,
+                      heading_sensed)
         self.visits.append(visit)
         self.collided_since = False
         self.goal, self.route, self.phase = None, [], "head"
