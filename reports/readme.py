@@ -179,7 +179,7 @@ DISTRIBUTED_FIGURES = ("nodes", "coverage", "collisions", "mapping_collisions", 
                        "visits_to_settle", "without_correction.visits", "without_correction.max_estimated_error_m",
                        "without_correction.max_true_error_m", "with_correction.visits",
                        "with_correction.max_estimated_error_m", "with_correction.max_true_error_m",
-                       "heading.rms_error_deg", "heading.rms_stepper_deg")
+                       "heading.rms_error_deg", "heading.rms_residual_deg")
 
 
 def _suite_order(name: str) -> tuple[int, str]:
