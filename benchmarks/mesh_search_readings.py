@@ -13,7 +13,7 @@ wall is found to be in the way by the range test or, where the test passes it, b
 and bumping (§8.4's loop); that is not a separate switch: the reading decides which.
 
 The arms meet: the map holds a link whose two nodes it reached round opposite sides of the
-object (experiments/suite/mesh_search.py, ``seam_links``).
+object (experiments/seams.py, ``seam_links``).
 
     python benchmarks/mesh_search_readings.py [--seed 0] [--limit-s 1200] [--only twin|2d]
         [--beams polygon nearest flanking-min] [--origins face centre] [--modes short long]
@@ -31,7 +31,8 @@ from pathlib import Path
 
 from experiments.context import ExperimentContext
 from experiments.suite.compare_2d import arena_grid
-from experiments.suite.mesh_search import ROBOT_RADIUS_M, VARIANTS, loop_margin, map_by_search, seam_links
+from experiments.seams import seam_links
+from experiments.suite.mesh_search import ROBOT_RADIUS_M, VARIANTS, loop_margin, map_by_search
 from model.arenas import RECT_X_M, RECT_Y_M, get_arena
 from model.params import DEFAULT_PARAMS
 from navigation.mesh_search import BEAMS, OBJECT_IN_THE_WAY, RANGE_ORIGINS, FreeSpaceReading, MeshSearch

@@ -53,7 +53,7 @@ SIGNIFICANCE = 0.05
 NOT_DISTRIBUTED = ("drift-budget-triangle", "drift-budget-square")  # a budget by cause, not a figure of chance
 HEADLINE_PREFIXES = ("nodes", "links", "coverage", "collisions", "mapping_collisions", "complete",
                      "without_correction.", "with_correction.", "final_true_error", "visits_to_settle",
-                     "components_after", "links_added", "illegal_links_added", "heading.")
+                     "components_after", "links_added", "illegal_links_added", "heading.", "seam_links")
 
 
 def _headline(metric: str) -> bool:

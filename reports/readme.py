@@ -175,7 +175,8 @@ def chapter_8_table(f: Figures) -> list[str]:
 
 
 # the figures of each Chapter 8 experiment the README's distribution table shows (the report has all)
-DISTRIBUTED_FIGURES = ("nodes", "coverage", "collisions", "mapping_collisions", "links_added", "final_true_error_m",
+DISTRIBUTED_FIGURES = ("nodes", "coverage", "collisions", "seam_links", "mapping_collisions", "links_added",
+                       "seam_links_before", "seam_links_after", "final_true_error_m",
                        "visits_to_settle", "without_correction.visits", "without_correction.max_estimated_error_m",
                        "without_correction.max_true_error_m", "with_correction.visits",
                        "with_correction.max_estimated_error_m", "with_correction.max_true_error_m",

@@ -29,6 +29,7 @@ def test_mapping_starts_from_the_corner_where_walls_are_inside_the_minimum_range
     must still start and grow (it once waited for ever for eight valid readings)."""
     metrics = run_experiment("behaviour-mapping-circle", tmp_path, quick=True, rerun=False, progress=False)
     assert metrics.nodes > 3
+    assert metrics.seam_links == 0  # scored round the object; 30 s at 8.5 cm/s cannot go round it (5.7 m)
 
 
 def test_a_sensor_that_never_echoes_is_taken_as_blind_close_after_the_patience():

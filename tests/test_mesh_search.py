@@ -7,7 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from experiments.suite.mesh_search import ROBOT_RADIUS_M, loop_margin, seam_links
+from experiments.seams import seam_links
+from experiments.suite.mesh_search import ROBOT_RADIUS_M, loop_margin
 from model.arenas import Cylinder, get_arena
 from navigation.mesh_search import (
     OBJECT_IN_THE_WAY, POTENTIAL, TRIANGLE_PRESENT, FreeSpaceReading, MeshSearch, MeshSearchError, apex, free_range,

@@ -31,6 +31,7 @@ def test_active_linking_experiment_reports_and_plots(tmp_path):
     assert m.components_after <= m.components_before
     assert m.links_added == len(m.added) and m.illegal_links_added == len(m.illegal)
     assert m.connectivity_after <= m.connectivity_before + 1e-9
+    assert m.seam_links_after >= m.seam_links_before == 0  # linking only adds; 30 s cannot go round the object
     assert (tmp_path / "active_linking.png").stat().st_size > 10_000
 
 

@@ -7,7 +7,8 @@ with the circular object, where two arms of the map grow round the object. Activ
 the pairs of nodes that see each other, are within three delta and are far apart through the
 map. A link added is "illegal" when the straight line between its nodes, placed in the arena by
 the odometry from the start, crosses the object or a wall: the ground truth judges it (scoring
-only); on the robot, navigation removes such a link when it sticks on it.
+only); on the robot, navigation removes such a link when it sticks on it. Whether the map goes
+round the object before and after linking is scored the same way (experiments/seams.py).
 """
 
 from __future__ import annotations
@@ -15,11 +16,12 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass
 
-from experiments.suite.behaviour_mapping import run_variant
+from experiments.suite.behaviour_mapping import ring_words, run_variant
 from experiments.context import ExperimentContext
 from experiments.figures import Comparison
 from experiments.plots import draw_arena, draw_topomap
 from experiments.registry import SUITE
+from experiments.seams import seams_round_object
 from navigation.linking import active_link, components, connectivity
 from navigation.topomap import TopoMap
 
@@ -47,6 +49,10 @@ class ActiveLinkingResult:
     connectivity_after: float | None
     nodes: int
     links_before: int
+    # the links that close a loop round the object before and after linking (0: the map does not
+    # go round it; experiments/seams.py)
+    seam_links_before: int | None
+    seam_links_after: int | None
     sim_time_s: float
     added: list[tuple[int, int]]
     illegal: list[tuple[int, int]]
@@ -64,16 +70,29 @@ def section(r: ActiveLinkingResult) -> list[str]:
         f"| connectivity (path through the map over straight distance) before, after | "
         f"{_number(r.connectivity_before)}, {_number(r.connectivity_after)} |",
         f"| links added; crossing the object or a wall | {r.links_added}; {r.illegal_links_added} |",
+        f"| the map goes round the object (links where it closes) before, after | "
+        f"{ring_words(r.seam_links_before)}, {ring_words(r.seam_links_after)} |",
         "", "The thesis (§8.3): branches that see each other across free space are linked; a link added across an",
         "object is removed when navigation sticks on it.", "",
         "![active-linking](active-linking/active_linking.png)",
     ]
 
 
+def _ring_change(g) -> str:
+    """The row's clause on the ring round the object: closed while mapping, by the links added,
+    or not at all (empty from a summary older than the figure)."""
+    if not g.has("seam_links_before"):
+        return ""
+    if g("seam_links_before"):
+        return "; the map went round the object before linking"
+    return ("; the links added close the map round the object" if g("seam_links_after") else
+            "; the map does not go round the object, before or after")
+
+
 COMPARISONS = (
     Comparison("8.3 active linking on the circle map", "unconnected branches linked",
                lambda g: f"{g('nodes')} nodes in {g('components_before')} piece(s); {g('links_added')} links added "
-                         f"({g('illegal_links_added')} illegal)"),
+                         f"({g('illegal_links_added')} illegal)" + _ring_change(g)),
 )
 
 
@@ -91,7 +110,9 @@ def run(context: ExperimentContext, variant: str, mapping_s: float) -> ActiveLin
     bad = illegal(after, added, arena, start)
     after.save(context.out_dir / f"map_{variant}_linked.json")
     metrics = ActiveLinkingResult(components(before), components(after), len(added), len(bad), connectivity(before),
-                                  connectivity(after), len(before.nodes), len(before.links), mapping.sim_time_s,
+                                  connectivity(after), len(before.nodes), len(before.links),
+                                  seams_round_object(arena, before), seams_round_object(arena, after),
+                                  mapping.sim_time_s,
                                   [tuple(e) for e in added], [tuple(e) for e in bad])
     _plot(context.out_dir / "active_linking.png", arena, before, after, added, bad, start)
     _log(context, after, added, bad, start)

@@ -20,6 +20,7 @@ from experiments.common import MAPPING_PERIOD_S
 from experiments.context import ExperimentContext
 from experiments.figures import Comparison
 from experiments.registry import SUITE
+from experiments.seams import seams_round_object
 from experiments.plots import draw_arena, draw_topomap, log_map_growth, plot_map_frames, plot_node_fields
 from navigation.onboard.mapping import BehaviourMapper
 from twin.runtime import Twin, TwinConfig
@@ -52,6 +53,9 @@ class MappingResult:
     delta_m: float
     collisions: int
     path_length_m: float
+    # the links where the map's ring closed round the room's object (experiments/seams.py; 0: it
+    # does not go round it; None: a room without one)
+    seam_links: int | None
     growth: list[GrowthPoint]
 
 
@@ -78,6 +82,7 @@ def run_variant(context: ExperimentContext, variant: str, seconds: float,
     metrics = MappingResult(len(mapper.map.nodes), len(mapper.map.links), len(mapper.map.triangles), mapper.coverage,
                             twin.time_s, delta, mapper.collisions,
                             float(sum(math.dist(a, b) for a, b in zip(truth, truth[1:]))),
+                            seams_round_object(twin.experimenter.arena, mapper.map),
                             [GrowthPoint(**h) for h in mapper.history[::8]])
     _plot(context.out_dir / f"map_{variant}.png", twin, mapper, truth)
     start_xy = twin.experimenter.arena.start_pose[:2]
@@ -98,6 +103,8 @@ def section(r: MappingResult, name: str) -> list[str]:
         f"| nodes, links, triangles | {r.nodes}, {r.links}, {r.triangles} |",
         f"| the map's coverage after {r.sim_time_s:.0f} s | {r.coverage:.2f} |",
         f"| collisions | {r.collisions} |",
+        *([] if r.seam_links is None else [f"| the map closes its ring round the object (links where it closed) | "
+                                           f"{ring_words(r.seam_links)} |"]),
         "", "The thesis (§8.3): avoid plus coverage grows the map from the first triangle; coverage rises and tails off.",
         "", f"![{name}]({name}/map_{variant}.png)", "", f"![{name} growth]({name}/growth_{variant}.png)", "",
         f"![{name} field]({name}/field_{variant}.png)",
@@ -107,7 +114,24 @@ def section(r: MappingResult, name: str) -> list[str]:
 def _mapping(variant: str) -> tuple[Comparison, ...]:
     return (Comparison(f"8.3 behaviour mapping, {variant}", "the map grows, coverage tails off",
                        lambda g: f"{g('nodes')} nodes, {g('links')} links, coverage {g('coverage'):.2f} in "
-                                 f"{g('sim_time_s'):.0f} s, {g('collisions')} collisions"),)
+                                 f"{g('sim_time_s'):.0f} s, {g('collisions')} collisions" + ring_clause(g)),)
+
+
+def ring_words(seams: int | None) -> str:
+    """Whether a map closed its ring round the object, with the links where it did ("-": a room
+    without one)."""
+    if seams is None:
+        return "-"
+    return f"yes ({seams} links)" if seams else "no"
+
+
+def ring_clause(g) -> str:
+    """The Chapter 8 row's clause on the ring round the object (``g``: experiments/figures.py's
+    FigureReader); empty in a room without one, or from a summary older than the figure."""
+    seams = g("seam_links") if g.has("seam_links") else None
+    if seams is None:
+        return ""
+    return f"; the ring round the object closed ({seams} links)" if seams else "; the map does not go round the object"
 
 
 @SUITE.add("behaviour-mapping-rect", chapter=8, place="8.3.1", title="§8.3 behaviour-based mapping, the rectangle",

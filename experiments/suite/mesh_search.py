@@ -32,6 +32,7 @@ from experiments.context import ExperimentContext
 from experiments.figures import Comparison, cm
 from experiments.heading import HeadingParts, heading_clause, heading_parts, heading_words, plot_heading_parts
 from experiments.registry import SUITE
+from experiments.seams import seam_links, seams_round_object
 from experiments.plots import draw_arena, draw_topomap, log_map_growth, plot_map_frames, plot_node_fields
 from experiments.visits import (NavigationSummary, navigation_rows, navigation_words, plot_visit_errors, run_navigation,
                                 summarise, truth_scorer, write_visits_csv)
@@ -94,30 +95,6 @@ class MeshSearchResult(SearchedMap):
     without_correction: NavigationSummary
     with_correction: NavigationSummary
     heading: HeadingParts | None  # the corrected visits' magnetometer error in its parts (experiments/heading.py)
-
-
-def seam_links(topomap: TopoMap, centre: tuple[float, float]) -> list[tuple[int, int]]:
-    """The links where the search's arms met round a point (the object's centre, odometric
-    frame): links (late, early) whose two nodes the map reached round opposite sides of it.
-    Each node's path back to the start follows its link to the oldest node it is linked to;
-    the angle that path turns round the point, carried over the link, differs from the
-    other node's by a full turn. None: the map holds no loop of links round the point."""
-    cx, cy = centre
-    angle = {n: math.atan2(node.y_m - cy, node.x_m - cx) for n, node in topomap.nodes.items()}
-
-    def turn(a: int, b: int) -> float:
-        return (angle[b] - angle[a] + math.pi) % (2 * math.pi) - math.pi
-
-    neighbours: dict[int, set[int]] = {n: set() for n in topomap.nodes}
-    for a, b in topomap.links:
-        neighbours[a].add(b)
-        neighbours[b].add(a)
-    lifted: dict[int, float] = {}
-    for n in sorted(topomap.nodes):  # in the order made: each node's oldest neighbour is older
-        older = [m for m in neighbours[n] if m < n and m in lifted]
-        lifted[n] = lifted[min(older)] + turn(min(older), n) if older else angle[n]
-    return sorted((max(a, b), min(a, b)) for a, b in topomap.links
-                  if abs(lifted[a] + turn(a, b) - lifted[b]) > math.pi)
 
 
 def loop_margin(arena: Arena, spacing_m: float, start: tuple[float, float], theta_rad: float = 0.0) -> float | None:
@@ -185,11 +162,8 @@ def _segment_distance(c: tuple[float, float], p: tuple[float, float], q: tuple[f
 def _round_the_object(arena: Arena, topomap: TopoMap, spacing_m: float) -> tuple[int | None, float | None]:
     """The seam links round the room's object and the search lattice's loop margin (None, None
     in a room without one)."""
-    if not arena.cylinders:
-        return None, None
-    sx, sy = arena.start_pose[:2]
-    cx, cy = arena.cylinders[0].centre
-    return len(seam_links(topomap, (cx - sx, cy - sy))), loop_margin(arena, spacing_m, (sx, sy))
+    seams = seams_round_object(arena, topomap)
+    return seams, None if seams is None else loop_margin(arena, spacing_m, arena.start_pose[:2])
 
 
 def map_by_search(context: ExperimentContext, variant: str, limit: float, reading: FreeSpaceReading = ADOPTED,
