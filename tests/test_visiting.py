@@ -129,3 +129,33 @@ def test_a_visit_says_whether_it_sensed_the_angle_and_where_the_head_stood():
         assert visits[0].head_steps == 3
         sensed.append((visits[0].heading_sensed, visits[0].error_theta_deg != 0.0))
     assert sensed == [(False, False), (True, True)]
+
+
+def test_a_collision_that_ends_a_block_is_not_the_next_blocks():
+    """§8.3's rectangle: a collision without correction ends that block, and the robot goes on
+    with correction from the leg it was on. The next visit's record does not carry the collision
+    once the new block has begun; one after the switch does (it once counted the same bump in
+    both blocks)."""
+    from navigation.onboard.visiting import NodeVisitor, in_turn
+    from navigation.topomap import TopoMap
+    from twin.host import SensorVector
+    from twin.runtime import Twin, TwinConfig
+
+    twin = Twin(TwinConfig(arena="open", seed=0))
+    collided = []
+    for bump_after_switch in (False, True):
+        m = TopoMap(delta_m=0.4)
+        node = m.add_node(0.0, 0.0, [1.0] * 8, [0.0, 0.5])
+        visits = []
+        robot = NodeVisitor(twin.robot, m, in_turn([node]), 1, lambda v: (0.5, 0.5), on_visit=visits.append)
+        bumped = SensorVector(0.0, [1.0] * 8, [True] * 8, 0.0, 0.0, 0.0, 0.0, 0b1)
+        robot.demand(bumped, [1.0] * 8, True)
+        assert robot.collided_since
+        robot.begin_block()
+        if bump_after_switch:
+            robot.demand(bumped, [1.0] * 8, True)
+        robot.goal, robot.readings = node, [[1.0] * 8]
+        robot._arrive(SensorVector(0.0, [1.0] * 8, [True] * 8, 0.0, 0.0, 0.0, 0.0))
+        collided.append(visits[0].collided)
+    assert collided == [False, True]
+

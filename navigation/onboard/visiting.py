@@ -111,6 +111,12 @@ class NodeVisitor(ChipBehaviour):
     def done(self) -> bool:
         return len(self.visits) >= self.total
 
+    def begin_block(self) -> None:
+        """Start a new block of visits (§8.3's switch from navigation without correction to
+        navigation with it): a collision on the leg under way was the block before's, which it
+        ended, so the next visit's record does not carry it; a later one does."""
+        self.collided_since = False
+
     def demand(self, sv, ranges, collided):
         self.collided_since |= collided
         stop = DriveDemand(0.0, 0.0)
