@@ -98,6 +98,7 @@ class NodeVisitor(ChipBehaviour):
         self.settled = 0
         self.head_target = 0
         self.collided_since = False
+        self.contact_held_over = False  # a contact under way when a block began (begin_block)
         self.back_off = 0
         self.back_off_direction = 0.0
         self.leg_collisions = 0
@@ -114,11 +115,14 @@ class NodeVisitor(ChipBehaviour):
     def begin_block(self) -> None:
         """Start a new block of visits (§8.3's switch from navigation without correction to
         navigation with it): a collision on the leg under way was the block before's, which it
-        ended, so the next visit's record does not carry it; a later one does."""
+        ended, so the next visit's record does not carry it, nor the bumper's contact while it
+        lasts; a contact after the bumpers have come clear does."""
         self.collided_since = False
+        self.contact_held_over = True
 
     def demand(self, sv, ranges, collided):
-        self.collided_since |= collided
+        self.contact_held_over &= collided
+        self.collided_since |= collided and not self.contact_held_over
         stop = DriveDemand(0.0, 0.0)
         if self.done:
             return stop
