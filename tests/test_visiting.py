@@ -133,32 +133,32 @@ def test_a_visit_says_whether_it_sensed_the_angle_and_where_the_head_stood():
 
 def test_a_collision_that_ends_a_block_is_not_the_next_blocks():
     """§8.3's rectangle: a collision without correction ends that block, and the robot goes on
-    with correction from the leg it was on. Once the new block has begun, the next visit's record
-    carries neither that collision nor the bumper's contact while it lasts (it once counted the
-    same bump in both blocks); a contact after the bumpers came clear it does carry."""
+    with correction from the leg it was on. That leg's contacts are the block before's: the
+    next visit's record carries none of them, however the bumper chatters as the robot backs off
+    (it once counted the same bump in both blocks); the leg after carries its own."""
     from navigation.onboard.visiting import NodeVisitor, in_turn
     from navigation.topomap import TopoMap
     from twin.host import SensorVector
     from twin.runtime import Twin, TwinConfig
 
     twin = Twin(TwinConfig(arena="open", seed=0))
-    collided = []
-    for bump_after_switch in (False, True):
-        m = TopoMap(delta_m=0.4)
-        node = m.add_node(0.0, 0.0, [1.0] * 8, [0.0, 0.5])
-        visits = []
-        robot = NodeVisitor(twin.robot, m, in_turn([node]), 1, lambda v: (0.5, 0.5), on_visit=visits.append)
-        bumped = SensorVector(0.0, [1.0] * 8, [True] * 8, 0.0, 0.0, 0.0, 0.0, 0b1)
-        clear = SensorVector(0.0, [1.0] * 8, [True] * 8, 0.0, 0.0, 0.0, 0.0)
-        robot.demand(bumped, [1.0] * 8, True)
-        assert robot.collided_since
-        robot.begin_block()
-        robot.demand(bumped, [1.0] * 8, True)  # the same contact, still pressed a round later
-        if bump_after_switch:
-            robot.demand(clear, [1.0] * 8, False)
-            robot.demand(bumped, [1.0] * 8, True)
-        robot.goal, robot.readings = node, [[1.0] * 8]
-        robot._arrive(SensorVector(0.0, [1.0] * 8, [True] * 8, 0.0, 0.0, 0.0, 0.0))
-        collided.append(visits[0].collided)
-    assert collided == [False, True]
+    m = TopoMap(delta_m=0.4)
+    node = m.add_node(0.0, 0.0, [1.0] * 8, [0.0, 0.5])
+    visits = []
+    robot = NodeVisitor(twin.robot, m, in_turn([node]), 2, lambda v: (0.5, 0.5), on_visit=visits.append)
+    bumped = SensorVector(0.0, [1.0] * 8, [True] * 8, 0.0, 0.0, 0.0, 0.0, 0b1)
+    clear = SensorVector(0.0, [1.0] * 8, [True] * 8, 0.0, 0.0, 0.0, 0.0)
 
+    def arrive() -> bool:
+        robot.goal, robot.readings = node, [[1.0] * 8]
+        robot._arrive(clear)
+        return visits[-1].collided
+
+    robot.demand(bumped, [1.0] * 8, True)
+    assert robot.collided_since
+    robot.begin_block()
+    for sv, pressed in ((bumped, True), (clear, False), (bumped, True)):  # pressed, released, pressed again
+        robot.demand(sv, [1.0] * 8, pressed)
+    assert not arrive()
+    robot.demand(bumped, [1.0] * 8, True)  # a contact on the next leg
+    assert arrive()

@@ -132,7 +132,7 @@ def _least_visited_blocks(context: ExperimentContext, twin, topomap: TopoMap,
         if first_ended[0] == "visits" and len(robot.visits) < switch[0] and robot.collisions > 0:
             first_ended[0], switch[0] = "collision", len(robot.visits)
             robot.total = switch[0] + block
-            robot.begin_block()  # that collision is the block's it ended, not the first corrected visit's
+            robot.begin_block()  # the leg under way, and its contacts, are the block's that its collision ended
         return robot.done or stalled(twin, robot, begun)
     twin.robot.install(robot)
     progress = context.progress_bar("behaviour-navigation-rect: least visited nodes", 2 * block, "visits")

@@ -98,7 +98,7 @@ class NodeVisitor(ChipBehaviour):
         self.settled = 0
         self.head_target = 0
         self.collided_since = False
-        self.contact_held_over = False  # a contact under way when a block began (begin_block)
+        self.leg_of_block_before = False  # the leg under way when a block began (begin_block)
         self.back_off = 0
         self.back_off_direction = 0.0
         self.leg_collisions = 0
@@ -114,15 +114,15 @@ class NodeVisitor(ChipBehaviour):
 
     def begin_block(self) -> None:
         """Start a new block of visits (§8.3's switch from navigation without correction to
-        navigation with it): a collision on the leg under way was the block before's, which it
-        ended, so the next visit's record does not carry it, nor the bumper's contact while it
-        lasts; a contact after the bumpers have come clear does."""
+        navigation with it). The leg under way was planned and driven in the block before, whose
+        collision ended it: the next visit's record carries none of that leg's contacts (the
+        bumper's, pressed, released and pressed again as the robot backs off), the leg after
+        carries its own."""
         self.collided_since = False
-        self.contact_held_over = True
+        self.leg_of_block_before = True
 
     def demand(self, sv, ranges, collided):
-        self.contact_held_over &= collided
-        self.collided_since |= collided and not self.contact_held_over
+        self.collided_since |= collided and not self.leg_of_block_before
         stop = DriveDemand(0.0, 0.0)
         if self.done:
             return stop
@@ -217,7 +217,7 @@ class NodeVisitor(ChipBehaviour):
                       pose.x_m, pose.y_m, math.degrees(pose.theta_rad), self.collided_since, read_at_steps,
                       heading_sensed)
         self.visits.append(visit)
-        self.collided_since = False
+        self.collided_since = self.leg_of_block_before = False
         self.goal, self.route, self.phase = None, [], "head"
         if self.on_visit is not None:
             self.on_visit(visit)
