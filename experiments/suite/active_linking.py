@@ -80,8 +80,8 @@ def section(r: ActiveLinkingResult) -> list[str]:
 
 def _ring_change(g) -> str:
     """The row's clause on the ring round the object: closed while mapping, by the links added,
-    or not at all (empty from a summary older than the figure)."""
-    if not g.has("seam_links_before"):
+    or not at all (empty from a summary older than the figure, or in a room without an object)."""
+    if not g.has("seam_links_before") or g("seam_links_before") is None:
         return ""
     if g("seam_links_before"):
         return "; the map went round the object before linking"
